@@ -1,0 +1,17 @@
+"""Exception hierarchy. Each subclasses a builtin so callers may catch either."""
+
+
+class CtedesignError(Exception):
+    """Base class of every error ctedesign raises on purpose."""
+
+
+class StudyError(CtedesignError, ValueError):
+    """A study file is unreadable, malformed, or names an unknown key or value."""
+
+
+class DesignError(CtedesignError, ValueError):
+    """A design is geometrically invalid or unprintable."""
+
+
+class SolverError(CtedesignError, RuntimeError):
+    """A simulation did not converge or the solver failed."""

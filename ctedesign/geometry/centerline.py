@@ -1,0 +1,125 @@
+"""Beam centre line: a natural cubic spline through polar control points.
+
+Convention (DESIGN.md, reproduces seed 000 Table 2): control points ``(r_mm, phi_rad)`` are turned
+into Cartesian x-y, the spline is parametrised by cumulative chord length ``u`` (mm) and is natural
+(zero second derivative) at both ends. Arc length ``s`` (mm) is measured from the first point.
+"""
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+#: samples per chord-length unit used to tabulate arc length and curvature (1/mm)
+_TABLE_SAMPLES_PER_MM = 40
+_TABLE_MIN_SAMPLES = 2001
+
+
+def polar_to_xy(points_polar) -> np.ndarray:
+    """Convert ``[[r_mm, phi_rad], ...]`` into an ``(n, 2)`` array of x, y (mm)."""
+    pts = np.asarray(points_polar, dtype=float)
+    return np.column_stack((pts[:, 0] * np.cos(pts[:, 1]), pts[:, 0] * np.sin(pts[:, 1])))
+
+
+def rotation_matrix(angle_rad: float) -> np.ndarray:
+    """2x2 matrix turning vectors counter-clockwise by ``angle_rad``."""
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    return np.array([[c, -s], [s, c]])
+
+
+@dataclass(frozen=True)
+class CenterLine:
+    """Cubic-spline centre line of one beam.
+
+    Attributes:
+        control_points: ``((r_mm, phi_rad), ...)``, first on the inner ring, last on the outer ring.
+    """
+
+    control_points: tuple[tuple[float, float], ...]
+
+    @cached_property
+    def control_xy(self) -> np.ndarray:
+        """Control points in Cartesian coordinates, shape (n, 2), mm."""
+        return polar_to_xy(self.control_points)
+
+    @cached_property
+    def knots(self) -> np.ndarray:
+        """Cumulative chord length at each control point (mm)."""
+        chords = np.linalg.norm(np.diff(self.control_xy, axis=0), axis=1)
+        return np.concatenate(([0.0], np.cumsum(chords)))
+
+    @cached_property
+    def spline(self) -> CubicSpline:
+        return CubicSpline(self.knots, self.control_xy, bc_type="natural")
+
+    @property
+    def parameter_length(self) -> float:
+        """Total chord length of the control polygon (mm): the spline parameter runs 0..this."""
+        return float(self.knots[-1])
+
+    @cached_property
+    def _table(self) -> dict[str, np.ndarray]:
+        """Dense tabulation of parameter, arc length, signed curvature and turning angle."""
+        count = max(_TABLE_MIN_SAMPLES, int(self.parameter_length * _TABLE_SAMPLES_PER_MM) + 1)
+        u = np.linspace(0.0, self.parameter_length, count)
+        d1 = self.spline(u, 1)
+        d2 = self.spline(u, 2)
+        speed = np.hypot(d1[:, 0], d1[:, 1])
+        curvature = (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / speed**3
+        du = np.diff(u)
+        arc = np.concatenate(([0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * du)))
+        turn_rate = np.abs(curvature) * speed
+        turning = np.concatenate(([0.0], np.cumsum(0.5 * (turn_rate[1:] + turn_rate[:-1]) * du)))
+        return {"u": u, "arc": arc, "curvature": curvature, "turning": turning}
+
+    @property
+    def length_mm(self) -> float:
+        """Arc length of the centre line (mm)."""
+        return float(self._table["arc"][-1])
+
+    def point(self, u) -> np.ndarray:
+        """Position (mm) at chord parameter ``u`` (mm); shape (..., 2)."""
+        return self.spline(u)
+
+    def tangent(self, u) -> np.ndarray:
+        """Unit tangent at ``u``; shape (..., 2)."""
+        d1 = self.spline(u, 1)
+        return d1 / np.linalg.norm(d1, axis=-1, keepdims=True)
+
+    def curvature(self, u) -> np.ndarray:
+        """Signed curvature (1/mm) at ``u``; positive turns counter-clockwise."""
+        d1 = self.spline(u, 1)
+        d2 = self.spline(u, 2)
+        return (d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0]) / np.linalg.norm(d1, axis=-1) ** 3
+
+    def arc_length(self, u) -> np.ndarray:
+        """Arc length (mm) from the start to parameter ``u``."""
+        return np.interp(u, self._table["u"], self._table["arc"])
+
+    def parameter_at_arc(self, s) -> np.ndarray:
+        """Chord parameter ``u`` (mm) where the arc length equals ``s`` (mm)."""
+        return np.interp(s, self._table["arc"], self._table["u"])
+
+    def graded_parameters(self, elements: int, bend_weight_mm: float) -> np.ndarray:
+        """Parameters of ``elements + 1`` nodes, equally spaced in ``s + bend_weight_mm * turning``.
+
+        With ``bend_weight_mm = 0`` the nodes are equally spaced in arc length; a positive weight
+        puts more of them where the centre line turns fast (the tight bend near p3 of Table 2).
+        """
+        table = self._table
+        measure = table["arc"] + bend_weight_mm * table["turning"]
+        targets = np.linspace(0.0, measure[-1], elements + 1)
+        return np.interp(targets, measure, table["u"])
+
+    def samples(self, count: int) -> tuple[np.ndarray, np.ndarray]:
+        """``count`` points equally spaced in arc length: (points (count, 2) mm, arc lengths mm)."""
+        s = np.linspace(0.0, self.length_mm, count)
+        return self.point(self.parameter_at_arc(s)), s
+
+    def min_bend_radius(self) -> tuple[float, float]:
+        """Smallest radius of curvature (mm) and the arc length (mm) where it occurs."""
+        table = self._table
+        k = np.abs(table["curvature"])
+        i = int(np.argmax(k))
+        return (float(1.0 / k[i]) if k[i] > 0 else float("inf")), float(table["arc"][i])

@@ -1,0 +1,223 @@
+"""The elbow CTE of seed 000: an inner and an outer ring joined by N identical spline beams."""
+
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..errors import DesignError
+from .centerline import CenterLine, rotation_matrix
+
+#: a first/last control point may sit this far off its ring radius (mm)
+RING_TOLERANCE_MM = 1e-3
+#: the centre line may leave the annulus by this much between control points (mm)
+ANNULUS_TOLERANCE_MM = 1e-6
+#: centre-line samples per mm of arc length used by the geometric checks
+CHECK_SAMPLES_PER_MM = 20
+#: two centre-line points farther apart than this many thicknesses along the beam must be at least
+#: one thickness apart in the plane, or the beam's faces merge (a fold, not a rounded corner)
+SELF_CONTACT_ARC_FACTOR = 2.0
+#: every CROSSING_STRIDE-th check sample is used for the (quadratic) self-crossing test
+CROSSING_STRIDE = 4
+
+
+@dataclass(frozen=True)
+class PrintLimits:
+    """Printability limits of an FDM process (mm); defaults suit a 0.4 mm nozzle."""
+
+    nozzle_mm: float = 0.4
+    min_wall_mm: float = 0.8
+    min_gap_mm: float = 0.5
+
+    def __post_init__(self):
+        for name in ("nozzle_mm", "min_wall_mm", "min_gap_mm"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise DesignError(f"print.{name} must be positive, got {value} mm")
+
+
+@dataclass(frozen=True)
+class CTEDesign:
+    """Geometry of one compliant torsion element. All lengths in mm, angles in rad.
+
+    Attributes:
+        beams: number N of identical beams, beam i turned by 2*pi*i/N.
+        width_mm: B, beam size out of the plane (extrusion depth).
+        thickness_mm: H, beam size in the plane.
+        control_points: ``((r_mm, phi_rad), ...)`` of beam 0; first on the inner ring radius,
+            last on the outer ring's inner radius.
+        bore_radius_mm, inner_ring_radius_mm, outer_ring_inner_radius_mm, outer_ring_radius_mm:
+            the rings of seed 000 Table 1 (R_in, R1, R2, R_ext).
+        print_limits: printability limits checked on construction.
+
+    Construction raises :class:`DesignError` naming the field and unit of the first violation.
+    """
+
+    beams: int
+    width_mm: float
+    thickness_mm: float
+    control_points: tuple[tuple[float, float], ...]
+    bore_radius_mm: float
+    inner_ring_radius_mm: float
+    outer_ring_inner_radius_mm: float
+    outer_ring_radius_mm: float
+    print_limits: PrintLimits = field(default_factory=PrintLimits)
+
+    def __post_init__(self):
+        points = tuple(tuple(float(v) for v in p) for p in self.control_points)
+        object.__setattr__(self, "control_points", points)
+        self._check_sizes()
+        self._check_control_points()
+        self._check_centerline()
+
+    # -- derived geometry -------------------------------------------------------------------
+    @cached_property
+    def centerline(self) -> CenterLine:
+        """Centre line of beam 0."""
+        return CenterLine(self.control_points)
+
+    @property
+    def area_mm2(self) -> float:
+        """Beam cross-section area B*H (mm^2)."""
+        return self.width_mm * self.thickness_mm
+
+    @property
+    def second_moment_mm4(self) -> float:
+        """Second moment of area about the out-of-plane axis, B*H^3/12 (mm^4)."""
+        return self.width_mm * self.thickness_mm**3 / 12.0
+
+    def beam_angle(self, index: int) -> float:
+        """Rotation (rad) of beam ``index`` relative to beam 0."""
+        return 2.0 * math.pi * index / self.beams
+
+    def beam_points(self, index: int, count: int) -> np.ndarray:
+        """``count`` centre-line points of beam ``index``, equally spaced in arc length (mm)."""
+        points, _ = self.centerline.samples(count)
+        return points @ rotation_matrix(self.beam_angle(index)).T
+
+    def warnings(self) -> list[str]:
+        """Conditions that do not invalidate the design but strain the beam model."""
+        radius, where = self.centerline.min_bend_radius()
+        found = []
+        if radius < self.thickness_mm / 2:
+            found.append(
+                f"cte.control_points: the centre line bends with radius {radius:.2f} mm at "
+                f"s = {where:.1f} mm, below H/2 = {self.thickness_mm / 2:.2f} mm: beam theory is "
+                "strained there (check with a continuum model)"
+            )
+        return found
+
+    # -- validation -------------------------------------------------------------------------
+    def _check_sizes(self):
+        if isinstance(self.beams, bool) or not isinstance(self.beams, int) or self.beams < 1:
+            raise DesignError(f"cte.beams must be a positive whole number, got {self.beams!r}")
+        for name in ("width_mm", "thickness_mm", "bore_radius_mm", "inner_ring_radius_mm",
+                     "outer_ring_inner_radius_mm", "outer_ring_radius_mm"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise DesignError(f"cte.{name} must be a number in mm, got {value!r}")
+            if value <= 0:
+                raise DesignError(f"cte.{name} must be positive, got {value} mm")
+        radii = ("bore_radius_mm", "inner_ring_radius_mm", "outer_ring_inner_radius_mm",
+                 "outer_ring_radius_mm")
+        for smaller, larger in zip(radii, radii[1:]):
+            if not getattr(self, smaller) < getattr(self, larger):
+                raise DesignError(
+                    f"cte.{larger} ({getattr(self, larger)} mm) must exceed "
+                    f"cte.{smaller} ({getattr(self, smaller)} mm)"
+                )
+        if self.thickness_mm < self.print_limits.min_wall_mm:
+            raise DesignError(
+                f"cte.thickness_mm = {self.thickness_mm} mm is below the printable minimum wall "
+                f"print.min_wall_mm = {self.print_limits.min_wall_mm} mm"
+            )
+
+    def _check_control_points(self):
+        points = self.control_points
+        if len(points) < 2 or any(len(p) != 2 for p in points):
+            raise DesignError("cte.control_points must be a list of at least two [r_mm, phi_rad] pairs")
+        if not all(math.isfinite(v) for p in points for v in p):
+            raise DesignError("cte.control_points must hold finite numbers [r_mm, phi_rad]")
+        r1, r2 = self.inner_ring_radius_mm, self.outer_ring_inner_radius_mm
+        if abs(points[0][0] - r1) > RING_TOLERANCE_MM:
+            raise DesignError(
+                f"cte.control_points[0]: r = {points[0][0]} mm must lie on the inner ring, "
+                f"r = cte.inner_ring_radius_mm = {r1} mm"
+            )
+        if abs(points[-1][0] - r2) > RING_TOLERANCE_MM:
+            raise DesignError(
+                f"cte.control_points[{len(points) - 1}]: r = {points[-1][0]} mm must lie on the outer "
+                f"ring, r = cte.outer_ring_inner_radius_mm = {r2} mm"
+            )
+        for i, (r, _) in enumerate(points[1:-1], start=1):
+            if not r1 < r < r2:
+                raise DesignError(
+                    f"cte.control_points[{i}]: r = {r} mm must lie inside the annulus "
+                    f"{r1} mm < r < {r2} mm"
+                )
+        xy = self.centerline.control_xy
+        chords = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+        if np.any(chords < 1e-6):
+            i = int(np.argmin(chords))
+            raise DesignError(f"cte.control_points[{i}] and [{i + 1}] coincide (chord {chords[i]:.2g} mm)")
+
+    def _check_centerline(self):
+        line = self.centerline
+        count = max(200, int(line.length_mm * CHECK_SAMPLES_PER_MM))
+        points, arc = line.samples(count)
+        radius = np.hypot(points[:, 0], points[:, 1])
+        r1, r2 = self.inner_ring_radius_mm, self.outer_ring_inner_radius_mm
+        outside = (radius < r1 - ANNULUS_TOLERANCE_MM) | (radius > r2 + ANNULUS_TOLERANCE_MM)
+        if np.any(outside):
+            i = int(np.argmax(outside))
+            raise DesignError(
+                f"cte.control_points: the spline leaves the annulus {r1}..{r2} mm "
+                f"(r = {radius[i]:.3f} mm at s = {arc[i]:.2f} mm along the beam)"
+            )
+        crossing = _first_self_crossing(points[:: CROSSING_STRIDE])
+        if crossing is not None:
+            raise DesignError(
+                f"cte.control_points: the spline crosses itself near "
+                f"s = {arc[crossing * CROSSING_STRIDE]:.2f} mm"
+            )
+        thickness = self.thickness_mm
+        pairs = cKDTree(points).query_pairs(thickness * (1 - 1e-9), output_type="ndarray")
+        far = np.abs(arc[pairs[:, 1]] - arc[pairs[:, 0]]) > SELF_CONTACT_ARC_FACTOR * thickness
+        if np.any(far):
+            i, j = sorted(pairs[far][np.argmin(pairs[far].min(axis=1))])
+            gap = np.linalg.norm(points[i] - points[j]) - thickness
+            raise DesignError(
+                f"cte.thickness_mm: with H = {thickness} mm the beam overlaps itself between "
+                f"s = {arc[i]:.2f} mm and s = {arc[j]:.2f} mm (faces {gap:.2f} mm apart)"
+            )
+        if self.beams > 1:
+            neighbour = points @ rotation_matrix(self.beam_angle(1)).T
+            distance, index = cKDTree(neighbour).query(points)
+            k = int(np.argmin(distance))
+            gap = float(distance[k] - thickness)
+            where = f"at s = {arc[k]:.2f} mm of beam 0 and s = {arc[index[k]]:.2f} mm of beam 1"
+            if gap < 0:
+                raise DesignError(
+                    f"cte.thickness_mm: neighbouring beams overlap by {-gap:.2f} mm {where}"
+                )
+            if gap < self.print_limits.min_gap_mm:
+                raise DesignError(
+                    f"cte: the gap between neighbouring beams is {gap:.2f} mm {where}, below "
+                    f"print.min_gap_mm = {self.print_limits.min_gap_mm} mm"
+                )
+
+
+def _first_self_crossing(points: np.ndarray) -> int | None:
+    """Index of the first polyline segment that crosses a non-adjacent one, or None."""
+    start, delta = points[:-1], points[1:] - points[:-1]
+    i, j = np.triu_indices(len(delta), k=2)
+    r, s = delta[i], delta[j]
+    qp = start[j] - start[i]
+    denom = r[:, 0] * s[:, 1] - r[:, 1] * s[:, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (qp[:, 0] * s[:, 1] - qp[:, 1] * s[:, 0]) / denom
+        w = (qp[:, 0] * r[:, 1] - qp[:, 1] * r[:, 0]) / denom
+    hit = (denom != 0) & (t >= 0) & (t <= 1) & (w >= 0) & (w <= 1)
+    return int(i[hit].min()) if np.any(hit) else None

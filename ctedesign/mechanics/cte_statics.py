@@ -1,0 +1,449 @@
+"""Large-deflection statics of the CTE with Exudyn geometrically exact 2D beams.
+
+One beam is modelled (the N beams are identical up to a rotation and the rings are rigid, so the
+spring torque is N times the beam torque). The centre line is split into straight Reissner
+(Timoshenko) elements on ``NodeRigidBody2D`` nodes; with ``includeReferenceRotations=False`` and
+zero node reference angles the polyline is stress-free in its reference state. The outer end is
+clamped; the inner end is clamped to the hub, which turns by theta about the centre. Theta is
+stepped from 0 outwards in each direction by continuation, halving the step when Newton fails.
+
+Sign convention (DESIGN.md): theta > 0 turns the inner ring counter-clockwise seen from +z; the
+torque is the one that must be applied to the inner ring to hold it there.
+
+Section forces are recovered from statics, not from the one-point element quadrature: a beam without
+distributed load carries a constant force resultant F, so the moment at a deformed node position x is
+M(x) = M0 + (x - x0) x F from the hub reaction (F, M0). This is exact for the discrete model
+(it reproduces the elements' own Gauss-point moments at their midpoints, see the tests) and gives the
+peak stress at the nodes, where the clamped roots put it, instead of half an element inside.
+"""
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+import exudyn as exu
+from exudyn.itemInterface import (
+    CoordinateConstraint,
+    MarkerNodeCoordinate,
+    NodePointGround,
+    NodeRigidBody2D,
+    ObjectBeamGeometricallyExact2D,
+)
+
+from ..errors import DesignError, SolverError
+from ..geometry.centerline import rotation_matrix
+from ..geometry.cte import CTEDesign
+from ..materials import Material
+
+exu.config.printToConsole = False
+
+#: shear correction factor of a rectangular section (Timoshenko)
+RECTANGLE_SHEAR_FACTOR = 5.0 / 6.0
+#: Newton relative tolerance of the static solver (residual relative to the first one)
+NEWTON_RELATIVE_TOLERANCE = 1e-8
+#: Newton absolute residual tolerance as a fraction of the axial stiffness EA (N): above the round-off
+#: of the unloaded state (about 1e-13 EA), far below any force that matters
+NEWTON_ABSOLUTE_TOLERANCE_PER_EA = 1e-10
+#: continuation gives up on an angle once its sub-step is this fraction of the nominal step
+MIN_STEP_FRACTION = 1.0 / 64.0
+
+
+@dataclass(frozen=True)
+class BeamSection:
+    """Rectangular beam section stiffness (mm, N, MPa)."""
+
+    E_MPa: float
+    G_MPa: float
+    width_mm: float
+    thickness_mm: float
+    density_t_per_mm3: float = 0.0
+    shear_factor: float = RECTANGLE_SHEAR_FACTOR
+
+    @classmethod
+    def of(cls, design: CTEDesign, material: Material, **overrides) -> "BeamSection":
+        """Section of ``design``'s beams made of ``material``; keywords override fields."""
+        values = dict(E_MPa=material.E_MPa, G_MPa=material.G_MPa, width_mm=design.width_mm,
+                      thickness_mm=design.thickness_mm,
+                      density_t_per_mm3=material.density_t_per_mm3)
+        values.update(overrides)
+        return cls(**values)
+
+    @property
+    def area_mm2(self) -> float:
+        return self.width_mm * self.thickness_mm
+
+    @property
+    def second_moment_mm4(self) -> float:
+        return self.width_mm * self.thickness_mm**3 / 12.0
+
+    @property
+    def bending_stiffness_Nmm2(self) -> float:
+        return self.E_MPa * self.second_moment_mm4
+
+    @property
+    def axial_stiffness_N(self) -> float:
+        return self.E_MPa * self.area_mm2
+
+    @property
+    def shear_stiffness_N(self) -> float:
+        return self.shear_factor * self.G_MPa * self.area_mm2
+
+    def stress_MPa(self, axial_force_N, moment_Nmm):
+        """Peak fibre stress |N|/A + |M|(H/2)/I (MPa)."""
+        return (np.abs(axial_force_N) / self.area_mm2
+                + np.abs(moment_Nmm) * 0.5 * self.thickness_mm / self.second_moment_mm4)
+
+
+@dataclass(frozen=True)
+class AnalysisSettings:
+    """What to compute: angle range and step (rad) and the mesh.
+
+    Attributes:
+        max_angle_rad: largest counter-clockwise hub rotation (rad), >= 0.
+        min_angle_rad: largest clockwise rotation as a negative number (rad); default -max.
+        step_rad: output angle step (rad).
+        elements: beam elements along the centre line.
+        bend_refinement_mm: node spacing is uniform in s + bend_refinement_mm * (turning angle),
+            so tight bends get more elements (mm per rad; 0 for uniform arc length).
+    """
+
+    max_angle_rad: float = math.radians(15.0)
+    min_angle_rad: float | None = None
+    step_rad: float = math.radians(1.0)
+    elements: int = 40
+    bend_refinement_mm: float = 6.0
+
+    def __post_init__(self):
+        if self.min_angle_rad is None:
+            object.__setattr__(self, "min_angle_rad", -self.max_angle_rad)
+        if not (math.isfinite(self.max_angle_rad) and self.max_angle_rad >= 0):
+            raise DesignError(f"analysis.max_angle must be >= 0, got {math.degrees(self.max_angle_rad):g} deg")
+        if not (math.isfinite(self.min_angle_rad) and self.min_angle_rad <= 0):
+            raise DesignError(f"analysis.min_angle must be <= 0, got {math.degrees(self.min_angle_rad):g} deg")
+        if self.max_angle_rad - self.min_angle_rad <= 0:
+            raise DesignError("analysis: the angle range is empty (min_angle = max_angle = 0)")
+        if not (math.isfinite(self.step_rad) and self.step_rad > 0):
+            raise DesignError(f"analysis.step must be positive, got {math.degrees(self.step_rad):g} deg")
+        if isinstance(self.elements, bool) or not isinstance(self.elements, int) or self.elements < 2:
+            raise DesignError(f"analysis.elements must be a whole number >= 2, got {self.elements!r}")
+        if not (math.isfinite(self.bend_refinement_mm) and self.bend_refinement_mm >= 0):
+            raise DesignError(f"analysis.bend_refinement_mm must be >= 0, got {self.bend_refinement_mm} mm")
+
+    def branch(self, limit_rad: float) -> np.ndarray:
+        """Angles 0, step, 2 step, ... up to ``limit_rad`` (either sign), ending on it exactly."""
+        count = math.ceil(abs(limit_rad) / self.step_rad - 1e-9)
+        angles = np.minimum(np.arange(count + 1) * self.step_rad, abs(limit_rad))
+        return math.copysign(1.0, limit_rad) * angles if limit_rad else np.zeros(1)
+
+    def angles(self) -> np.ndarray:
+        """All output angles, ascending (rad)."""
+        return np.concatenate((self.branch(self.min_angle_rad)[:0:-1], self.branch(self.max_angle_rad)))
+
+
+@dataclass(frozen=True)
+class BeamState:
+    """Equilibrium of one beam at one hub angle."""
+
+    angle_rad: float
+    torque_Nmm: float
+    node_moment_Nmm: np.ndarray
+    node_axial_force_N: np.ndarray
+    node_stress_MPa: np.ndarray
+    strain_energy_Nmm: float
+    node_positions_mm: np.ndarray
+
+
+@dataclass
+class TorqueCurve:
+    """Torque, stiffness and stress of a CTE against hub rotation; arrays ascending in angle.
+
+    Failed points (no convergence) are kept with ``converged`` False and NaN values.
+    """
+
+    angle_rad: np.ndarray
+    torque_per_beam_Nmm: np.ndarray
+    max_stress_MPa: np.ndarray
+    max_stress_arc_mm: np.ndarray
+    strain_energy_per_beam_Nmm: np.ndarray
+    converged: np.ndarray
+    beams: int
+    stress_limit_MPa: float
+    elements: int
+    failures: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def torque_Nmm(self) -> np.ndarray:
+        """Spring torque: N times the beam torque (N*mm)."""
+        return self.beams * self.torque_per_beam_Nmm
+
+    @property
+    def strain_energy_Nmm(self) -> np.ndarray:
+        """Spring strain energy (N*mm)."""
+        return self.beams * self.strain_energy_per_beam_Nmm
+
+    @property
+    def stiffness_Nmm_per_rad(self) -> np.ndarray:
+        """Tangent stiffness dT/dtheta of the spring (N*mm/rad), second-order finite differences
+        over the converged points (NaN where a neighbour failed)."""
+        stiffness = np.full_like(self.torque_per_beam_Nmm, np.nan)
+        ok = np.flatnonzero(self.converged)
+        if len(ok) >= 3:
+            # contiguous converged runs only: a failed point must not be differenced across
+            for run in np.split(ok, np.flatnonzero(np.diff(ok) > 1) + 1):
+                if len(run) >= 3:
+                    stiffness[run] = np.gradient(self.torque_Nmm[run], self.angle_rad[run], edge_order=2)
+        return stiffness
+
+    @property
+    def all_converged(self) -> bool:
+        return bool(np.all(self.converged))
+
+    def at(self, angle_rad: float) -> int:
+        """Index of the output angle closest to ``angle_rad``."""
+        return int(np.argmin(np.abs(self.angle_rad - angle_rad)))
+
+    def peak_stress_MPa(self) -> float:
+        """Largest peak stress over the converged range (MPa)."""
+        return float(np.nanmax(self.max_stress_MPa)) if np.any(self.converged) else float("nan")
+
+    def to_dict(self) -> dict:
+        """Plain-Python view with unit-suffixed keys; NaN becomes None (JSON null)."""
+
+        def clean(values):
+            return [None if not np.isfinite(v) else float(v) for v in values]
+
+        return {
+            "angle_rad": clean(self.angle_rad),
+            "angle_deg": clean(np.degrees(self.angle_rad)),
+            "torque_Nmm": clean(self.torque_Nmm),
+            "torque_per_beam_Nmm": clean(self.torque_per_beam_Nmm),
+            "stiffness_Nmm_per_rad": clean(self.stiffness_Nmm_per_rad),
+            "max_stress_MPa": clean(self.max_stress_MPa),
+            "max_stress_arc_mm": clean(self.max_stress_arc_mm),
+            "strain_energy_Nmm": clean(self.strain_energy_Nmm),
+            "converged": [bool(c) for c in self.converged],
+            "stress_limit_MPa": self.stress_limit_MPa,
+            "beams": self.beams,
+            "elements": self.elements,
+            "failures": list(self.failures),
+            "warnings": list(self.warnings),
+        }
+
+
+class BeamModel:
+    """Exudyn model of one CTE beam, clamped at both ends, the inner end turned about the centre.
+
+    Build once, then call :meth:`solve` with angles reached by continuation from the last
+    converged state. Not thread-safe; one instance per process.
+    """
+
+    def __init__(self, design: CTEDesign, section: BeamSection, elements: int,
+                 bend_refinement_mm: float = 6.0):
+        self.design = design
+        self.section = section
+        line = design.centerline
+        u = line.graded_parameters(elements, bend_refinement_mm)
+        self.reference_mm = line.point(u)
+        self.reference_tangent = line.tangent(u)
+        self.node_arc_mm = line.arc_length(u)
+        self.elements = elements
+        self._build()
+        self.angle_rad = 0.0
+
+    def _build(self):
+        section, ref = self.section, self.reference_mm
+        self._system = exu.SystemContainer()
+        mbs = self._system.AddSystem()
+        ground = mbs.AddNode(NodePointGround(referenceCoordinates=[0.0, 0.0, 0.0]))
+        ground_marker = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=ground, coordinate=0))
+        nodes = [mbs.AddNode(NodeRigidBody2D(referenceCoordinates=[x, y, 0.0])) for x, y in ref]
+        lengths = np.linalg.norm(np.diff(ref, axis=0), axis=1)
+        self.element_length_mm = lengths
+        for i, length in enumerate(lengths):
+            mbs.AddObject(ObjectBeamGeometricallyExact2D(
+                nodeNumbers=[nodes[i], nodes[i + 1]],
+                length=float(length),
+                massPerLength=section.density_t_per_mm3 * section.area_mm2,
+                crossSectionInertia=section.density_t_per_mm3 * section.second_moment_mm4,
+                bendingStiffness=section.bending_stiffness_Nmm2,
+                axialStiffness=section.axial_stiffness_N,
+                shearStiffness=section.shear_stiffness_N,
+                includeReferenceRotations=False,
+            ))
+        self._constraints = []
+        for node in (nodes[0], nodes[-1]):
+            for coordinate in range(3):
+                marker = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=node, coordinate=coordinate))
+                self._constraints.append(mbs.AddObject(
+                    CoordinateConstraint(markerNumbers=[ground_marker, marker])))
+        mbs.Assemble()
+        self._mbs = mbs
+        settings = exu.SimulationSettings()
+        settings.staticSolver.verboseMode = 0
+        settings.staticSolver.newton.relativeTolerance = NEWTON_RELATIVE_TOLERANCE
+        settings.staticSolver.newton.absoluteTolerance = NEWTON_ABSOLUTE_TOLERANCE_PER_EA * section.axial_stiffness_N
+        settings.linearSolver.solverType = exu.LinearSolverType.EigenSparse
+        self._settings = settings
+
+    def _set_hub_angle(self, angle_rad: float):
+        hub = self.reference_mm[0]
+        offset = rotation_matrix(angle_rad) @ hub - hub
+        for constraint, value in zip(self._constraints[:3], (offset[0], offset[1], angle_rad)):
+            self._mbs.SetObjectParameter(constraint, "offset", float(value))
+
+    def _try_solve(self, angle_rad: float) -> bool:
+        self._set_hub_angle(angle_rad)
+        try:
+            self._mbs.SolveStatic(self._settings, updateInitialValues=True, storeSolver=False)
+        except exu.SolverError:
+            return False
+        self.angle_rad = angle_rad
+        return True
+
+    def reset(self) -> BeamState:
+        """Return to the reference configuration and solve it (a stress-free reference gives zero
+        torque; the solve makes that a checked result, not an assumption)."""
+        zero = np.zeros(self._mbs.systemData.ODE2Size())
+        self._mbs.systemData.SetODE2Coordinates(zero, configuration=exu.ConfigurationType.Initial)
+        if not self._try_solve(0.0):
+            raise SolverError("the unloaded reference configuration has no static equilibrium")
+        return self.state()
+
+    def solve(self, angle_rad: float, step_rad: float) -> BeamState:
+        """Equilibrium at ``angle_rad``, reached from the current state in sub-steps of at most
+        ``step_rad``, halved when Newton fails. Raises :class:`SolverError` when the sub-step falls
+        below ``MIN_STEP_FRACTION * step_rad``; the model then stays at its last converged angle."""
+        sub_step = step_rad
+        while self.angle_rad != angle_rad:
+            remaining = angle_rad - self.angle_rad
+            target = angle_rad if abs(remaining) <= sub_step else self.angle_rad + math.copysign(sub_step, remaining)
+            if not self._try_solve(target):
+                sub_step /= 2.0
+                if sub_step < MIN_STEP_FRACTION * step_rad:
+                    raise SolverError(
+                        f"no static equilibrium found beyond {math.degrees(self.angle_rad):.2f} deg "
+                        f"on the way to {math.degrees(angle_rad):.2f} deg (Newton failed with the "
+                        f"angle step cut to {math.degrees(sub_step * 2):.3g} deg)"
+                    )
+        return self.state()
+
+    def state(self) -> BeamState:
+        """Section forces, stress and energy of the current equilibrium (see module docstring)."""
+        mbs, section = self._mbs, self.section
+        coordinates = mbs.systemData.GetODE2Coordinates().reshape(-1, 3)
+        positions = self.reference_mm + coordinates[:, :2]
+        rotation = coordinates[:, 2]
+        fx, fy, moment = (mbs.GetObjectOutput(c, exu.OutputVariableType.Force)
+                          for c in self._constraints[:3])
+        force = np.array([fx, fy])
+        hub = positions[0]
+        torque = moment + hub[0] * fy - hub[1] * fx
+        lever = positions - hub
+        node_moment = -moment + lever[:, 0] * fy - lever[:, 1] * fx
+        cos, sin = np.cos(rotation), np.sin(rotation)
+        t = self.reference_tangent
+        tangent = np.column_stack((cos * t[:, 0] - sin * t[:, 1], sin * t[:, 0] + cos * t[:, 1]))
+        node_axial = -(tangent @ force)
+        node_stress = section.stress_MPa(node_axial, node_moment)
+        return BeamState(
+            angle_rad=self.angle_rad,
+            torque_Nmm=float(torque),
+            node_moment_Nmm=node_moment,
+            node_axial_force_N=node_axial,
+            node_stress_MPa=node_stress,
+            strain_energy_Nmm=self._strain_energy(positions, rotation, node_moment, force),
+            node_positions_mm=positions,
+        )
+
+    def _strain_energy(self, positions, rotation, node_moment, force) -> float:
+        """Energy of the discrete model: one Gauss point per element at its midpoint, where the
+        moment is the mean of the nodal ones and the section axes follow the element chord
+        turned by the mean node rotation."""
+        section = self.section
+        chord = np.diff(self.reference_mm, axis=0) / self.element_length_mm[:, None]
+        mean_rotation = 0.5 * (rotation[1:] + rotation[:-1])
+        cos, sin = np.cos(mean_rotation), np.sin(mean_rotation)
+        axis = np.column_stack((cos * chord[:, 0] - sin * chord[:, 1], sin * chord[:, 0] + cos * chord[:, 1]))
+        normal = np.column_stack((-axis[:, 1], axis[:, 0]))
+        axial = -(axis @ force)
+        shear = -(normal @ force)
+        moment = 0.5 * (node_moment[1:] + node_moment[:-1])
+        density = (moment**2 / section.bending_stiffness_Nmm2 + axial**2 / section.axial_stiffness_N
+                   + shear**2 / section.shear_stiffness_N)
+        return float(0.5 * np.sum(density * self.element_length_mm))
+
+    def element_section_forces(self) -> np.ndarray:
+        """Exudyn's own Gauss-point results per element: columns axial N (N), shear V (N),
+        moment M (N*mm). Used to cross-check the statics-based recovery."""
+        mbs = self._mbs
+        out = []
+        for element in range(self.elements):
+            force = mbs.GetObjectOutputBody(element, exu.OutputVariableType.ForceLocal, [0.0, 0.0, 0.0])
+            torque = mbs.GetObjectOutputBody(element, exu.OutputVariableType.TorqueLocal, [0.0, 0.0, 0.0])
+            out.append((force[0], force[1], torque[2]))
+        return np.array(out)
+
+
+ProgressCallback = Callable[[int, int], None]
+
+
+def torque_curve(design: CTEDesign, material: Material, settings: AnalysisSettings | None = None,
+                 progress: ProgressCallback | None = None, **section_overrides) -> TorqueCurve:
+    """Torque, stiffness and peak stress of ``design`` in ``material`` over the settings' range.
+
+    Both directions are swept from 0 outwards by continuation. A point where Newton fails is kept
+    with ``converged=False`` and every later point of its direction is marked as not reached.
+    ``progress(done, total)`` is called after each output angle.
+    """
+    settings = settings or AnalysisSettings()
+    section = BeamSection.of(design, material, **section_overrides)
+    model = BeamModel(design, section, settings.elements, settings.bend_refinement_mm)
+    angles = settings.angles()
+    count = len(angles)
+    torque = np.full(count, np.nan)
+    stress = np.full(count, np.nan)
+    stress_arc = np.full(count, np.nan)
+    energy = np.full(count, np.nan)
+    converged = np.zeros(count, dtype=bool)
+    failures: list[str] = []
+    done = 0
+    for limit in (settings.max_angle_rad, settings.min_angle_rad):
+        reference = model.reset()
+        branch = settings.branch(limit)
+        if limit == settings.min_angle_rad:
+            branch = branch[1:]  # 0 belongs to the positive branch
+        failed = False
+        for angle in branch:
+            index = int(np.argmin(np.abs(angles - angle)))
+            if not failed:
+                try:
+                    state = reference if angle == 0 else model.solve(float(angle), settings.step_rad)
+                except SolverError as error:
+                    failed = True
+                    failures.append(str(error))
+                else:
+                    peak = int(np.argmax(state.node_stress_MPa))
+                    torque[index] = state.torque_Nmm
+                    stress[index] = state.node_stress_MPa[peak]
+                    stress_arc[index] = model.node_arc_mm[peak]
+                    energy[index] = state.strain_energy_Nmm
+                    converged[index] = True
+            done += 1
+            if progress:
+                progress(done, count)
+    return TorqueCurve(
+        angle_rad=angles,
+        torque_per_beam_Nmm=torque,
+        max_stress_MPa=stress,
+        max_stress_arc_mm=stress_arc,
+        strain_energy_per_beam_Nmm=energy,
+        converged=converged,
+        beams=design.beams,
+        stress_limit_MPa=material.stress_limit_MPa,
+        elements=settings.elements,
+        failures=failures,
+        warnings=design.warnings(),
+    )

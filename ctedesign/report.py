@@ -1,0 +1,150 @@
+"""Tables, summaries, CSV/JSON text and plots of torque curves. Pure functions returning text or
+bytes; writing files is left to the caller (see :mod:`ctedesign.fileio`)."""
+
+import csv
+import io
+import json
+import math
+
+import numpy as np
+
+from .mechanics.cte_statics import TorqueCurve
+from .study import Study
+
+CSV_COLUMNS = ("angle_rad", "angle_deg", "torque_Nmm", "torque_per_beam_Nmm", "stiffness_Nmm_per_rad",
+               "max_stress_MPa", "max_stress_arc_mm", "strain_energy_Nmm", "converged")
+
+
+def curve_summary(curve: TorqueCurve) -> dict:
+    """Torque and stiffness at both ends of the range, peak stress against the limit."""
+    stiffness = curve.stiffness_Nmm_per_rad
+    ends = {}
+    for label, index in (("clockwise_end", 0), ("counterclockwise_end", len(curve.angle_rad) - 1)):
+        ends[label] = {
+            "angle_deg": float(np.degrees(curve.angle_rad[index])),
+            "torque_Nmm": _finite(curve.torque_Nmm[index]),
+            "torque_per_beam_Nmm": _finite(curve.torque_per_beam_Nmm[index]),
+            "stiffness_Nmm_per_rad": _finite(stiffness[index]),
+            "max_stress_MPa": _finite(curve.max_stress_MPa[index]),
+        }
+    peak = curve.peak_stress_MPa()
+    limit = curve.stress_limit_MPa
+    where = int(np.nanargmax(curve.max_stress_MPa)) if np.any(curve.converged) else None
+    return {
+        **ends,
+        "zero_angle_stiffness_Nmm_per_rad": _finite(stiffness[curve.at(0.0)]),
+        "peak_stress_MPa": _finite(peak),
+        "peak_stress_angle_deg": None if where is None else float(np.degrees(curve.angle_rad[where])),
+        "peak_stress_arc_mm": None if where is None else _finite(curve.max_stress_arc_mm[where]),
+        "stress_limit_MPa": limit,
+        "stress_margin_MPa": _finite(limit - peak),
+        "stress_margin_percent": _finite(100.0 * (limit - peak) / limit),
+        "within_stress_limit": bool(math.isfinite(peak) and peak <= limit),
+        "points": len(curve.angle_rad),
+        "failed_points": int(np.count_nonzero(~curve.converged)),
+    }
+
+
+def curve_table(curve: TorqueCurve) -> str:
+    """Fixed-width table, one row per angle; failed points say so."""
+    header = (f"{'angle':>8} {'torque':>10} {'per beam':>10} {'stiffness':>11} {'stress':>8} {'at s':>6}\n"
+              f"{'deg':>8} {'N*mm':>10} {'N*mm':>10} {'N*mm/rad':>11} {'MPa':>8} {'mm':>6}")
+    rows = [header]
+    stiffness = curve.stiffness_Nmm_per_rad
+    for i, angle in enumerate(curve.angle_rad):
+        if not curve.converged[i]:
+            rows.append(f"{math.degrees(angle):8.2f} {'no convergence':>47}")
+            continue
+        rows.append(
+            f"{math.degrees(angle):8.2f} {curve.torque_Nmm[i]:10.2f} {curve.torque_per_beam_Nmm[i]:10.2f} "
+            f"{_fmt(stiffness[i], 11, 1)} {curve.max_stress_MPa[i]:8.3f} {curve.max_stress_arc_mm[i]:6.1f}"
+        )
+    return "\n".join(rows)
+
+
+def summary_text(summary: dict) -> str:
+    """Human-readable summary of :func:`curve_summary`."""
+    lines = []
+    for label in ("clockwise_end", "counterclockwise_end"):
+        end = summary[label]
+        lines.append(
+            f"{label.replace('_', ' '):>20}: {end['angle_deg']:+7.2f} deg  torque {_fmt(end['torque_Nmm'], 9, 2)} N*mm"
+            f"  stiffness {_fmt(end['stiffness_Nmm_per_rad'], 9, 1)} N*mm/rad"
+        )
+    lines.append(f"{'stiffness at 0':>20}: {_fmt(summary['zero_angle_stiffness_Nmm_per_rad'], 9, 1)} N*mm/rad")
+    verdict = "within limit" if summary["within_stress_limit"] else "ABOVE LIMIT"
+    lines.append(
+        f"{'peak stress':>20}: {_fmt(summary['peak_stress_MPa'], 7, 3)} MPa at {_fmt(summary['peak_stress_angle_deg'], 6, 2)} deg,"
+        f" s = {_fmt(summary['peak_stress_arc_mm'], 5, 1)} mm; limit {summary['stress_limit_MPa']:g} MPa,"
+        f" margin {_fmt(summary['stress_margin_MPa'], 6, 3)} MPa ({_fmt(summary['stress_margin_percent'], 5, 1)} %): {verdict}"
+    )
+    if summary["failed_points"]:
+        lines.append(f"{'failed points':>20}: {summary['failed_points']} of {summary['points']}")
+    return "\n".join(lines)
+
+
+def curve_csv(curve: TorqueCurve) -> str:
+    """CSV text with the columns of :data:`CSV_COLUMNS`; failed points have empty values."""
+    data = curve.to_dict()
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(CSV_COLUMNS)
+    for i in range(len(curve.angle_rad)):
+        writer.writerow(["" if data[c][i] is None else data[c][i] for c in CSV_COLUMNS])
+    return buffer.getvalue()
+
+
+def curve_json(curve: TorqueCurve, study: Study) -> str:
+    """JSON document: the study's key numbers, the curve lists and the summary."""
+    document = {
+        "study": study.name,
+        "material": study.material.name,
+        "thickness_mm": study.cte.thickness_mm,
+        "width_mm": study.cte.width_mm,
+        **curve.to_dict(),
+        "summary": curve_summary(curve),
+    }
+    return json.dumps(document, indent=2, allow_nan=False) + "\n"
+
+
+def curve_plot_png(curve: TorqueCurve, title: str = "") -> bytes:
+    """PNG bytes of torque, stiffness and peak stress against angle, with the stress limit."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(7.0, 8.0), layout="constrained")
+    axes = figure.subplots(3, 1, sharex=True)
+    degrees = np.degrees(curve.angle_rad)
+    axes[0].plot(degrees, curve.torque_Nmm, "o-", ms=3, label="spring")
+    axes[0].plot(degrees, curve.torque_per_beam_Nmm, "--", label="one beam")
+    axes[0].set_ylabel("torque [N*mm]")
+    axes[0].legend()
+    axes[1].plot(degrees, curve.stiffness_Nmm_per_rad, "o-", ms=3, color="tab:green")
+    axes[1].set_ylabel("stiffness [N*mm/rad]")
+    axes[2].plot(degrees, curve.max_stress_MPa, "o-", ms=3, color="tab:red", label="peak stress")
+    axes[2].axhline(curve.stress_limit_MPa, color="k", ls=":", label=f"limit {curve.stress_limit_MPa:g} MPa")
+    axes[2].set_ylabel("stress [MPa]")
+    axes[2].set_xlabel("hub rotation [deg] (negative: clockwise)")
+    axes[2].legend()
+    failed = ~curve.converged
+    if np.any(failed):
+        for ax in axes:
+            ax.plot(degrees[failed], np.zeros(np.count_nonzero(failed)), "kx", label="no convergence")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    if title:
+        figure.suptitle(title)
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=110)
+    return buffer.getvalue()
+
+
+def _finite(value):
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def _fmt(value, width: int, decimals: int) -> str:
+    return f"{'n/a':>{width}}" if value is None or not math.isfinite(value) else f"{value:{width}.{decimals}f}"

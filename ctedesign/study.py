@@ -1,0 +1,162 @@
+"""Study files: TOML descriptions of a design, its material and what to compute.
+
+A study has the tables ``[study]`` (name, description), ``[cte]``, ``[material]``, ``[analysis]``
+and ``[print]``. Keys carry their unit in the name (``thickness_mm``, ``max_angle_deg``); angles may be
+given in ``_deg`` or ``_rad``. Unknown tables or keys are rejected so that a typo never passes
+silently.
+"""
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from .errors import CtedesignError, StudyError
+from .geometry.cte import CTEDesign, PrintLimits
+from .materials import Material, builtin_material
+from .mechanics.cte_statics import AnalysisSettings
+
+KNOWN_TABLES = ("study", "cte", "material", "analysis", "print")
+
+_CTE_KEYS = ("beams", "width_mm", "thickness_mm", "control_points", "bore_radius_mm",
+             "inner_ring_radius_mm", "outer_ring_inner_radius_mm", "outer_ring_radius_mm")
+_MATERIAL_KEYS = ("name", "E_MPa", "nu", "stress_limit_MPa", "density_t_per_mm3", "damping_Ns_per_mm")
+_ANALYSIS_ANGLES = ("max_angle", "min_angle", "step")
+_ANALYSIS_KEYS = tuple(f"{a}_{u}" for a in _ANALYSIS_ANGLES for u in ("deg", "rad")) + (
+    "elements", "bend_refinement_mm")
+_PRINT_KEYS = ("nozzle_mm", "min_wall_mm", "min_gap_mm")
+
+
+@dataclass(frozen=True)
+class Study:
+    """A validated study. Change one field with :meth:`replace_cte` and friends (re-validated)."""
+
+    name: str
+    cte: CTEDesign
+    material: Material
+    analysis: AnalysisSettings
+    description: str = ""
+
+    def replace_cte(self, **changes) -> "Study":
+        return dataclasses.replace(self, cte=dataclasses.replace(self.cte, **changes))
+
+    def replace_analysis(self, **changes) -> "Study":
+        return dataclasses.replace(self, analysis=dataclasses.replace(self.analysis, **changes))
+
+
+def load_study(path: str | Path) -> Study:
+    """Read and validate a study file; every error names the file and the offending key."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as error:
+        raise StudyError(f"{path}: cannot read study file ({error.strerror or error})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise StudyError(f"{path}: malformed TOML: {error}") from None
+    try:
+        return study_from_dict(data, default_name=path.stem)
+    except CtedesignError as error:
+        raise type(error)(f"{path}: {error}") from None
+
+
+def study_from_dict(data: dict, default_name: str = "study") -> Study:
+    """Build a :class:`Study` from the parsed TOML tables."""
+    _reject_unknown(data, KNOWN_TABLES, "")
+    meta = _table(data, "study", required=False)
+    _reject_unknown(meta, ("name", "description"), "study.")
+    print_table = _table(data, "print", required=False)
+    _reject_unknown(print_table, _PRINT_KEYS, "print.")
+    limits = PrintLimits(**{k: _number(print_table, k, "print.", "mm") for k in print_table})
+    return Study(
+        name=str(meta.get("name", default_name)),
+        description=str(meta.get("description", "")),
+        cte=_cte(_table(data, "cte"), limits),
+        material=_material(_table(data, "material")),
+        analysis=_analysis(_table(data, "analysis", required=False)),
+    )
+
+
+def _cte(table: dict, limits: PrintLimits) -> CTEDesign:
+    _reject_unknown(table, _CTE_KEYS, "cte.")
+    for key in _CTE_KEYS:
+        if key not in table:
+            raise StudyError(f"missing key cte.{key}")
+    points = table["control_points"]
+    if not isinstance(points, list) or not all(
+        isinstance(p, list) and len(p) == 2 and all(_is_number(v) for v in p) for p in points
+    ):
+        raise StudyError("cte.control_points must be a list of [r_mm, phi_rad] number pairs")
+    beams = table["beams"]
+    if isinstance(beams, bool) or not isinstance(beams, int):
+        raise StudyError(f"cte.beams must be a whole number, got {beams!r}")
+    values = {k: _number(table, k, "cte.", "mm") for k in _CTE_KEYS if k.endswith("_mm")}
+    return CTEDesign(beams=beams, control_points=tuple(map(tuple, points)), print_limits=limits, **values)
+
+
+def _material(table: dict) -> Material:
+    _reject_unknown(table, _MATERIAL_KEYS, "material.")
+    units = {"E_MPa": "MPa", "nu": "", "stress_limit_MPa": "MPa", "density_t_per_mm3": "t/mm^3",
+             "damping_Ns_per_mm": "N*s/mm"}
+    overrides = {k: _number(table, k, "material.", units[k]) for k in table if k != "name"}
+    if "name" in table:
+        base = builtin_material(table["name"])
+        if not overrides:
+            return base
+        return dataclasses.replace(base, name=f"{base.name} (modified)", source="study file", **overrides)
+    for key in ("E_MPa", "nu", "stress_limit_MPa"):
+        if key not in overrides:
+            raise StudyError(f"material: give a built-in name or {key} (missing key material.{key})")
+    return Material(name="custom", source="study file", **overrides)
+
+
+def _analysis(table: dict) -> AnalysisSettings:
+    _reject_unknown(table, _ANALYSIS_KEYS, "analysis.")
+    values = {}
+    for angle in _ANALYSIS_ANGLES:
+        given = [u for u in ("deg", "rad") if f"{angle}_{u}" in table]
+        if len(given) == 2:
+            raise StudyError(f"analysis: give {angle}_deg or {angle}_rad, not both")
+        if given:
+            value = _number(table, f"{angle}_{given[0]}", "analysis.", given[0])
+            values[f"{angle}_rad"] = math.radians(value) if given[0] == "deg" else value
+    if "elements" in table:
+        elements = table["elements"]
+        if isinstance(elements, bool) or not isinstance(elements, int):
+            raise StudyError(f"analysis.elements must be a whole number, got {elements!r}")
+        values["elements"] = elements
+    if "bend_refinement_mm" in table:
+        values["bend_refinement_mm"] = _number(table, "bend_refinement_mm", "analysis.", "mm")
+    return AnalysisSettings(**values)
+
+
+def _table(data: dict, name: str, required: bool = True) -> dict:
+    if name not in data:
+        if required:
+            raise StudyError(f"missing table [{name}]")
+        return {}
+    table = data[name]
+    if not isinstance(table, dict):
+        raise StudyError(f"[{name}] must be a table")
+    return table
+
+
+def _reject_unknown(table: dict, known: tuple[str, ...], prefix: str):
+    for key in table:
+        if key not in known:
+            what = "table" if not prefix else "key"
+            raise StudyError(f"unknown {what} {prefix}{key} (known: {', '.join(known)})")
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _number(table: dict, key: str, prefix: str, unit: str) -> float:
+    value = table[key]
+    if not _is_number(value):
+        unit_text = f" in {unit}" if unit else ""
+        raise StudyError(f"{prefix}{key} must be a number{unit_text}, got {value!r}")
+    return float(value)
