@@ -57,7 +57,7 @@ def curve_table(curve: TorqueCurve) -> str:
             continue
         rows.append(
             f"{math.degrees(angle):8.2f} {curve.torque_Nmm[i]:10.2f} {curve.torque_per_beam_Nmm[i]:10.2f} "
-            f"{_fmt(stiffness[i], 11, 1)} {curve.max_stress_MPa[i]:8.3f} {curve.max_stress_arc_mm[i]:6.1f}"
+            f"{_fmt(stiffness[i], 11, 1)} {curve.max_stress_MPa[i]:8.3f} {_fmt(curve.max_stress_arc_mm[i], 6, 1)}"
         )
     return "\n".join(rows)
 
@@ -147,4 +147,4 @@ def _finite(value):
 
 
 def _fmt(value, width: int, decimals: int) -> str:
-    return f"{'n/a':>{width}}" if value is None or not math.isfinite(value) else f"{value:{width}.{decimals}f}"
+    return f"{'-':>{width}}" if value is None or not math.isfinite(value) else f"{value:{width}.{decimals}f}"

@@ -186,7 +186,9 @@ class CTEDesign:
         pairs = cKDTree(points).query_pairs(thickness * (1 - 1e-9), output_type="ndarray")
         far = np.abs(arc[pairs[:, 1]] - arc[pairs[:, 0]]) > SELF_CONTACT_ARC_FACTOR * thickness
         if np.any(far):
-            i, j = sorted(pairs[far][np.argmin(pairs[far].min(axis=1))])
+            close = pairs[far]
+            distance = np.linalg.norm(points[close[:, 0]] - points[close[:, 1]], axis=1)
+            i, j = sorted(close[np.argmin(distance)])
             gap = np.linalg.norm(points[i] - points[j]) - thickness
             raise DesignError(
                 f"cte.thickness_mm: with H = {thickness} mm the beam overlaps itself between "

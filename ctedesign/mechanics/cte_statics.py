@@ -46,6 +46,8 @@ NEWTON_RELATIVE_TOLERANCE = 1e-8
 #: Newton absolute residual tolerance as a fraction of the axial stiffness EA (N): above the round-off
 #: of the unloaded state (about 1e-13 EA), far below any force that matters
 NEWTON_ABSOLUTE_TOLERANCE_PER_EA = 1e-10
+#: a peak stress below this fraction of the limit counts as unstressed (no location reported)
+UNSTRESSED_FRACTION = 1e-9
 #: continuation gives up on an angle once its sub-step is this fraction of the nominal step
 MIN_STEP_FRACTION = 1.0 / 64.0
 
@@ -319,7 +321,10 @@ class BeamModel:
         sub_step = step_rad
         while self.angle_rad != angle_rad:
             remaining = angle_rad - self.angle_rad
-            target = angle_rad if abs(remaining) <= sub_step else self.angle_rad + math.copysign(sub_step, remaining)
+            if abs(remaining) <= sub_step * (1 + 1e-9):
+                target = angle_rad
+            else:
+                target = self.angle_rad + math.copysign(sub_step, remaining)
             if not self._try_solve(target):
                 sub_step /= 2.0
                 if sub_step < MIN_STEP_FRACTION * step_rad:
@@ -428,7 +433,8 @@ def torque_curve(design: CTEDesign, material: Material, settings: AnalysisSettin
                     peak = int(np.argmax(state.node_stress_MPa))
                     torque[index] = state.torque_Nmm
                     stress[index] = state.node_stress_MPa[peak]
-                    stress_arc[index] = model.node_arc_mm[peak]
+                    if state.node_stress_MPa[peak] > UNSTRESSED_FRACTION * material.stress_limit_MPa:
+                        stress_arc[index] = model.node_arc_mm[peak]
                     energy[index] = state.strain_energy_Nmm
                     converged[index] = True
             done += 1

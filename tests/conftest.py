@@ -1,0 +1,28 @@
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ctedesign.study import load_study
+
+STUDIES = Path(__file__).resolve().parent.parent / "studies"
+TABLE2_POINTS = ((10.00, 1.27), (11.33, 1.33), (23.19, 1.70), (25.50, 1.37), (35.36, 1.71), (41.00, 1.73))
+RINGS = dict(bore_radius_mm=6.5, inner_ring_radius_mm=10.0, outer_ring_inner_radius_mm=41.0,
+             outer_ring_radius_mm=46.0)
+DEG15 = math.radians(15.0)
+
+
+@pytest.fixture(scope="session")
+def abs_study():
+    return load_study(STUDIES / "elbow_abs.toml")
+
+
+@pytest.fixture(scope="session")
+def tpu_study():
+    return load_study(STUDIES / "elbow_tpu.toml")
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(20261213)

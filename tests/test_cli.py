@@ -1,0 +1,131 @@
+"""End-to-end behaviour of the command line: outputs, and one-line errors with exit codes."""
+
+import json
+import math
+import subprocess
+import sys
+
+import pytest
+
+from ctedesign import __version__
+from ctedesign.cli import main
+
+from .conftest import STUDIES
+
+ABS = str(STUDIES / "elbow_abs.toml")
+TPU = str(STUDIES / "elbow_tpu.toml")
+
+
+def run(capsys, *args):
+    with pytest.raises(SystemExit) as done:
+        main(list(args))
+    out, err = capsys.readouterr()
+    return done.value.code, out, err
+
+
+def test_version_and_materials(capsys):
+    code, out, _ = run(capsys, "--version")
+    assert code == 0 and __version__ in out
+    code, out, _ = run(capsys, "materials")
+    assert code == 0
+    for name in ("ABS", "TPU", "PLA"):
+        assert name in out
+
+
+def test_curve_prints_table_and_summary_and_writes_files(capsys, tmp_path):
+    json_path, csv_path, png_path = tmp_path / "c.json", tmp_path / "c.csv", tmp_path / "c.png"
+    code, out, err = run(capsys, "curve", ABS, "--json", str(json_path), "--csv", str(csv_path),
+                         "--plot", str(png_path))
+    assert code == 0, err
+    assert "-15.00" in out and "peak stress" in out and "margin" in out
+    data = json.loads(json_path.read_text())
+    for key in ("angle_rad", "torque_Nmm", "torque_per_beam_Nmm", "stiffness_Nmm_per_rad",
+                "max_stress_MPa", "stress_limit_MPa"):
+        assert key in data
+    assert data["angle_rad"] == sorted(data["angle_rad"]) and len(data["angle_rad"]) == 31
+    assert data["stress_limit_MPa"] == 42.5
+    assert data["torque_Nmm"][0] == pytest.approx(-651.44, rel=0.01)
+    lines = csv_path.read_text().splitlines()
+    assert lines[0].startswith("angle_rad,angle_deg,torque_Nmm") and len(lines) == 32
+    assert png_path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not list(tmp_path.glob(".*part"))
+
+
+def test_curve_json_to_stdout_is_pure_json_and_overrides_apply(capsys):
+    code, out, err = run(capsys, "curve", TPU, "--json", "-", "--thickness", "3.0", "--material", "pla",
+                         "--max-angle", "10deg", "--step", "2.5deg", "--elements", "20")
+    assert code == 0, err
+    data = json.loads(out)
+    assert data["thickness_mm"] == 3.0 and data["material"] == "PLA" and data["elements"] == 20
+    assert data["angle_deg"] == pytest.approx([-10, -7.5, -5, -2.5, 0, 2.5, 5, 7.5, 10])
+    assert "warning:" in err  # the Table 2 bend is still tighter than H/2 = 1.5 mm
+
+
+def _write(tmp_path, text, name="bad.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return str(path)
+
+
+BAD_INPUTS = {
+    "malformed": ("[cte\nbeams = 4", "malformed TOML"),
+    "missing key": (open(ABS).read().replace("width_mm = 10.0", ""), "missing key cte.width_mm"),
+    "negative thickness": (open(ABS).read().replace("thickness_mm = 1.014", "thickness_mm = -1.0"),
+                           "cte.thickness_mm must be positive, got -1.0 mm"),
+    "unknown material": (open(ABS).read().replace('name = "ABS"', 'name = "unobtainium"'),
+                         "unknown material 'unobtainium'"),
+    "unknown key": (open(ABS).read().replace("elements = 40", "elemnts = 40"), "unknown key analysis.elemnts"),
+    "crossing spline": (open(ABS).read().replace("[11.33, 1.33]", "[30.0, 1.2]").replace(
+        "[23.19, 1.70]", "[25.0, 1.9]").replace("[25.50, 1.37]", "[15.0, 1.2]"), "crosses itself"),
+    "string for number": (open(ABS).read().replace("width_mm = 10.0", 'width_mm = "ten"'),
+                          "cte.width_mm must be a number in mm"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_INPUTS))
+def test_bad_study_gives_one_line_error_exit_2_and_no_file(capsys, tmp_path, case):
+    text, message = BAD_INPUTS[case]
+    study = _write(tmp_path, text)
+    out_json = tmp_path / "out.json"
+    code, out, err = run(capsys, "curve", study, "--json", str(out_json))
+    assert code == 2
+    assert err.count("\n") == 1 and err.startswith("error: ") and message in err
+    assert "Traceback" not in err
+    assert not out_json.exists()
+
+
+def test_bad_option_values_give_one_line_errors(capsys, tmp_path):
+    for args, message in ((["--max-angle", "fifteen"], "cannot read 'fifteen'"),
+                          (["--material", "wood"], "unknown material 'wood'"),
+                          (["--thickness", "-2"], "thickness_mm must be positive"),
+                          (["--elements", "1"], "--elements"),
+                          (["--step", "0deg"], "analysis.step must be positive")):
+        code, _, err = run(capsys, "curve", ABS, *args)
+        assert code == 2, args
+        assert err.count("\n") == 1 and message in err, err
+    code, _, err = run(capsys, "curve", str(tmp_path / "missing.toml"))
+    assert code == 2 and "cannot read study file" in err
+
+
+def test_range_that_does_not_converge_exits_1_with_one_line(capsys, tmp_path):
+    out_json = tmp_path / "out.json"
+    code, out, err = run(capsys, "curve", ABS, "--max-angle", "720deg", "--step", "45deg",
+                         "--json", str(out_json))
+    assert code == 1
+    assert err.count("\n") == 1 and "no static equilibrium" in err and "points failed" in err
+    assert "no convergence" in out
+    data = json.loads(out_json.read_text())  # complete file, failed points as null
+    assert None in data["torque_Nmm"] and data["converged"].count(False) == data["summary"]["failed_points"]
+
+
+def test_unwritable_output_is_a_one_line_error(capsys, tmp_path):
+    code, _, err = run(capsys, "curve", ABS, "--csv", str(tmp_path / "no" / "such" / "dir.csv"))
+    assert code == 2 and err.count("\n") == 1 and "cannot write" in err
+
+
+def test_installed_entry_point_runs(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "ctedesign.cli", "curve", ABS, "--max-angle", "2deg"],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "peak stress" in done.stdout and done.stderr == ""
+    assert math.isclose(float(done.stdout.split("\n")[3].split()[0]), -2.0)

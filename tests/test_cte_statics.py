@@ -1,0 +1,158 @@
+"""Physics oracles of the Exudyn CTE beam model."""
+
+import math
+
+import numpy as np
+import pytest
+
+from ctedesign.geometry import CTEDesign
+from ctedesign.materials import Material
+from ctedesign.mechanics import AnalysisSettings, BeamModel, BeamSection, torque_curve
+
+from .conftest import DEG15, RINGS
+
+ABS_LIKE = Material("test", E_MPa=1800.0, nu=0.35, stress_limit_MPa=42.5)
+
+
+def radial_design(thickness_mm=1.0, phi=0.5):
+    points = ((10.0, phi), (20.0, phi), (30.0, phi), (41.0, phi))
+    return CTEDesign(beams=4, width_mm=10.0, thickness_mm=thickness_mm, control_points=points, **RINGS)
+
+
+def clamped_guided_hub_stiffness(E, I, r1, length):
+    """Hub stiffness of one straight radial Euler-Bernoulli beam clamped to a rigid hub of radius r1
+    and to the outer ring, for small rotation (N*mm/rad)."""
+    return 4 * E * I / length * (1 + 3 * r1 / length + 3 * r1**2 / length**2)
+
+
+@pytest.mark.parametrize("elements, tolerance", [(20, 3e-3), (40, 1e-3)])
+def test_straight_radial_beam_matches_closed_form_hub_stiffness(elements, tolerance):
+    design = radial_design()
+    angle = 1e-4
+    curve = torque_curve(design, ABS_LIKE, AnalysisSettings(max_angle_rad=angle, step_rad=angle,
+                                                            elements=elements, bend_refinement_mm=0.0),
+                         shear_factor=1e4)  # shear made negligible: Euler-Bernoulli limit
+    expected = clamped_guided_hub_stiffness(1800.0, design.second_moment_mm4, 10.0, 31.0)
+    measured = curve.torque_per_beam_Nmm[curve.at(angle)] / angle
+    assert measured == pytest.approx(expected, rel=tolerance)
+    measured_cw = curve.torque_per_beam_Nmm[curve.at(-angle)] / -angle
+    assert measured_cw == pytest.approx(expected, rel=tolerance)
+
+
+def test_shear_flexibility_softens_a_thick_radial_beam():
+    design = radial_design(thickness_mm=6.0)
+    angle = 1e-4
+    settings = AnalysisSettings(max_angle_rad=angle, step_rad=angle, elements=40, bend_refinement_mm=0.0)
+    timoshenko = torque_curve(design, ABS_LIKE, settings).torque_per_beam_Nmm[-1] / angle
+    bernoulli = clamped_guided_hub_stiffness(1800.0, design.second_moment_mm4, 10.0, 31.0)
+    # clamped-clamped Timoshenko correction: k_T = k_EB / (1 + Phi), Phi = 12 EI / (kappa G A L^2)
+    phi = 12 * 1800.0 * design.second_moment_mm4 / (5 / 6 * ABS_LIKE.G_MPa * design.area_mm2 * 31.0**2)
+    assert timoshenko < bernoulli
+    assert timoshenko == pytest.approx(bernoulli / (1 + phi), rel=0.03)
+
+
+def test_torque_is_the_derivative_of_strain_energy(abs_study):
+    model = BeamModel(abs_study.cte, BeamSection.of(abs_study.cte, abs_study.material), elements=40)
+    model.reset()
+    delta = 1e-3
+    for angle in (-math.radians(12), math.radians(12)):
+        minus = model.solve(angle - delta, math.radians(1)).strain_energy_Nmm
+        plus = model.solve(angle + delta, math.radians(1)).strain_energy_Nmm
+        torque = model.solve(angle, math.radians(1)).torque_Nmm
+        assert (plus - minus) / (2 * delta) == pytest.approx(torque, rel=2e-4)
+        model.reset()
+
+
+def test_zero_torque_at_zero_angle_and_same_sign_as_angle(tpu_study):
+    curve = torque_curve(tpu_study.cte, tpu_study.material, tpu_study.analysis)
+    zero = curve.at(0.0)
+    assert curve.angle_rad[zero] == 0.0
+    assert abs(curve.torque_Nmm[zero]) < 1e-9 * abs(curve.torque_Nmm[zero + 1])
+    others = np.arange(len(curve.angle_rad)) != zero
+    assert np.all(curve.torque_Nmm[others] * curve.angle_rad[others] > 0)
+    assert np.all(curve.stiffness_Nmm_per_rad > 0)
+
+
+def test_statics_recovery_matches_exudyn_gauss_point_section_forces(tpu_study):
+    model = BeamModel(tpu_study.cte, BeamSection.of(tpu_study.cte, tpu_study.material), elements=40)
+    model.reset()
+    state = model.solve(-DEG15, math.radians(1))
+    exudyn = model.element_section_forces()
+    midpoint_moment = 0.5 * (state.node_moment_Nmm[1:] + state.node_moment_Nmm[:-1])
+    scale = np.abs(exudyn[:, 2]).max()
+    np.testing.assert_allclose(midpoint_moment, exudyn[:, 2], atol=1e-6 * scale)
+    # nodal axial force uses the spline tangent, the element its chord: equal up to the mesh size
+    axial = exudyn[:, 0]
+    midpoint_axial = 0.5 * (state.node_axial_force_N[1:] + state.node_axial_force_N[:-1])
+    np.testing.assert_allclose(midpoint_axial, axial, atol=0.03 * np.abs(axial).max())
+
+
+@pytest.mark.parametrize("study_name", ["abs_study", "tpu_study"])
+def test_doubling_the_default_mesh_changes_torque_and_stress_by_under_half_a_percent(study_name, request):
+    study = request.getfixturevalue(study_name)
+    default = torque_curve(study.cte, study.material, study.analysis)
+    doubled = torque_curve(study.cte, study.material,
+                           AnalysisSettings(elements=2 * study.analysis.elements))
+    for angle in (-DEG15, DEG15):
+        i, j = default.at(angle), doubled.at(angle)
+        assert default.torque_Nmm[i] == pytest.approx(doubled.torque_Nmm[j], rel=5e-3)
+        assert default.max_stress_MPa[i] == pytest.approx(doubled.max_stress_MPa[j], rel=5e-3)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("study_name", ["abs_study", "tpu_study"])
+def test_default_mesh_is_within_half_a_percent_of_the_converged_curve(study_name, request):
+    study = request.getfixturevalue(study_name)
+    default = torque_curve(study.cte, study.material, study.analysis)
+    fine = torque_curve(study.cte, study.material, AnalysisSettings(elements=320))
+    ok = default.angle_rad != 0
+    np.testing.assert_allclose(default.torque_Nmm[ok], fine.torque_Nmm[ok], rtol=5e-3)
+    np.testing.assert_allclose(default.max_stress_MPa[ok], fine.max_stress_MPa[ok], rtol=5e-3)
+    # second-order convergence of the torque: halving h cuts the error about fourfold
+    errors = []
+    for elements in (20, 40, 80):
+        coarse = torque_curve(study.cte, study.material, AnalysisSettings(elements=elements))
+        errors.append(abs(coarse.torque_Nmm[0] / fine.torque_Nmm[0] - 1))
+    rates = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(rates > 1.6)
+
+
+def test_table2_abs_reproduces_the_paper(abs_study):
+    curve = torque_curve(abs_study.cte, abs_study.material, abs_study.analysis)
+    i = curve.at(-DEG15)  # clockwise: the stiffening direction
+    assert -curve.torque_per_beam_Nmm[i] == pytest.approx(162.86, rel=0.01)
+    assert -curve.torque_Nmm[i] == pytest.approx(651.44, rel=0.01)
+    assert curve.max_stress_MPa[i] == pytest.approx(42.5, rel=0.02)
+
+
+def test_table2_tpu_reproduces_the_paper(tpu_study):
+    curve = torque_curve(tpu_study.cte, tpu_study.material, tpu_study.analysis)
+    i = curve.at(-DEG15)
+    assert -curve.torque_per_beam_Nmm[i] == pytest.approx(500.0, rel=0.04)
+    assert -curve.torque_Nmm[i] == pytest.approx(2000.0, rel=0.04)
+    assert curve.max_stress_MPa[i] == pytest.approx(8.0, rel=0.03)
+
+
+def test_stiffness_matches_a_fine_central_difference(abs_study):
+    curve = torque_curve(abs_study.cte, abs_study.material, abs_study.analysis)
+    model = BeamModel(abs_study.cte, BeamSection.of(abs_study.cte, abs_study.material), elements=40)
+    model.reset()
+    angle, delta = -math.radians(10), 1e-4
+    plus = model.solve(angle + delta, math.radians(1)).torque_Nmm
+    minus = model.solve(angle - delta, math.radians(1)).torque_Nmm
+    fine = abs_study.cte.beams * (plus - minus) / (2 * delta)
+    assert curve.stiffness_Nmm_per_rad[curve.at(angle)] == pytest.approx(fine, rel=2e-3)
+
+
+def test_points_that_do_not_converge_are_reported_not_dropped(abs_study):
+    settings = AnalysisSettings(max_angle_rad=math.radians(720), step_rad=math.radians(45))
+    curve = torque_curve(abs_study.cte, abs_study.material, settings)
+    assert len(curve.angle_rad) == 33
+    assert not curve.all_converged and curve.failures
+    assert "no static equilibrium" in curve.failures[0]
+    failed = ~curve.converged
+    assert np.all(np.isnan(curve.torque_Nmm[failed]))
+    # failures are contiguous at the ends of each branch: the range was reached outward
+    assert curve.converged[curve.at(0.0)]
+    positive = curve.converged[curve.angle_rad >= 0]
+    assert np.all(np.diff(positive.astype(int)) <= 0)
