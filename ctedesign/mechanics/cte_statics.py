@@ -288,6 +288,7 @@ class BeamModel:
         settings.staticSolver.newton.relativeTolerance = NEWTON_RELATIVE_TOLERANCE
         settings.staticSolver.newton.absoluteTolerance = NEWTON_ABSOLUTE_TOLERANCE_PER_EA * section.axial_stiffness_N
         settings.linearSolver.solverType = exu.LinearSolverType.EigenSparse
+        settings.staticSolver.newton.useModifiedNewton = True  # Jacobian kept while Newton contracts
         self._settings = settings
 
     def _set_hub_angle(self, angle_rad: float):
@@ -297,21 +298,30 @@ class BeamModel:
             self._mbs.SetObjectParameter(constraint, "offset", float(value))
 
     def _try_solve(self, angle_rad: float) -> bool:
+        """One static solve at ``angle_rad``, started from a secant prediction through the last
+        two converged states (fewer Newton iterations than starting from the last one)."""
         self._set_hub_angle(angle_rad)
+        guess = self._converged[-1][1]
+        if len(self._converged) == 2:
+            (angle0, q0), (angle1, q1) = self._converged
+            guess = q1 + (q1 - q0) * ((angle_rad - angle1) / (angle1 - angle0))
+        data = self._mbs.systemData
+        data.SetODE2Coordinates(guess, configuration=exu.ConfigurationType.Initial)
         try:
-            self._mbs.SolveStatic(self._settings, updateInitialValues=True, storeSolver=False)
+            self._mbs.SolveStatic(self._settings, storeSolver=False)
         except exu.SolverError:
             return False
+        self._converged = (self._converged + [(angle_rad, data.GetODE2Coordinates())])[-2:]
         self.angle_rad = angle_rad
         return True
 
     def reset(self) -> BeamState:
         """Return to the reference configuration and solve it (a stress-free reference gives zero
         torque; the solve makes that a checked result, not an assumption)."""
-        zero = np.zeros(self._mbs.systemData.ODE2Size())
-        self._mbs.systemData.SetODE2Coordinates(zero, configuration=exu.ConfigurationType.Initial)
+        self._converged = [(0.0, np.zeros(self._mbs.systemData.ODE2Size()))]
         if not self._try_solve(0.0):
             raise SolverError("the unloaded reference configuration has no static equilibrium")
+        self._converged = self._converged[-1:]
         return self.state()
 
     def solve(self, angle_rad: float, step_rad: float) -> BeamState:
