@@ -38,20 +38,21 @@ def cli():
     """Design compliant torsion elements (CTE) for variable-stiffness joints."""
 
 
-@cli.command()
-@click.argument("study", type=click.Path(dir_okay=False))
-@click.option("--thickness", type=float, metavar="MM", help="Override cte.thickness_mm.")
-@click.option("--material", metavar="NAME", help="Override the material by a built-in name.")
-@click.option("--max-angle", type=ANGLE, help="Symmetric range +-ANGLE, e.g. 15deg.")
-@click.option("--step", type=ANGLE, help="Output angle step, e.g. 1deg.")
-@click.option("--elements", type=click.IntRange(min=2), help="Beam elements along the centre line.")
-@click.option("--json", "json_path", metavar="PATH|-", help="Write the curve as JSON ('-' for stdout).")
-@click.option("--csv", "csv_path", metavar="PATH", help="Write the curve as CSV.")
-@click.option("--plot", "plot_path", metavar="PATH.png", help="Plot torque, stiffness and stress.")
-def curve(study, thickness, material, max_angle, step, elements, json_path, csv_path, plot_path):
-    """Torque, stiffness and peak stress against hub rotation, both directions."""
-    from .mechanics import torque_curve
-    from .report import curve_csv, curve_json, curve_plot_png, curve_summary, curve_table, summary_text
+def _study_options(command):
+    """Options shared by the commands that simulate a study: override its design and analysis."""
+    for option in reversed((
+        click.option("--thickness", type=float, metavar="MM", help="Override cte.thickness_mm."),
+        click.option("--material", metavar="NAME", help="Override the material by a built-in name."),
+        click.option("--max-angle", type=ANGLE, help="Symmetric range +-ANGLE, e.g. 15deg."),
+        click.option("--step", type=ANGLE, help="Output angle step, e.g. 1deg."),
+        click.option("--elements", type=click.IntRange(min=2), help="Beam elements along the centre line."),
+    )):
+        command = option(command)
+    return click.argument("study", type=click.Path(dir_okay=False))(command)
+
+
+def _load(study, thickness=None, material=None, max_angle=None, step=None, elements=None):
+    """Load a study and apply the command-line overrides (re-validated); warn on stderr."""
     from .study import load_study
 
     loaded = load_study(study)
@@ -70,15 +71,41 @@ def curve(study, thickness, material, max_angle, step, elements, json_path, csv_
         loaded = loaded.replace_analysis(**analysis_changes)
     for warning in loaded.cte.warnings():
         click.echo(f"warning: {warning}", err=True)
+    return loaded
 
+
+def _simulate(loaded):
+    """The study's torque curve; a failed point is an error for the commands built on the curve."""
+    from .mechanics import torque_curve
+
+    result = torque_curve(loaded.cte, loaded.material, loaded.analysis)
+    if not result.all_converged:
+        raise SolverError(f"{result.failures[0]} (run `ctedesign curve` to see which points)")
+    return result
+
+
+def _emit_json(path, text):
+    if path == "-":
+        click.echo(text, nl=False)
+    elif path:
+        _write(path, text)
+
+
+@cli.command()
+@_study_options
+@click.option("--json", "json_path", metavar="PATH|-", help="Write the curve as JSON ('-' for stdout).")
+@click.option("--csv", "csv_path", metavar="PATH", help="Write the curve as CSV.")
+@click.option("--plot", "plot_path", metavar="PATH.png", help="Plot torque, stiffness and stress.")
+def curve(study, thickness, material, max_angle, step, elements, json_path, csv_path, plot_path):
+    """Torque, stiffness and peak stress against hub rotation, both directions."""
+    from .mechanics import torque_curve
+    from .report import curve_csv, curve_json, curve_plot_png, curve_summary, curve_table, summary_text
+
+    loaded = _load(study, thickness, material, max_angle, step, elements)
     result = torque_curve(loaded.cte, loaded.material, loaded.analysis)
 
     if json_path:
-        text = curve_json(result, loaded)
-        if json_path == "-":
-            click.echo(text, nl=False)
-        else:
-            _write(json_path, text)
+        _emit_json(json_path, curve_json(result, loaded))
     if csv_path:
         _write(csv_path, curve_csv(result))
     if plot_path:
@@ -96,6 +123,120 @@ def curve(study, thickness, material, max_angle, step, elements, json_path, csv_
             f"{result.failures[0]}; {int((~result.converged).sum())} of {len(result.converged)} points "
             "failed (try a smaller --step, more --elements or a smaller --max-angle)"
         )
+
+
+DIRECTIONS = {"auto": None, "clockwise": -1, "counterclockwise": 1}
+
+
+@cli.command()
+@_study_options
+@click.option("--degree", type=click.IntRange(min=1, max=9), default=2, show_default=True,
+              help="2 is the paper's psi = a2 e^2 + a1 e; higher is a monotone polynomial.")
+@click.option("--range", "fit_range", metavar="LO,HI", help="Deflection range to fit, e.g. -10deg,15deg.")
+@click.option("--floor", type=float, metavar="N*mm/rad", help="Lowest allowed fitted stiffness psi'(e).")
+@click.option("--direction", type=click.Choice(list(DIRECTIONS)), default="auto", show_default=True,
+              help="Hub rotation that counts as positive deflection e; auto: the stiffening one.")
+@click.option("--json", "json_path", metavar="PATH|-", help="Write the fit as JSON ('-' for stdout).")
+def fit(study, thickness, material, max_angle, step, elements, degree, fit_range, floor, direction, json_path):
+    """Fit the torque curve: psi(e) = a2 e^2 + a1 e with psi' >= floor (cvxpy)."""
+    import json
+
+    from .fitting import fit_curve
+    from .report import fit_text
+
+    loaded = _load(study, thickness, material, max_angle, step, elements)
+    range_rad = None
+    if fit_range is not None:
+        parts = fit_range.split(",")
+        if len(parts) != 2:
+            raise click.UsageError(f"--range: write LO,HI such as -10deg,15deg, got {fit_range!r}")
+        range_rad = tuple(parse_angle(p, field="--range") for p in parts)
+    result = fit_curve(_simulate(loaded), degree, floor, range_rad, DIRECTIONS[direction])
+    _emit_json(json_path, json.dumps({"study": loaded.name, **result.to_dict()}, indent=2) + "\n")
+    if json_path != "-":
+        click.echo(fit_text(result))
+
+
+@cli.command()
+@_study_options
+@click.option("--model", type=click.Choice(["curve", "quadratic"]), default="curve", show_default=True,
+              help="CTE torque from the simulated curve or from its quadratic fit.")
+@click.option("--json", "json_path", metavar="PATH|-", help="Write the checks as JSON ('-' for stdout).")
+@click.pass_context
+def validate(ctx, study, thickness, material, max_angle, step, elements, model, json_path):
+    """Pass/fail of the study's [requirements] for a joint of two such CTEs; exit 1 on any fail."""
+    import json
+
+    from .errors import StudyError
+    from .fitting import fit_curve
+    from .joint import CTECharacteristic
+    from .validation import validate_joint, validation_table
+
+    loaded = _load(study, thickness, material, max_angle, step, elements)
+    if loaded.requirements is None:
+        raise StudyError(f"{study}: no [requirements] table to validate against")
+    simulated = _simulate(loaded)
+    characteristic = (CTECharacteristic.from_curve(simulated) if model == "curve"
+                      else CTECharacteristic.from_fit(fit_curve(simulated), simulated))
+    result = validate_joint(characteristic, loaded.material, loaded.requirements)
+    _emit_json(json_path, json.dumps({"study": loaded.name, **result.to_dict()}, indent=2) + "\n")
+    if json_path != "-":
+        click.echo(f"{loaded.name}: joint of two CTEs, {loaded.material.name}, H = {loaded.cte.thickness_mm:g} mm")
+        click.echo(validation_table(result))
+    if not result.passed:
+        ctx.exit(EXIT_FAILED)
+
+
+@cli.command()
+@click.argument("study", type=click.Path(dir_okay=False))
+@click.option("--out", "out_path", metavar="PATH.toml", help="Optimised study (default NAME_optimized.toml here).")
+@click.option("--report", "report_path", metavar="PATH|-", help="JSON report: history, constraints, status.")
+@click.option("--plot", "plot_path", metavar="PATH.png", help="Before/after torque and stiffness.")
+@click.option("--method", type=click.Choice(["local", "global"]), help="Override optimize.method.")
+@click.option("--workers", type=int, help="Processes for the global method (-1: all cores).")
+@click.option("--seed", type=int, help="Override optimize.seed.")
+@click.option("--max-iterations", type=click.IntRange(min=1), help="Override optimize.max_iterations.")
+def optimize(study, out_path, report_path, plot_path, method, workers, seed, max_iterations):
+    """Optimise the design over the study's [optimize] variables and objective."""
+    import json
+    from pathlib import Path
+
+    from .errors import StudyError
+    from .optimize import optimize_study
+    from .report import optimization_plot_png, optimization_text
+    from .study import study_to_toml
+
+    loaded = _load(study)
+    if loaded.optimize is None:
+        raise StudyError(f"{study}: no [optimize] table")
+    changes = {k: v for k, v in (("method", method), ("workers", workers), ("seed", seed),
+                                 ("max_iterations", max_iterations)) if v is not None}
+    if changes:
+        loaded = dataclasses.replace(loaded, optimize=dataclasses.replace(loaded.optimize, **changes))
+    progress = None
+    if sys.stderr.isatty():
+        def progress(count):
+            click.echo(f"\r{count} evaluations", err=True, nl=False)
+    result = optimize_study(loaded, progress)
+    if progress:
+        click.echo(err=True)
+    out_path = out_path or f"{Path(study).stem}_optimized.toml"
+    header = (f"optimised by ctedesign optimize from {Path(study).name}: objective "
+              f"{loaded.optimize.objective}, {result.method}, {result.status}; "
+              f"{'feasible' if result.feasible else 'INFEASIBLE (closest design found)'}")
+    _write(out_path, study_to_toml(result.study, header))
+    _emit_json(report_path, json.dumps({"study": loaded.name, "output": out_path, **result.to_dict()},
+                                       indent=2, allow_nan=False) + "\n")
+    if plot_path and result.best_curve is not None:
+        _write(plot_path, optimization_plot_png(result))
+    if report_path != "-":
+        click.echo(optimization_text(result))
+        click.echo(f"optimised study written to {out_path}")
+    if not result.feasible:
+        blocking = result.blocking_constraint
+        detail = result.best.error or f"{blocking} = {result.best.constraints[blocking]:.3g}, needs >= 0"
+        raise SolverError(f"infeasible: the closest design found violates {blocking} ({detail}); "
+                          f"it is written to {out_path}")
 
 
 @cli.command()

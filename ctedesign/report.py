@@ -141,6 +141,68 @@ def curve_plot_png(curve: TorqueCurve, title: str = "") -> bytes:
     return buffer.getvalue()
 
 
+def fit_text(fit) -> str:
+    """Coefficients, residuals and trusted range of a :class:`~ctedesign.fitting.PolynomialFit`."""
+    data = fit.to_dict()
+    lines = [f"fit of degree {fit.degree} over e = {data['range_deg'][0]:+.2f} .. {data['range_deg'][1]:+.2f} deg "
+             f"({data['direction']} hub rotation counts as positive e)"]
+    if fit.degree == 2:
+        lines.append(f"  psi(e) = a2 e^2 + a1 e:  a1 = {fit.a1_Nmm_per_rad:.2f} N*mm/rad,  "
+                     f"a2 = {fit.a2_Nmm_per_rad2:.2f} N*mm/rad^2,  a2/a1 = {data['a2_over_a1_per_rad']:.4f} 1/rad")
+    else:
+        for k, c in enumerate(fit.coefficients, start=1):
+            lines.append(f"  c{k} = {c:.6g} N*mm/rad^{k}")
+    lines.append(f"  residual RMS {fit.residual_rms_Nmm:.3f} N*mm, max {fit.residual_max_Nmm:.3f} N*mm")
+    state = "ACTIVE (the fit is held up by it)" if fit.floor_active else "inactive"
+    lines.append(f"  stiffness floor psi'(e) >= {fit.stiffness_floor_Nmm_per_rad:.1f} N*mm/rad: {state}")
+    lines.append(f"  trusted for e in {data['range_deg'][0]:+.2f} .. {data['range_deg'][1]:+.2f} deg")
+    return "\n".join(lines)
+
+
+def optimization_text(result) -> str:
+    """Before/after table of an :class:`~ctedesign.optimize.OptimizationResult`."""
+    lines = [f"objective {result.study.optimize.objective}, {result.method}: {result.status} "
+             f"after {result.evaluations} evaluations ({result.message})"]
+    lines.append(f"{'':<44} {'before':>12} {'after':>12}")
+    for path in result.initial.values:
+        lines.append(f"{path:<44} {result.initial.values[path]:12.4f} {result.best.values[path]:12.4f}")
+    for key, value in result.initial.metrics.items():
+        after = result.best.metrics.get(key)
+        if isinstance(value, (int, float)) and isinstance(after, (int, float)):
+            lines.append(f"{key:<44} {value:12.4f} {after:12.4f}")
+    for name, value in result.best.constraints.items():
+        lines.append(f"{'constraint ' + name + ' (>= 0)':<44} {result.initial.constraints.get(name, float('nan')):12.4g} {value:12.4g}")
+    lines.append(f"objective (lower is better){'':<17} {result.initial.objective:12.6g} {result.best.objective:12.6g}")
+    lines.append(f"active constraints: {', '.join(result.active_constraints) or 'none'}")
+    lines.append("result: FEASIBLE" if result.feasible else f"result: INFEASIBLE, blocked by {result.blocking_constraint}")
+    return "\n".join(lines)
+
+
+def optimization_plot_png(result) -> bytes:
+    """PNG bytes: torque and stiffness before and after an optimisation."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(7.0, 6.0), layout="constrained")
+    axes = figure.subplots(2, 1, sharex=True)
+    for label, curve, style in (("before", result.initial_curve, "--"), ("after", result.best_curve, "-")):
+        degrees = np.degrees(curve.angle_rad)
+        axes[0].plot(degrees, curve.torque_Nmm, style, label=label)
+        axes[1].plot(degrees, curve.stiffness_Nmm_per_rad, style, label=label)
+    axes[0].set_ylabel("torque [N*mm]")
+    axes[1].set_ylabel("stiffness [N*mm/rad]")
+    axes[1].set_xlabel("hub rotation [deg] (negative: clockwise)")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        ax.legend()
+    figure.suptitle(f"{result.study.name}: {result.study.optimize.objective}")
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=110)
+    return buffer.getvalue()
+
+
 def _finite(value):
     value = float(value)
     return value if math.isfinite(value) else None

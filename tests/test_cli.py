@@ -16,6 +16,11 @@ ABS = str(STUDIES / "elbow_abs.toml")
 TPU = str(STUDIES / "elbow_tpu.toml")
 
 
+def error_lines(err):
+    """stderr lines other than design warnings: an error must be exactly one of them."""
+    return [line for line in err.splitlines() if not line.startswith("warning: ")]
+
+
 def run(capsys, *args):
     with pytest.raises(SystemExit) as done:
         main(list(args))
@@ -129,3 +134,61 @@ def test_installed_entry_point_runs(tmp_path):
     assert done.returncode == 0, done.stderr
     assert "peak stress" in done.stdout and done.stderr == ""
     assert math.isclose(float(done.stdout.split("\n")[3].split()[0]), -2.0)
+
+
+def test_fit_json_and_text(capsys):
+    code, out, err = run(capsys, "fit", TPU, "--json", "-")
+    assert code == 0, err
+    data = json.loads(out)
+    assert data["degree"] == 2 and data["direction"] == "clockwise"
+    assert data["a1_Nmm_per_rad"] > 0 and data["a2_Nmm_per_rad2"] > 0
+    assert data["range_deg"] == pytest.approx([-15, 15])
+    code, out, _ = run(capsys, "fit", TPU, "--degree", "4", "--range=-10deg,15deg")
+    assert code == 0 and "fit of degree 4" in out and "-10.00 .. +15.00" in out
+    code, _, err = run(capsys, "fit", TPU, "--range", "15deg")
+    assert code == 2 and len(error_lines(err)) == 1 and "LO,HI" in err
+
+
+def test_validate_passes_the_shipped_tpu_study_and_fails_a_missed_requirement(capsys, tmp_path):
+    code, out, err = run(capsys, "validate", TPU)
+    assert code == 0, err
+    assert "VERDICT: PASS" in out and "FAIL" not in out
+    missed = _write(tmp_path, open(TPU).read().replace("[10000.0, 15000.0]", "[10000.0, 25000.0]"))
+    code, out, err = run(capsys, "validate", missed, "--json", str(tmp_path / "v.json"))
+    assert code == 1 and error_lines(err) == []
+    assert "VERDICT: FAIL (2 of 5 requirements not met)" in out
+    rows = {c["requirement"]: c for c in json.loads((tmp_path / "v.json").read_text())["checks"]}
+    assert not rows["maximum joint stiffness"]["passed"] and rows["maximum joint stiffness"]["margin"] < 0
+    code, out, _ = run(capsys, "validate", TPU, "--model", "quadratic")
+    assert code == 0 and "degree-2 fit" in out
+
+
+def test_validate_without_requirements_is_a_one_line_error(capsys):
+    code, _, err = run(capsys, "validate", ABS)
+    assert code == 2 and err.count("\n") == 1 and "no [requirements]" in err
+
+
+def test_optimize_writes_a_loadable_study_report_and_plot(capsys, tmp_path):
+    out_toml, report, plot = tmp_path / "o.toml", tmp_path / "o.json", tmp_path / "o.png"
+    code, out, err = run(capsys, "optimize", str(STUDIES / "optimize_thickness_tpu.toml"), "--out", str(out_toml),
+                         "--report", str(report), "--plot", str(plot))
+    assert code == 0, err
+    assert "result: FEASIBLE" in out and "active constraints: stress" in out
+    data = json.loads(report.read_text())
+    assert data["feasible"] and data["history"] and data["active_constraints"] == ["stress"]
+    assert plot.read_bytes()[:4] == b"\x89PNG"
+    code, out, err = run(capsys, "curve", str(out_toml), "--json", "-")
+    assert code == 0
+    assert json.loads(out)["thickness_mm"] == pytest.approx(data["best"]["values"]["cte.thickness_mm"])
+
+
+def test_infeasible_optimisation_exits_1_and_writes_the_closest_design(capsys, tmp_path):
+    text = (STUDIES / "optimize_thickness_tpu.toml").read_text().replace(
+        '"cte.thickness_mm" = [0.8, 8.0]', '"cte.thickness_mm" = [4.35, 8.0]').replace(
+        'name = "TPU"', 'name = "TPU"\nstress_limit_MPa = 6.0')
+    study = _write(tmp_path, text)
+    out_toml = tmp_path / "closest.toml"
+    code, out, err = run(capsys, "optimize", study, "--out", str(out_toml))
+    assert code == 1 and len(error_lines(err)) == 1
+    assert "infeasible" in err and "violates stress" in err and str(out_toml) in err
+    assert "INFEASIBLE, blocked by stress" in out and out_toml.exists()

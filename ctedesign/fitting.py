@@ -1,0 +1,185 @@
+"""Fits of a CTE torque-deflection curve for the joint model and the controllers (cvxpy).
+
+The deflection ``e`` (rad) of seed 000 eqs 1-10 is measured in the CTE's working direction: with
+``direction = -1`` (clockwise, the stiffening side of the Table 2 spring) ``e = -theta`` and the
+CTE torque is ``psi(e) = -T(-e)``, so that psi and e have the same sign and psi' is the stiffness.
+
+- :func:`fit_quadratic`: psi(e) = a2 e^2 + a1 e (eq 4), least squares with psi'(e) >= floor on the
+  range (psi' is linear, so the two range ends bound it exactly).
+- :func:`fit_monotone_polynomial`: psi(e) = sum_k c_k e^k, k = 1..degree, with psi'(e) >= floor
+  enforced on a grid of the range, then checked on a finer one; where it dips, that point joins the
+  constraints and the fit is solved again (cutting planes).
+"""
+
+from dataclasses import dataclass
+
+import cvxpy as cp
+import numpy as np
+
+from .errors import DesignError, SolverError
+from .mechanics.cte_statics import TorqueCurve
+
+#: points of the grid on which a polynomial fit's stiffness floor is first enforced
+MONOTONE_GRID_POINTS = 201
+#: points of the finer grid on which the floor is checked; dips there become new constraints
+CHECK_GRID_POINTS = 4001
+MAX_CUTTING_PLANE_ROUNDS = 20
+#: the fitted slope may undershoot the floor by this fraction
+FLOOR_TOLERANCE = 1e-6
+#: default floor as a fraction of the mean simulated stiffness over the fit range
+DEFAULT_FLOOR_FRACTION = 0.05
+
+
+@dataclass(frozen=True)
+class PolynomialFit:
+    """psi(e) = sum_k coefficients[k-1] * e^k (N*mm, e in rad), trusted on ``range_rad``."""
+
+    coefficients: tuple[float, ...]
+    range_rad: tuple[float, float]
+    stiffness_floor_Nmm_per_rad: float
+    residual_rms_Nmm: float
+    residual_max_Nmm: float
+    floor_active: bool
+    direction: int
+
+    @property
+    def degree(self) -> int:
+        return len(self.coefficients)
+
+    @property
+    def a1_Nmm_per_rad(self) -> float:
+        return self.coefficients[0]
+
+    @property
+    def a2_Nmm_per_rad2(self) -> float:
+        return self.coefficients[1] if self.degree > 1 else 0.0
+
+    def torque_Nmm(self, deflection_rad):
+        e = np.asarray(deflection_rad, dtype=float)
+        return sum(c * e ** (k + 1) for k, c in enumerate(self.coefficients))
+
+    def stiffness_Nmm_per_rad(self, deflection_rad):
+        e = np.asarray(deflection_rad, dtype=float)
+        return sum((k + 1) * c * e**k for k, c in enumerate(self.coefficients))
+
+    def to_dict(self) -> dict:
+        out = {
+            "degree": self.degree,
+            "coefficients_Nmm_per_radk": list(self.coefficients),
+            "range_rad": list(self.range_rad),
+            "range_deg": [float(np.degrees(x)) for x in self.range_rad],
+            "direction": "clockwise" if self.direction < 0 else "counterclockwise",
+            "stiffness_floor_Nmm_per_rad": self.stiffness_floor_Nmm_per_rad,
+            "floor_active": self.floor_active,
+            "residual_rms_Nmm": self.residual_rms_Nmm,
+            "residual_max_Nmm": self.residual_max_Nmm,
+        }
+        if self.degree == 2:
+            out.update(a1_Nmm_per_rad=self.a1_Nmm_per_rad, a2_Nmm_per_rad2=self.a2_Nmm_per_rad2,
+                       a2_over_a1_per_rad=self.a2_Nmm_per_rad2 / self.a1_Nmm_per_rad)
+        return out
+
+
+def stiffening_direction(curve: TorqueCurve) -> int:
+    """-1 when the spring is stiffer clockwise (negative angles), +1 otherwise."""
+    stiffness = curve.stiffness_Nmm_per_rad
+    return -1 if stiffness[0] >= stiffness[-1] else 1
+
+
+def working_curve(curve: TorqueCurve, direction: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Converged points as (deflection e rad ascending, psi N*mm) in the working direction."""
+    direction = stiffening_direction(curve) if direction is None else direction
+    ok = curve.converged
+    e = direction * curve.angle_rad[ok]
+    psi = direction * curve.torque_Nmm[ok]
+    order = np.argsort(e)
+    return e[order], psi[order]
+
+
+def fit_quadratic(deflection_rad, torque_Nmm, stiffness_floor_Nmm_per_rad=None, range_rad=None,
+                  direction: int = 1) -> PolynomialFit:
+    """The paper's psi = a2 e^2 + a1 e by constrained least squares (see module docstring)."""
+    return fit_monotone_polynomial(deflection_rad, torque_Nmm, 2, stiffness_floor_Nmm_per_rad,
+                                   range_rad, direction)
+
+
+def fit_monotone_polynomial(deflection_rad, torque_Nmm, degree: int, stiffness_floor_Nmm_per_rad=None,
+                            range_rad=None, direction: int = 1) -> PolynomialFit:
+    """Least-squares polynomial without constant term whose slope stays >= the floor on the range.
+
+    ``range_rad`` (lo, hi) selects the points used and the range where the fit is trusted; by
+    default all points. The default floor is DEFAULT_FLOOR_FRACTION of the mean secant stiffness.
+    """
+    if isinstance(degree, bool) or not isinstance(degree, int) or degree < 1:
+        raise DesignError(f"fit degree must be a whole number >= 1, got {degree!r}")
+    e = np.asarray(deflection_rad, dtype=float)
+    psi = np.asarray(torque_Nmm, dtype=float)
+    lo, hi = (float(e.min()), float(e.max())) if range_rad is None else map(float, range_rad)
+    if not lo < hi:
+        raise DesignError(f"fit range must have lo < hi, got {np.degrees(lo):g}..{np.degrees(hi):g} deg")
+    inside = (e >= lo - 1e-12) & (e <= hi + 1e-12)
+    if np.count_nonzero(inside) < degree + 1:
+        raise DesignError(f"fit range {np.degrees(lo):g}..{np.degrees(hi):g} deg holds "
+                          f"{np.count_nonzero(inside)} points; a degree-{degree} fit needs {degree + 1}")
+    e, psi = e[inside], psi[inside]
+    scale_e = max(abs(lo), abs(hi))
+    nonzero = np.abs(e) > 1e-12
+    secant = float(np.mean(psi[nonzero] / e[nonzero])) if np.any(nonzero) else 1.0
+    scale_psi = max(float(np.abs(psi).max()), 1e-300)
+    floor = DEFAULT_FLOOR_FRACTION * abs(secant) if stiffness_floor_Nmm_per_rad is None else float(
+        stiffness_floor_Nmm_per_rad)
+    if not floor > 0:
+        raise DesignError(f"stiffness floor must be positive, got {floor} N*mm/rad")
+
+    # scaled unknowns: psi/scale_psi = sum_k b_k (e/scale_e)^k, so b_k = c_k scale_e^k / scale_psi
+    powers = np.arange(1, degree + 1)
+    basis = (e[:, None] / scale_e) ** powers
+    floor_scaled = floor * scale_e / scale_psi
+    check = np.linspace(lo, hi, CHECK_GRID_POINTS) / scale_e
+    grid = np.linspace(lo, hi, 2 if degree <= 2 else MONOTONE_GRID_POINTS) / scale_e
+    for _ in range(MAX_CUTTING_PLANE_ROUNDS):
+        b, problem = _solve_floored_least_squares(basis, psi / scale_psi, _slope_basis(grid, powers), floor_scaled)
+        slope = _slope_basis(check, powers) @ b
+        worst = int(np.argmin(slope))
+        if slope[worst] >= floor_scaled * (1 - FLOOR_TOLERANCE):
+            break
+        grid = np.append(grid, check[worst])  # cutting plane: enforce the floor where it dipped
+    else:
+        raise SolverError(f"torque fit cannot keep psi' above the floor {floor:g} N*mm/rad on its range")
+    coefficients = b * scale_psi / scale_e**powers
+    residual = basis @ b * scale_psi - psi
+    active = bool(np.any(problem.constraints[0].dual_value > 1e-9))
+    return PolynomialFit(
+        coefficients=tuple(float(c) for c in coefficients),
+        range_rad=(lo, hi),
+        stiffness_floor_Nmm_per_rad=floor,
+        residual_rms_Nmm=float(np.sqrt(np.mean(residual**2))),
+        residual_max_Nmm=float(np.abs(residual).max()),
+        floor_active=active,
+        direction=direction,
+    )
+
+
+def _slope_basis(points, powers):
+    """Rows of d(sum_k b_k x^k)/dx at ``points``."""
+    return powers * points[:, None] ** (powers - 1)
+
+
+def _solve_floored_least_squares(basis, target, slope_rows, floor):
+    b = cp.Variable(basis.shape[1])
+    problem = cp.Problem(cp.Minimize(cp.sum_squares(basis @ b - target)), [slope_rows @ b >= floor])
+    try:
+        problem.solve(solver=cp.CLARABEL, tol_gap_abs=1e-12, tol_gap_rel=1e-12, tol_feas=1e-12)
+    except cp.SolverError as error:
+        raise SolverError(f"torque fit failed: {error}") from None
+    if problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or b.value is None:
+        raise SolverError(f"torque fit failed: solver status {problem.status}")
+    return b.value, problem
+
+
+def fit_curve(curve: TorqueCurve, degree: int = 2, stiffness_floor_Nmm_per_rad=None, range_rad=None,
+              direction: int | None = None) -> PolynomialFit:
+    """Fit a simulated curve in its working direction (default: the stiffening one)."""
+    direction = stiffening_direction(curve) if direction is None else direction
+    e, psi = working_curve(curve, direction)
+    return fit_monotone_polynomial(e, psi, degree, stiffness_floor_Nmm_per_rad, range_rad, direction)

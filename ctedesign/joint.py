@@ -1,0 +1,141 @@
+"""Antagonistic variable-stiffness joint of two identical CTEs (seed 000 Sect. 2, eqs 1-6).
+
+Deflections e_alpha = theta_alpha - q and e_beta = theta_beta + q; joint torque
+tau_j = psi(e_beta) - psi(e_alpha) (eq 3) and stiffness k = psi'(e_alpha) + psi'(e_beta). With a
+symmetric preload theta_alpha = theta_beta = sigma and no load, both CTEs sit at e = sigma and
+k = 2 psi'(sigma) (eq 6 for the quadratic). An external torque tau_e held with the motors fixed
+shifts the link by d: e_beta = sigma + d, e_alpha = sigma - d with tau_j = tau_e.
+
+A :class:`CTECharacteristic` is psi, psi' and the CTE's peak stress as functions of e, either
+interpolated from the simulated curve or from a polynomial fit.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+from scipy.optimize import brentq
+
+from .errors import DesignError
+from .fitting import PolynomialFit, stiffening_direction, working_curve
+from .mechanics.cte_statics import TorqueCurve
+
+#: preload grid points used to map stiffness against preload
+PRELOAD_GRID_POINTS = 301
+
+
+@dataclass(frozen=True)
+class CTECharacteristic:
+    """psi(e) (N*mm), psi'(e) (N*mm/rad) and peak stress (MPa) on e in ``range_rad``."""
+
+    torque: callable
+    stiffness: callable
+    stress: callable
+    range_rad: tuple[float, float]
+    source: str
+
+    @classmethod
+    def from_curve(cls, curve: TorqueCurve, direction: int | None = None) -> "CTECharacteristic":
+        """Cubic interpolation of the simulated points (converged ones only)."""
+        direction = stiffening_direction(curve) if direction is None else direction
+        e, psi = working_curve(curve, direction)
+        ok = curve.converged
+        stress_e = direction * curve.angle_rad[ok]
+        order = np.argsort(stress_e)
+        if len(e) < 4:
+            raise DesignError("the torque curve has fewer than 4 converged points: cannot interpolate it")
+        spline = CubicSpline(e, psi)
+        stress = CubicSpline(stress_e[order], curve.max_stress_MPa[ok][order])
+        return cls(torque=spline, stiffness=spline.derivative(), stress=stress,
+                   range_rad=(float(e[0]), float(e[-1])), source="simulated curve")
+
+    @classmethod
+    def from_fit(cls, fit: PolynomialFit, curve: TorqueCurve) -> "CTECharacteristic":
+        """The polynomial fit for torque and stiffness; stress still from the simulated curve."""
+        simulated = cls.from_curve(curve, fit.direction)
+        lo = max(fit.range_rad[0], simulated.range_rad[0])
+        hi = min(fit.range_rad[1], simulated.range_rad[1])
+        return cls(torque=fit.torque_Nmm, stiffness=fit.stiffness_Nmm_per_rad, stress=simulated.stress,
+                   range_rad=(lo, hi), source=f"degree-{fit.degree} fit")
+
+
+@dataclass(frozen=True)
+class LoadedState:
+    """Joint at preload sigma holding an external torque: deflections (rad), CTE torques (N*mm),
+    joint stiffness (N*mm/rad) and the larger CTE peak stress (MPa)."""
+
+    preload_rad: float
+    external_torque_Nmm: float
+    link_deflection_rad: float
+    deflection_alpha_rad: float
+    deflection_beta_rad: float
+    torque_alpha_Nmm: float
+    torque_beta_Nmm: float
+    stiffness_Nmm_per_rad: float
+    max_stress_MPa: float
+
+
+class AntagonisticJoint:
+    """Two identical CTEs between two motors and one link."""
+
+    def __init__(self, cte: CTECharacteristic):
+        self.cte = cte
+
+    def joint_torque_Nmm(self, q_rad, theta_alpha_rad, theta_beta_rad):
+        """tau_j = psi(theta_beta + q) - psi(theta_alpha - q) (eq 3)."""
+        return self.cte.torque(np.add(theta_beta_rad, q_rad)) - self.cte.torque(np.subtract(theta_alpha_rad, q_rad))
+
+    def joint_stiffness_Nmm_per_rad(self, q_rad, theta_alpha_rad, theta_beta_rad):
+        """k = d tau_j / dq = psi'(e_alpha) + psi'(e_beta)."""
+        return (self.cte.stiffness(np.add(theta_beta_rad, q_rad))
+                + self.cte.stiffness(np.subtract(theta_alpha_rad, q_rad)))
+
+    def unloaded_stiffness_Nmm_per_rad(self, preload_rad):
+        """k(sigma) = 2 psi'(sigma) with both motors at the preload and no load."""
+        return 2.0 * self.cte.stiffness(preload_rad)
+
+    def preload_range_rad(self) -> tuple[float, float]:
+        return self.cte.range_rad
+
+    def loaded(self, preload_rad: float, external_torque_Nmm: float) -> LoadedState | None:
+        """Equilibrium holding ``external_torque_Nmm`` at a preload, or None when it needs a
+        deflection outside the characteristic's range."""
+        lo, hi = self.cte.range_rad
+        reach = min(preload_rad - lo, hi - preload_rad)
+        if reach < 0:
+            return None
+
+        def residual(d):
+            return float(self.cte.torque(preload_rad + d) - self.cte.torque(preload_rad - d)) - external_torque_Nmm
+
+        if external_torque_Nmm == 0:
+            d = 0.0
+        else:
+            if reach == 0 or residual(reach) * residual(-reach) > 0:
+                return None
+            d = brentq(residual, -reach, reach, xtol=1e-12)
+        e_alpha, e_beta = preload_rad - d, preload_rad + d
+        return LoadedState(
+            preload_rad=float(preload_rad),
+            external_torque_Nmm=float(external_torque_Nmm),
+            link_deflection_rad=float(d),
+            deflection_alpha_rad=float(e_alpha),
+            deflection_beta_rad=float(e_beta),
+            torque_alpha_Nmm=float(self.cte.torque(e_alpha)),
+            torque_beta_Nmm=float(self.cte.torque(e_beta)),
+            stiffness_Nmm_per_rad=float(self.cte.stiffness(e_alpha) + self.cte.stiffness(e_beta)),
+            max_stress_MPa=float(max(self.cte.stress(e_alpha), self.cte.stress(e_beta))),
+        )
+
+    def preload_for_stiffness(self, stiffness_Nmm_per_rad: float) -> float | None:
+        """Smallest preload (rad) whose unloaded stiffness equals the target, or None."""
+        grid = np.linspace(*self.cte.range_rad, PRELOAD_GRID_POINTS)
+        k = self.unloaded_stiffness_Nmm_per_rad(grid) - stiffness_Nmm_per_rad
+        crossings = np.flatnonzero(np.sign(k[:-1]) * np.sign(k[1:]) <= 0)
+        if len(crossings) == 0:
+            return None
+        i = crossings[0]
+        if k[i] == 0:
+            return float(grid[i])
+        return float(brentq(lambda s: self.unloaded_stiffness_Nmm_per_rad(s) - stiffness_Nmm_per_rad,
+                            grid[i], grid[i + 1], xtol=1e-12))

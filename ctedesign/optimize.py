@@ -1,0 +1,295 @@
+"""Design optimisation of a CTE over thickness, width and interior control points (SciPy).
+
+Variables are scaled to [0, 1] inside their bounds. Every evaluation simulates the torque curve of
+the candidate design over the study's analysis range (both directions) and returns an objective to
+minimise and constraints that are feasible when >= 0:
+
+- ``stress``: 1 - peak stress / allowed stress - STRESS_CONSTRAINT_MARGIN (the allowed stress is
+  the material limit, divided by the requirements' safety factor when the study has one), over the
+  whole range;
+- for ``stiffness_range`` also ``stiffness_low`` and ``stiffness_high``: relative margins of the
+  reachable joint stiffness against the required range.
+
+A candidate that is geometrically invalid or unprintable (the CTEDesign checks) or whose curve does
+not converge is infeasible with constraint ``validity`` = -1. ``local`` is SLSQP with
+finite-difference gradients; ``global`` is differential evolution (seeded, optional worker
+processes) on a penalised objective, polished by SLSQP from its best feasible point.
+"""
+
+import math
+import multiprocessing
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+from scipy.optimize import differential_evolution, minimize
+
+from .errors import CtedesignError, StudyError
+from .fitting import fit_curve, stiffening_direction
+from .joint import CTECharacteristic
+from .mechanics.cte_statics import TorqueCurve, torque_curve
+from .study import Study
+from .validation import Requirements, validate_joint
+
+#: constraint value below which a constraint counts as active at the solution
+ACTIVE_TOLERANCE = 1e-3
+#: a constraint counts as satisfied down to this (relative) violation
+FEASIBILITY_TOLERANCE = 1e-6
+#: the stress constraint keeps this relative distance from the limit, so that a design at an active
+#: stress constraint still passes `validate` after the solver's own feasibility tolerance
+STRESS_CONSTRAINT_MARGIN = 1e-5
+#: finite-difference step of SLSQP in the scaled [0, 1] variables
+GRADIENT_STEP = 1e-4
+#: weight of squared constraint violations in the penalised objective of the global method
+PENALTY_WEIGHT = 1e3
+#: objective of an invalid candidate in the global method
+INVALID_PENALTY = 1e6
+
+
+@dataclass
+class Evaluation:
+    """One candidate: its design values, objective (lower is better), constraints (>= 0 is
+    feasible) and the numbers a designer reads (``metrics``)."""
+
+    values: dict
+    objective: float
+    constraints: dict
+    metrics: dict
+    error: str | None = None
+
+    @property
+    def violation(self) -> float:
+        return float(sum(max(0.0, -g) for g in self.constraints.values()))
+
+    @property
+    def feasible(self) -> bool:
+        return self.error is None and all(g >= -FEASIBILITY_TOLERANCE for g in self.constraints.values())
+
+    def to_dict(self) -> dict:
+        return {"values": self.values, "objective": _finite(self.objective), "constraints": self.constraints,
+                "metrics": self.metrics, "feasible": self.feasible, "error": self.error}
+
+
+class DesignProblem:
+    """Picklable evaluation of candidate designs of one study (ship it to worker processes)."""
+
+    def __init__(self, study: Study):
+        if study.optimize is None:
+            raise StudyError("the study has no [optimize] table")
+        self.study = study
+        self.settings = study.optimize
+        self.paths = list(self.settings.bounds)
+        self.lower = np.array([self.settings.bounds[p][0] for p in self.paths])
+        self.upper = np.array([self.settings.bounds[p][1] for p in self.paths])
+        self.requirements = study.requirements or Requirements()
+        if self.settings.objective == "stiffness_range" and self.requirements.stiffness_range_Nmm_per_rad is None:
+            raise StudyError("optimize: objective stiffness_range needs requirements.stiffness_range_Nmm_per_rad")
+        self.allowed_stress_MPa = study.material.stress_limit_MPa / self.requirements.stress_safety_factor
+        initial = torque_curve(study.cte, study.material, study.analysis)
+        self.direction = stiffening_direction(initial)
+        deflection = self.settings.design_deflection_rad
+        if deflection is None:
+            deflection = study.analysis.min_angle_rad if self.direction < 0 else study.analysis.max_angle_rad
+        self.design_deflection_rad = deflection
+        self.torque_scale_Nmm = abs(initial.torque_Nmm[initial.at(deflection)]) or 1.0
+        start = np.array([study.value(p) for p in self.paths])
+        outside = [p for p, v, lo, hi in zip(self.paths, start, self.lower, self.upper) if not lo <= v <= hi]
+        if outside:
+            raise StudyError(f"optimize.variables: the study's own value of {outside[0]} lies outside its bounds")
+        self.start = (start - self.lower) / (self.upper - self.lower)
+
+    def values(self, scaled) -> dict:
+        physical = self.lower + np.clip(scaled, 0.0, 1.0) * (self.upper - self.lower)
+        return {p: float(v) for p, v in zip(self.paths, physical)}
+
+    def evaluate(self, scaled) -> Evaluation:
+        values = self.values(scaled)
+        try:
+            candidate = self.study.with_values(values)
+            curve = torque_curve(candidate.cte, candidate.material, candidate.analysis)
+            if not curve.all_converged:
+                raise CtedesignError(curve.failures[0])
+            return self._score(values, candidate, curve)
+        except CtedesignError as error:
+            return Evaluation(values, math.inf, {"validity": -1.0}, {}, error=str(error))
+
+    def _score(self, values, candidate: Study, curve: TorqueCurve) -> Evaluation:
+        peak = curve.peak_stress_MPa()
+        torque = float(curve.torque_Nmm[curve.at(self.design_deflection_rad)])
+        fit = fit_curve(curve, 2, direction=self.direction)
+        metrics = {"torque_at_design_deflection_Nmm": torque, "torque_per_beam_at_design_deflection_Nmm":
+                   torque / candidate.cte.beams, "peak_stress_MPa": peak,
+                   "a1_Nmm_per_rad": fit.a1_Nmm_per_rad, "a2_Nmm_per_rad2": fit.a2_Nmm_per_rad2,
+                   "a2_over_a1_per_rad": fit.a2_Nmm_per_rad2 / fit.a1_Nmm_per_rad}
+        constraints = {"stress": 1.0 - peak / self.allowed_stress_MPa - STRESS_CONSTRAINT_MARGIN}
+        settings = self.settings
+        if settings.objective == "max_torque":
+            objective = -abs(torque) / self.torque_scale_Nmm
+        elif settings.objective == "target_coefficients":
+            terms = [(metrics[key], target) for key, target in (
+                ("a1_Nmm_per_rad", settings.target_a1_Nmm_per_rad),
+                ("a2_Nmm_per_rad2", settings.target_a2_Nmm_per_rad2),
+                ("a2_over_a1_per_rad", settings.target_a2_over_a1_per_rad)) if target is not None]
+            objective = float(sum(((value - target) / target) ** 2 for value, target in terms))
+        elif settings.objective == "target_curve":
+            angles, targets = np.array(settings.target_torque_Nmm).T
+            interpolated = CubicSpline(curve.angle_rad, curve.torque_Nmm)(angles)
+            objective = float(np.sqrt(np.mean((interpolated - targets) ** 2)) / np.abs(targets).max())
+            metrics["target_curve_rms_Nmm"] = objective * float(np.abs(targets).max())
+        else:
+            result = validate_joint(CTECharacteristic.from_curve(curve, self.direction), candidate.material,
+                                    self.requirements)
+            lo, hi = self.requirements.stiffness_range_Nmm_per_rad
+            reach_lo, reach_hi = result.reachable_stiffness_Nmm_per_rad or (math.inf, -math.inf)
+            constraints["stiffness_low"] = (lo - reach_lo) / lo if math.isfinite(reach_lo) else -1.0
+            constraints["stiffness_high"] = (reach_hi - hi) / hi if math.isfinite(reach_hi) else -1.0
+            stress_rows = [c for c in result.checks if c.name.startswith("peak CTE stress")]
+            margin = stress_rows[0].margin if stress_rows and math.isfinite(stress_rows[0].margin) else -self.allowed_stress_MPa
+            objective = -margin / self.allowed_stress_MPa
+            metrics.update(reachable_stiffness_Nmm_per_rad=[reach_lo, reach_hi], stress_margin_MPa=margin)
+        return Evaluation(values, objective, constraints, metrics)
+
+
+@dataclass
+class OptimizationResult:
+    """What an optimisation found. ``best`` is the best feasible evaluation, or the least
+    infeasible one when none was feasible (then ``blocking_constraint`` names the worst)."""
+
+    study: Study
+    initial: Evaluation
+    best: Evaluation
+    history: list[Evaluation]
+    method: str
+    status: str
+    message: str
+    feasible: bool
+    active_constraints: list[str]
+    blocking_constraint: str | None
+    initial_curve: TorqueCurve
+    best_curve: TorqueCurve | None
+    evaluations: int = field(default=0)
+
+    def to_dict(self) -> dict:
+        return {
+            "method": self.method, "objective": self.study.optimize.objective, "status": self.status,
+            "message": self.message, "feasible": self.feasible, "evaluations": self.evaluations,
+            "active_constraints": self.active_constraints, "blocking_constraint": self.blocking_constraint,
+            "initial": self.initial.to_dict(), "best": self.best.to_dict(),
+            "history": [e.to_dict() for e in self.history],
+        }
+
+
+ProgressCallback = Callable[[int], None]
+
+
+def optimize_study(study: Study, progress: ProgressCallback | None = None) -> OptimizationResult:
+    """Run the study's ``[optimize]`` problem; ``progress(evaluations)`` is called as it goes."""
+    problem = DesignProblem(study)
+    history: list[Evaluation] = []
+    cache: dict[tuple, Evaluation] = {}
+
+    def record(z, evaluation):
+        cache[tuple(np.round(z, 12))] = evaluation
+        history.append(evaluation)
+        if progress:
+            progress(len(history))
+        return evaluation
+
+    def evaluate(z):
+        key = tuple(np.round(z, 12))
+        return cache[key] if key in cache else record(z, problem.evaluate(z))
+
+    initial = evaluate(problem.start)
+    if initial.error is not None:
+        raise StudyError(f"the study's own design cannot be evaluated: {initial.error}")
+    settings = study.optimize
+    if settings.method == "local":
+        status, message = _slsqp(problem, evaluate, problem.start, settings.max_iterations)
+    else:
+        status, message = _differential_evolution(problem, evaluate, record, settings)
+        best_so_far = _best(history)
+        if best_so_far.feasible:
+            start = (np.array([best_so_far.values[p] for p in problem.paths]) - problem.lower) / (problem.upper - problem.lower)
+            polish_status, polish_message = _slsqp(problem, evaluate, start, settings.max_iterations)
+            message += f"; SLSQP polish: {polish_message}"
+    best = _best(history)
+    feasible = best.feasible
+    active = sorted(name for name, g in best.constraints.items() if abs(g) <= ACTIVE_TOLERANCE)
+    blocking = None if feasible else min(best.constraints, key=best.constraints.get)
+    best_study = study.with_values(best.values) if best.error is None else study
+    best_curve = torque_curve(best_study.cte, best_study.material, best_study.analysis) if best.error is None else None
+    return OptimizationResult(
+        study=best_study, initial=initial, best=best, history=history, method=settings.method,
+        status=status, message=message, feasible=feasible, active_constraints=active,
+        blocking_constraint=blocking,
+        initial_curve=torque_curve(study.cte, study.material, study.analysis),
+        best_curve=best_curve, evaluations=len(history))
+
+
+def _best(history: list[Evaluation]) -> Evaluation:
+    feasible = [e for e in history if e.feasible]
+    if feasible:
+        return min(feasible, key=lambda e: e.objective)
+    valid = [e for e in history if e.error is None] or history
+    return min(valid, key=lambda e: (e.violation, e.objective))
+
+
+def _slsqp(problem: DesignProblem, evaluate, start, max_iterations: int) -> tuple[str, str]:
+    names = None
+
+    def objective(z):
+        value = evaluate(z).objective
+        return value if math.isfinite(value) else INVALID_PENALTY
+
+    def constraints(z):
+        nonlocal names
+        evaluation = evaluate(z)
+        if names is None and evaluation.error is None:
+            names = list(evaluation.constraints)
+        if evaluation.error is not None:
+            return -np.ones(len(names or [0]))
+        return np.array([evaluation.constraints[n] for n in names])
+
+    evaluate(start)
+    constraints(start)
+    result = minimize(objective, start, method="SLSQP", bounds=[(0.0, 1.0)] * len(start),
+                      constraints=[{"type": "ineq", "fun": constraints}],
+                      options={"maxiter": max_iterations, "ftol": 1e-7, "eps": GRADIENT_STEP})
+    return ("converged" if result.success else "stopped"), f"SLSQP: {result.message}"
+
+
+class _Penalised:
+    """Penalised objective of one evaluation (picklable, module level)."""
+
+    @staticmethod
+    def value(evaluation: Evaluation) -> float:
+        if evaluation.error is not None:
+            return INVALID_PENALTY
+        violation = sum(max(0.0, -g) ** 2 for g in evaluation.constraints.values())
+        return evaluation.objective + PENALTY_WEIGHT * violation
+
+
+def _differential_evolution(problem: DesignProblem, evaluate, record, settings) -> tuple[str, str]:
+    workers = settings.workers if settings.workers > 0 else multiprocessing.cpu_count()
+    pool = multiprocessing.get_context("spawn").Pool(workers) if workers > 1 else None
+
+    def mapper(_, population):
+        population = list(population)
+        evaluations = pool.map(problem.evaluate, population) if pool else [problem.evaluate(z) for z in population]
+        return [_Penalised.value(record(z, e)) for z, e in zip(population, evaluations)]
+
+    try:
+        result = differential_evolution(
+            lambda z: _Penalised.value(evaluate(z)), bounds=[(0.0, 1.0)] * len(problem.paths),
+            x0=problem.start, seed=settings.seed, maxiter=settings.max_iterations,
+            popsize=settings.population, polish=False, updating="deferred", workers=mapper, tol=1e-6)
+    finally:
+        if pool:
+            pool.close()
+            pool.join()
+    return ("converged" if result.success else "stopped"), f"differential evolution: {result.message}"
+
+
+def _finite(value):
+    return float(value) if value is not None and math.isfinite(value) else None

@@ -1,0 +1,61 @@
+"""The ``[optimize]`` table of a study: what to optimise, over which design paths, how."""
+
+import math
+from dataclasses import dataclass, field
+
+from .errors import StudyError
+
+#: objective name -> what it means
+OBJECTIVES = {
+    "max_torque": "maximise |torque| at the design deflection, peak stress <= limit over the range",
+    "target_coefficients": "match target a1, a2 and/or a2/a1 of the quadratic fit, stress <= limit",
+    "target_curve": "match target torque points [angle, torque], stress <= limit",
+    "stiffness_range": "reach the [requirements] joint stiffness range with the largest stress margin",
+}
+METHODS = ("local", "global")
+
+
+@dataclass(frozen=True)
+class OptimizeSettings:
+    """Attributes:
+        objective: a key of OBJECTIVES.
+        bounds: design path -> (low, high) in the path's unit (mm or rad).
+        design_deflection_rad: signed angle where max_torque measures the torque; default the
+            stiffening end of the analysis range.
+        target_*: targets of target_coefficients (a1 N*mm/rad, a2 N*mm/rad^2, a2/a1 1/rad).
+        target_torque_Nmm: ((angle_rad, torque_Nmm), ...) for target_curve.
+        method: "local" (SLSQP, finite-difference gradients) or "global" (differential evolution).
+        seed, max_iterations, workers (global: processes, -1 = all cores), population (global).
+    """
+
+    objective: str
+    bounds: dict = field(default_factory=dict)
+    design_deflection_rad: float | None = None
+    target_a1_Nmm_per_rad: float | None = None
+    target_a2_Nmm_per_rad2: float | None = None
+    target_a2_over_a1_per_rad: float | None = None
+    target_torque_Nmm: tuple = ()
+    method: str = "local"
+    seed: int = 0
+    max_iterations: int = 100
+    workers: int = 1
+    population: int = 15
+
+    def __post_init__(self):
+        if self.objective not in OBJECTIVES:
+            raise StudyError(f"optimize.objective: unknown {self.objective!r} (known: {', '.join(OBJECTIVES)})")
+        if self.method not in METHODS:
+            raise StudyError(f"optimize.method must be one of {', '.join(METHODS)}, got {self.method!r}")
+        if self.objective == "target_coefficients" and all(
+                t is None for t in (self.target_a1_Nmm_per_rad, self.target_a2_Nmm_per_rad2,
+                                    self.target_a2_over_a1_per_rad)):
+            raise StudyError("optimize: objective target_coefficients needs target_a1_Nmm_per_rad, "
+                             "target_a2_Nmm_per_rad2 or target_a2_over_a1_per_rad")
+        if self.objective == "target_curve" and len(self.target_torque_Nmm) < 2:
+            raise StudyError("optimize: objective target_curve needs target_torque_Nmm with at least 2 points")
+        if self.max_iterations < 1:
+            raise StudyError(f"optimize.max_iterations must be >= 1, got {self.max_iterations}")
+        if self.population < 4:
+            raise StudyError(f"optimize.population must be >= 4, got {self.population}")
+        if self.design_deflection_rad is not None and not math.isfinite(self.design_deflection_rad):
+            raise StudyError("optimize.design_deflection_deg must be a finite angle")

@@ -1,0 +1,206 @@
+"""Pre-fabrication check: does an antagonistic joint of two CTEs meet the designer's requirements?
+
+The joint model is :class:`ctedesign.joint.AntagonisticJoint`. "Needed settings" are the symmetric
+preloads whose unloaded joint stiffness lies in the required range (or zero preload when no range
+is given); each is checked holding the external torque in both directions. A preload is "allowed"
+when it holds that torque within the simulated range, under the stress limit divided by the safety
+factor and under the motor torque limit; the reachable stiffness range is taken over allowed preloads.
+
+Each row judges one quantity: the stress, motor-torque and travel rows over the needed settings that
+hold the load; the external-torque row fails when any needed setting cannot hold it at all.
+"""
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import StudyError
+from .joint import PRELOAD_GRID_POINTS, AntagonisticJoint, CTECharacteristic
+from .materials import Material
+
+
+@dataclass(frozen=True)
+class Requirements:
+    """What the joint must do. Stiffness in N*mm/rad, torques in N*mm at the CTE inner ring, angles in rad.
+
+    Attributes:
+        stiffness_range_Nmm_per_rad: (low, high) joint stiffness the joint must reach, or None.
+        external_torque_Nmm: load torque held (both signs) at every needed setting.
+        motor_torque_limit_Nmm: largest torque a motor may apply to its CTE, or None.
+        stress_safety_factor: peak CTE stress must stay below stress_limit / factor.
+        range_of_motion_rad: (low, high) joint positions, or None.
+        motor_travel_rad: largest motor rotation either way, or None; with a range of motion it
+            bounds the motor angle q + e needed.
+    """
+
+    stiffness_range_Nmm_per_rad: tuple[float, float] | None = None
+    external_torque_Nmm: float = 0.0
+    motor_torque_limit_Nmm: float | None = None
+    stress_safety_factor: float = 1.0
+    range_of_motion_rad: tuple[float, float] | None = None
+    motor_travel_rad: float | None = None
+
+    def __post_init__(self):
+        if self.stiffness_range_Nmm_per_rad is not None:
+            lo, hi = self.stiffness_range_Nmm_per_rad
+            if not 0 < lo <= hi:
+                raise StudyError(f"requirements.stiffness_range_Nmm_per_rad must be 0 < low <= high, got [{lo}, {hi}] N*mm/rad")
+        if not (math.isfinite(self.external_torque_Nmm) and self.external_torque_Nmm >= 0):
+            raise StudyError(f"requirements.external_torque_Nmm must be >= 0, got {self.external_torque_Nmm} N*mm")
+        if self.motor_torque_limit_Nmm is not None and not self.motor_torque_limit_Nmm > 0:
+            raise StudyError(f"requirements.motor_torque_limit_Nmm must be positive, got {self.motor_torque_limit_Nmm} N*mm")
+        if not (math.isfinite(self.stress_safety_factor) and self.stress_safety_factor > 0):
+            raise StudyError(f"requirements.stress_safety_factor must be positive, got {self.stress_safety_factor}")
+        if self.range_of_motion_rad is not None and not self.range_of_motion_rad[0] <= self.range_of_motion_rad[1]:
+            raise StudyError("requirements.range_of_motion_deg must be [low, high] with low <= high")
+        if self.motor_travel_rad is not None and not self.motor_travel_rad > 0:
+            raise StudyError("requirements.motor_travel_deg must be positive")
+        if self.motor_travel_rad is not None and self.range_of_motion_rad is None:
+            raise StudyError("requirements.motor_travel_deg needs requirements.range_of_motion_deg")
+
+
+@dataclass(frozen=True)
+class Check:
+    """One row of the validation table; ``margin`` > 0 means room to spare, in ``unit``."""
+
+    name: str
+    required: str
+    achieved: float
+    margin: float
+    unit: str
+    passed: bool
+
+    def to_dict(self) -> dict:
+        return {"requirement": self.name, "required": self.required, "achieved": _finite(self.achieved),
+                "margin": _finite(self.margin), "unit": self.unit, "passed": self.passed}
+
+
+@dataclass
+class ValidationResult:
+    checks: list[Check]
+    model: str
+    preload_range_deg: tuple[float, float]
+    reachable_stiffness_Nmm_per_rad: tuple[float, float] | None
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def passed(self) -> bool:
+        return all(c.passed for c in self.checks)
+
+    def to_dict(self) -> dict:
+        return {
+            "passed": self.passed,
+            "model": self.model,
+            "preload_range_deg": list(self.preload_range_deg),
+            "reachable_stiffness_Nmm_per_rad": (None if self.reachable_stiffness_Nmm_per_rad is None
+                                                else list(self.reachable_stiffness_Nmm_per_rad)),
+            "checks": [c.to_dict() for c in self.checks],
+            "notes": list(self.notes),
+        }
+
+
+def validate_joint(cte: CTECharacteristic, material: Material, requirements: Requirements) -> ValidationResult:
+    """Check ``requirements`` for a joint of two CTEs with characteristic ``cte``."""
+    joint = AntagonisticJoint(cte)
+    allowed_stress = material.stress_limit_MPa / requirements.stress_safety_factor
+    load = requirements.external_torque_Nmm
+    grid = np.linspace(*cte.range_rad, PRELOAD_GRID_POINTS)
+
+    def states(preload):
+        return [joint.loaded(preload, sign * load) for sign in ((1, -1) if load else (1,))]
+
+    def allowed(preload):
+        found = states(preload)
+        return all(s is not None and s.max_stress_MPa <= allowed_stress and (
+            requirements.motor_torque_limit_Nmm is None
+            or max(abs(s.torque_alpha_Nmm), abs(s.torque_beta_Nmm)) <= requirements.motor_torque_limit_Nmm)
+            for s in found)
+
+    allowed_grid = np.array([allowed(s) for s in grid])
+    stiffness = joint.unloaded_stiffness_Nmm_per_rad(grid)
+    reachable = ((float(stiffness[allowed_grid].min()), float(stiffness[allowed_grid].max()))
+                 if np.any(allowed_grid) else None)
+    checks, notes = [], []
+    if requirements.stiffness_range_Nmm_per_rad is not None:
+        lo, hi = requirements.stiffness_range_Nmm_per_rad
+        low_reached = reachable[0] if reachable else math.nan
+        high_reached = reachable[1] if reachable else math.nan
+        checks.append(Check("minimum joint stiffness", f"<= {lo:g}", low_reached, lo - low_reached,
+                            "N*mm/rad", bool(reachable) and low_reached <= lo))
+        checks.append(Check("maximum joint stiffness", f">= {hi:g}", high_reached, high_reached - hi,
+                            "N*mm/rad", bool(reachable) and high_reached >= hi))
+        in_range = (stiffness >= lo) & (stiffness <= hi)
+        needed = list(grid[in_range]) + [p for p in (joint.preload_for_stiffness(lo), joint.preload_for_stiffness(hi))
+                                          if p is not None]
+        if not needed:
+            notes.append("no preload within the simulated range gives a stiffness in the required range")
+    else:
+        needed = [0.0]
+    needed_states = [states(p) for p in needed]
+    held = [s for group in needed_states for s in group if s is not None]
+    unheld = sum(s is None for group in needed_states for s in group)
+    if needed:
+        capacity = min(_holding_capacity(joint, p) for p in needed)
+        checks.append(Check("external torque held at every needed setting", f">= {load:g}", capacity,
+                            capacity - load, "N*mm", unheld == 0 and capacity >= load))
+        peak = max((s.max_stress_MPa for s in held), default=math.nan)
+        checks.append(Check(f"peak CTE stress (limit {material.stress_limit_MPa:g} MPa / SF {requirements.stress_safety_factor:g})",
+                            f"<= {allowed_stress:.4g}", peak, allowed_stress - peak, "MPa",
+                            bool(held) and peak <= allowed_stress))
+        if requirements.motor_torque_limit_Nmm is not None:
+            motor = max((max(abs(s.torque_alpha_Nmm), abs(s.torque_beta_Nmm)) for s in held), default=math.nan)
+            limit = requirements.motor_torque_limit_Nmm
+            checks.append(Check("motor torque", f"<= {limit:g}", motor, limit - motor, "N*mm",
+                                bool(held) and motor <= limit))
+        if requirements.motor_travel_rad is not None:
+            q_extent = max(abs(a) for a in requirements.range_of_motion_rad)
+            e_extent = max((max(abs(s.deflection_alpha_rad), abs(s.deflection_beta_rad)) for s in held), default=math.nan)
+            travel = math.degrees(q_extent + e_extent)
+            limit = math.degrees(requirements.motor_travel_rad)
+            checks.append(Check("motor travel for the range of motion", f"<= {limit:g}", travel, limit - travel,
+                                "deg", bool(held) and travel <= limit))
+    if unheld:
+        notes.append(f"{unheld} needed setting(s) cannot hold the external torque within the simulated "
+                     f"range {math.degrees(cte.range_rad[0]):g}..{math.degrees(cte.range_rad[1]):g} deg; "
+                     "widen [analysis] to look further")
+    return ValidationResult(checks=checks, model=cte.source,
+                            preload_range_deg=tuple(float(math.degrees(v)) for v in cte.range_rad),
+                            reachable_stiffness_Nmm_per_rad=reachable, notes=notes)
+
+
+def _holding_capacity(joint: AntagonisticJoint, preload: float) -> float:
+    """Largest torque (N*mm) the joint holds at ``preload`` within the characteristic's range:
+    psi(sigma + r) - psi(sigma - r) at the largest link deflection r the range allows."""
+    lo, hi = joint.cte.range_rad
+    reach = min(preload - lo, hi - preload)
+    if reach <= 0:
+        return 0.0
+    return float(joint.cte.torque(preload + reach) - joint.cte.torque(preload - reach))
+
+
+def validation_table(result: ValidationResult) -> str:
+    """Fixed-width pass/fail table, one row per requirement, verdict last."""
+    rows = [f"{'requirement':<52} {'required':>12} {'achieved':>12} {'margin':>12} {'unit':<9} result"]
+    for c in result.checks:
+        rows.append(f"{c.name:<52} {c.required:>12} {_fmt(c.achieved):>12} {_fmt(c.margin):>12} "
+                    f"{c.unit:<9} {'PASS' if c.passed else 'FAIL'}")
+    if result.reachable_stiffness_Nmm_per_rad:
+        lo, hi = result.reachable_stiffness_Nmm_per_rad
+        rows.append(f"reachable joint stiffness {lo:.1f} .. {hi:.1f} N*mm/rad over allowed preloads in "
+                    f"{result.preload_range_deg[0]:g} .. {result.preload_range_deg[1]:g} deg ({result.model})")
+    rows.extend(f"note: {n}" for n in result.notes)
+    failed = sum(not c.passed for c in result.checks)
+    rows.append("VERDICT: PASS (all requirements met)" if result.passed
+                else f"VERDICT: FAIL ({failed} of {len(result.checks)} requirements not met)")
+    return "\n".join(rows)
+
+
+def _finite(value):
+    return float(value) if value is not None and math.isfinite(value) else None
+
+
+def _fmt(value) -> str:
+    if value is None or not math.isfinite(value):
+        return "-"
+    return f"{value:.1f}" if abs(value) >= 100 else f"{value:.4g}"

@@ -1,0 +1,86 @@
+"""Antagonistic joint (seed 000 eqs 1-6) and the validate checks."""
+
+import math
+
+import numpy as np
+import pytest
+
+from ctedesign.fitting import PolynomialFit
+from ctedesign.joint import AntagonisticJoint, CTECharacteristic
+from ctedesign.materials import builtin_material
+from ctedesign.validation import Requirements, validate_joint
+
+A1, A2 = 6000.0, 4000.0
+
+
+def quadratic_cte(stress_per_rad=30.0, lo=-0.3, hi=0.3):
+    fit = PolynomialFit((A1, A2), (lo, hi), 100.0, 0.0, 0.0, False, -1)
+    return CTECharacteristic(torque=fit.torque_Nmm, stiffness=fit.stiffness_Nmm_per_rad,
+                             stress=lambda e: stress_per_rad * np.abs(e), range_rad=(lo, hi), source="test")
+
+
+def test_quadratic_joint_matches_eqs_5_and_6(rng):
+    joint = AntagonisticJoint(quadratic_cte())
+    for q, ta, tb in rng.uniform(-0.1, 0.1, size=(20, 3)):
+        torque = (A2 * (ta + tb) + A1) * (tb - ta + 2 * q)  # eq 5
+        stiffness = 2 * (A2 * (ta + tb) + A1)  # eq 6
+        assert joint.joint_torque_Nmm(q, ta, tb) == pytest.approx(torque, rel=1e-12)
+        assert joint.joint_stiffness_Nmm_per_rad(q, ta, tb) == pytest.approx(stiffness, rel=1e-12)
+        h = 1e-6
+        numeric = (joint.joint_torque_Nmm(q + h, ta, tb) - joint.joint_torque_Nmm(q - h, ta, tb)) / (2 * h)
+        assert numeric == pytest.approx(stiffness, rel=1e-6)
+
+
+def test_loaded_state_balances_the_external_torque():
+    joint = AntagonisticJoint(quadratic_cte())
+    state = joint.loaded(0.1, 300.0)
+    assert state.torque_beta_Nmm - state.torque_alpha_Nmm == pytest.approx(300.0, abs=1e-8)
+    assert state.deflection_alpha_rad + state.deflection_beta_rad == pytest.approx(0.2)
+    assert joint.loaded(0.29, 5000.0) is None  # needs a deflection beyond the range
+
+
+def test_preload_for_stiffness_inverts_k_of_sigma():
+    joint = AntagonisticJoint(quadratic_cte())
+    sigma = joint.preload_for_stiffness(2 * (A1 + 2 * A2 * 0.12))
+    assert sigma == pytest.approx(0.12, abs=1e-9)
+    assert joint.preload_for_stiffness(1.0) is None
+
+
+def test_validation_passes_and_fails_with_the_right_margins():
+    cte = quadratic_cte()
+    material = builtin_material("TPU")  # limit 8 MPa; test stress is 30 MPa/rad * |e|
+    k_needed = (2 * (A1 - 2 * A2 * 0.1), 2 * (A1 + 2 * A2 * 0.1))
+    ok = validate_joint(cte, material, Requirements(stiffness_range_Nmm_per_rad=k_needed))
+    assert ok.passed
+    low, high = ok.checks[0], ok.checks[1]
+    # reachable range over the whole allowed preload range -0.3..0.3 (stress 9 MPa at 0.3 > 8: limited)
+    assert high.achieved == pytest.approx(2 * (A1 + 2 * A2 * 8 / 30), rel=1e-3)
+    stress = next(c for c in ok.checks if c.name.startswith("peak CTE stress"))
+    assert stress.achieved == pytest.approx(3.0, rel=1e-6) and stress.margin == pytest.approx(5.0, rel=1e-6)
+    too_stiff = validate_joint(cte, material, Requirements(stiffness_range_Nmm_per_rad=(k_needed[0], 20000.0)))
+    assert not too_stiff.passed and not too_stiff.checks[1].passed
+    assert too_stiff.checks[1].margin == pytest.approx(high.achieved - 20000.0, rel=1e-6)
+    safety = validate_joint(cte, material, Requirements(stiffness_range_Nmm_per_rad=k_needed, stress_safety_factor=4.0))
+    assert not safety.passed  # 3 MPa needed > 8 / 4
+    motor = validate_joint(cte, material, Requirements(stiffness_range_Nmm_per_rad=k_needed, external_torque_Nmm=200.0,
+                                                       motor_torque_limit_Nmm=500.0))
+    motor_row = next(c for c in motor.checks if c.name == "motor torque")
+    assert not motor_row.passed and motor_row.achieved > 500.0
+
+
+def test_motor_travel_row_uses_range_of_motion():
+    cte = quadratic_cte()
+    result = validate_joint(cte, builtin_material("TPU"), Requirements(
+        range_of_motion_rad=(-math.radians(100), math.radians(100)), motor_travel_rad=math.radians(110)))
+    row = next(c for c in result.checks if c.name.startswith("motor travel"))
+    assert row.passed and row.achieved == pytest.approx(100.0)  # zero preload, no load: no deflection
+
+
+def test_validation_on_the_simulated_tpu_curve(tpu_study):
+    from ctedesign.mechanics import torque_curve
+
+    curve = torque_curve(tpu_study.cte, tpu_study.material, tpu_study.analysis)
+    result = validate_joint(CTECharacteristic.from_curve(curve), tpu_study.material, tpu_study.requirements)
+    assert result.passed
+    k0 = 2 * curve.stiffness_Nmm_per_rad[curve.at(0.0)]
+    assert result.reachable_stiffness_Nmm_per_rad[0] < k0 < result.reachable_stiffness_Nmm_per_rad[1]

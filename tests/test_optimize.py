@@ -1,0 +1,109 @@
+"""Optimisation: the paper's thickness optimisation, a shape optimisation, infeasibility."""
+
+import dataclasses
+import math
+import tomllib
+
+import pytest
+
+from ctedesign.errors import StudyError
+from ctedesign.optimize import optimize_study
+from ctedesign.study import load_study, study_from_dict, study_to_toml
+
+from .conftest import STUDIES
+
+
+def test_paper_thickness_optimisation_abs():
+    result = optimize_study(load_study(STUDIES / "optimize_thickness_abs.toml"))
+    assert result.feasible and result.active_constraints == ["stress"]
+    assert result.best.values["cte.thickness_mm"] == pytest.approx(1.014, rel=0.02)
+    assert -result.best.metrics["torque_per_beam_at_design_deflection_Nmm"] == pytest.approx(162.86, rel=0.01)
+    assert result.best.metrics["peak_stress_MPa"] <= 42.5
+    assert result.best.metrics["peak_stress_MPa"] == pytest.approx(42.5, rel=1e-3)
+
+
+def test_paper_thickness_optimisation_tpu():
+    result = optimize_study(load_study(STUDIES / "optimize_thickness_tpu.toml"))
+    assert result.feasible
+    assert result.best.values["cte.thickness_mm"] == pytest.approx(4.35, rel=0.03)
+    assert result.best.metrics["peak_stress_MPa"] == pytest.approx(8.0, rel=1e-3)
+
+
+def test_shape_optimisation_strengthens_the_nonlinearity():
+    study = load_study(STUDIES / "optimize_shape_tpu.toml")
+    result = optimize_study(study)
+    before = result.initial.metrics["a2_over_a1_per_rad"]
+    after = result.best.metrics["a2_over_a1_per_rad"]
+    assert result.feasible
+    assert after >= 1.5 * before
+    assert after == pytest.approx(study.optimize.target_a2_over_a1_per_rad, rel=0.01)
+    assert result.best.metrics["peak_stress_MPa"] <= study.material.stress_limit_MPa
+    # the written study reloads to the optimised design
+    text = study_to_toml(result.study, "test")
+    assert study_from_dict(tomllib.loads(text)).cte == result.study.cte
+
+
+def _global(study, workers, iterations=3):
+    settings = dataclasses.replace(study.optimize, method="global", workers=workers, seed=7,
+                                   max_iterations=iterations, population=5)
+    return optimize_study(dataclasses.replace(study, optimize=settings))
+
+
+def test_global_method_is_seeded_and_worker_count_does_not_change_it():
+    study = load_study(STUDIES / "optimize_thickness_tpu.toml")
+    serial, parallel = _global(study, 1), _global(study, 2)
+    assert serial.best.values == parallel.best.values
+    assert [e.values for e in serial.history] == [e.values for e in parallel.history]
+    assert serial.feasible
+    assert serial.best.values["cte.thickness_mm"] == pytest.approx(4.42, rel=0.01)  # polished
+
+
+def test_infeasible_problem_reports_the_blocking_constraint():
+    study = load_study(STUDIES / "optimize_thickness_tpu.toml")
+    settings = dataclasses.replace(study.optimize, bounds={"cte.thickness_mm": (4.35, 8.0)})
+    # every thickness in the bounds above about 4.42 mm breaks the stress limit; demand more torque
+    # than the material can give by shrinking the allowed stress
+    stiff = dataclasses.replace(study, optimize=settings,
+                                material=dataclasses.replace(study.material, stress_limit_MPa=6.0))
+    result = optimize_study(stiff)
+    assert not result.feasible
+    assert result.blocking_constraint == "stress"
+    assert result.best.values["cte.thickness_mm"] == pytest.approx(4.35, rel=1e-6)  # least violation
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"cte.widthmm": [1, 2]}, "unknown design path"),
+    ({"cte.control_points[0][0]": [9, 11]}, "end point"),
+    ({"cte.control_points[9][0]": [9, 11]}, "index out of range"),
+    ({"cte.beams": [2, 6]}, "cannot be optimised"),
+    ({"cte.thickness_mm": [5.0, 6.0]}, "outside its bounds"),
+    ({"cte.thickness_mm": [6.0, 5.0]}, "low must be below high"),
+])
+def test_bad_optimize_tables_are_rejected(tmp_path, change, message):
+    data = tomllib.loads((STUDIES / "optimize_thickness_tpu.toml").read_text())
+    data["optimize"]["variables"] = change
+    with pytest.raises(StudyError, match=message):
+        study = study_from_dict(data)
+        optimize_study(study)
+
+
+def test_objectives_need_their_targets():
+    data = tomllib.loads((STUDIES / "optimize_thickness_tpu.toml").read_text())
+    data["optimize"]["objective"] = "target_coefficients"
+    with pytest.raises(StudyError, match="needs target_a1"):
+        study_from_dict(data)
+    data["optimize"]["objective"] = "stiffness_range"
+    with pytest.raises(StudyError, match="needs requirements.stiffness_range"):
+        optimize_study(study_from_dict(data))
+
+
+def test_target_curve_objective_recovers_a_known_thickness():
+    data = tomllib.loads((STUDIES / "optimize_thickness_tpu.toml").read_text())
+    target = load_study(STUDIES / "elbow_tpu.toml").replace_cte(thickness_mm=4.0)
+    from ctedesign.mechanics import torque_curve
+
+    curve = torque_curve(target.cte, target.material, target.analysis)
+    points = [[math.degrees(a), float(t)] for a, t in zip(curve.angle_rad[::5], curve.torque_Nmm[::5])]
+    data["optimize"].update(objective="target_curve", target_torque_Nmm=points)
+    result = optimize_study(study_from_dict(data))
+    assert result.best.values["cte.thickness_mm"] == pytest.approx(4.0, rel=1e-3)
