@@ -32,7 +32,7 @@ def test_straight_radial_beam_matches_closed_form_hub_stiffness(elements, tolera
     curve = torque_curve(design, ABS_LIKE, AnalysisSettings(max_angle_rad=angle, step_rad=angle,
                                                             elements=elements, bend_refinement_mm=0.0),
                          shear_factor=1e4)  # shear made negligible: Euler-Bernoulli limit
-    expected = clamped_guided_hub_stiffness(1800.0, design.second_moment_mm4, 10.0, 31.0)
+    expected = clamped_guided_hub_stiffness(1800.0, 10.0 * 1.0**3 / 12, 10.0, 31.0)
     measured = curve.torque_per_beam_Nmm[curve.at(angle)] / angle
     assert measured == pytest.approx(expected, rel=tolerance)
     measured_cw = curve.torque_per_beam_Nmm[curve.at(-angle)] / -angle
@@ -44,9 +44,10 @@ def test_shear_flexibility_softens_a_thick_radial_beam():
     angle = 1e-4
     settings = AnalysisSettings(max_angle_rad=angle, step_rad=angle, elements=40, bend_refinement_mm=0.0)
     timoshenko = torque_curve(design, ABS_LIKE, settings).torque_per_beam_Nmm[-1] / angle
-    bernoulli = clamped_guided_hub_stiffness(1800.0, design.second_moment_mm4, 10.0, 31.0)
+    inertia, area = 10.0 * 6.0**3 / 12, 10.0 * 6.0
+    bernoulli = clamped_guided_hub_stiffness(1800.0, inertia, 10.0, 31.0)
     # clamped-clamped Timoshenko correction: k_T = k_EB / (1 + Phi), Phi = 12 EI / (kappa G A L^2)
-    phi = 12 * 1800.0 * design.second_moment_mm4 / (5 / 6 * ABS_LIKE.G_MPa * design.area_mm2 * 31.0**2)
+    phi = 12 * 1800.0 * inertia / (5 / 6 * ABS_LIKE.G_MPa * area * 31.0**2)
     assert timoshenko < bernoulli
     assert timoshenko == pytest.approx(bernoulli / (1 + phi), rel=0.03)
 
@@ -156,3 +157,17 @@ def test_points_that_do_not_converge_are_reported_not_dropped(abs_study):
     assert curve.converged[curve.at(0.0)]
     positive = curve.converged[curve.angle_rad >= 0]
     assert np.all(np.diff(positive.astype(int)) <= 0)
+
+
+def test_work_of_the_torque_equals_strain_energy_at_large_rotation(tpu_study):
+    """Path independence at 60 deg, far into the geometric non-linearity: U(theta) = int T dtheta."""
+    from scipy.integrate import simpson
+
+    settings = AnalysisSettings(max_angle_rad=math.radians(60), step_rad=math.radians(1))
+    curve = torque_curve(tpu_study.cte, tpu_study.material, settings)
+    assert curve.all_converged
+    for side in (slice(None, curve.at(0.0) + 1), slice(curve.at(0.0), None)):
+        angle, torque = curve.angle_rad[side], curve.torque_Nmm[side]
+        work = simpson(torque, x=angle)
+        energy = curve.strain_energy_Nmm[side]
+        assert abs(work) == pytest.approx(abs(energy[-1] - energy[0]), rel=1e-4)

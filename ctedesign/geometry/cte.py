@@ -78,16 +78,6 @@ class CTEDesign:
         """Centre line of beam 0."""
         return CenterLine(self.control_points)
 
-    @property
-    def area_mm2(self) -> float:
-        """Beam cross-section area B*H (mm^2)."""
-        return self.width_mm * self.thickness_mm
-
-    @property
-    def second_moment_mm4(self) -> float:
-        """Second moment of area about the out-of-plane axis, B*H^3/12 (mm^4)."""
-        return self.width_mm * self.thickness_mm**3 / 12.0
-
     def beam_angle(self, index: int) -> float:
         """Rotation (rad) of beam ``index`` relative to beam 0."""
         return 2.0 * math.pi * index / self.beams
