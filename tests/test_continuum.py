@@ -1,0 +1,63 @@
+"""Plane-stress FE oracles: an annulus in shear and a slender radial beam."""
+
+import math
+
+import numpy as np
+import pytest
+
+from ctedesign.continuum.mesher import MeshSize, mesh_polygons
+from ctedesign.continuum.plane_stress import PlaneStressModel
+
+
+def circle(radius, count, clockwise=False):
+    angles = np.linspace(0, 2 * np.pi, count, endpoint=False)
+    points = np.column_stack((radius * np.cos(angles), radius * np.sin(angles)))
+    return points[::-1] if clockwise else points
+
+
+def annulus_torque(G, thickness, a, b, angle):
+    """Elasticity solution: u_phi = A r + B / r, tau = -2 G B / r^2, T = 4 pi G t a^2 b^2 / (b^2 - a^2)."""
+    return 4 * math.pi * G * thickness * a**2 * b**2 / (b**2 - a**2) * angle
+
+
+@pytest.mark.parametrize("nonlinear", [False, True])
+def test_thick_ring_matches_the_annulus_shear_solution(nonlinear):
+    a, b, E, nu, t = 10.0, 20.0, 1000.0, 0.3, 5.0
+    points, triangles = mesh_polygons([circle(b, 200), circle(a, 100, clockwise=True)], MeshSize(2.0, 2.0, 1.0))
+    model = PlaneStressModel(points, triangles, E, nu, t, hub_radius_mm=a, clamp_radius_mm=b)
+    angle = 1e-3
+    state = model.nonlinear([angle])[0] if nonlinear else model.linear(angle)
+    assert state.torque_Nmm == pytest.approx(annulus_torque(E / (2 * (1 + nu)), t, a, b, angle), rel=1e-3)
+    # shear stress peaks at the hub: von Mises = sqrt(3) * 2 G |B| / a^2
+    B = a**2 * b**2 * angle / (b**2 - a**2)
+    assert state.max_von_mises_MPa == pytest.approx(math.sqrt(3) * 2 * E / (2 * (1 + nu)) * B / a**2, rel=0.02)
+    assert math.hypot(*state.max_location_mm) == pytest.approx(a, abs=1.0)
+
+
+def radial_beam(r1, r2, H, arc_points=9):
+    """A straight radial bar of width H whose ends are arcs of the hub and clamp circles."""
+    inner = [(r1 * math.cos(p), r1 * math.sin(p)) for p in np.linspace(math.asin(H / 2 / r1), -math.asin(H / 2 / r1), arc_points)]
+    outer = [(r2 * math.cos(p), r2 * math.sin(p)) for p in np.linspace(-math.asin(H / 2 / r2), math.asin(H / 2 / r2), arc_points)]
+    return np.array(inner + outer)
+
+
+def test_slender_radial_beam_matches_the_closed_form_hub_stiffness():
+    r1, r2, H, B, E = 10.0, 41.0, 1.0, 10.0, 1800.0
+    L = r2 - r1
+    points, triangles = mesh_polygons([radial_beam(r1, r2, H)], MeshSize(0.5, 0.5, 1.0))
+    model = PlaneStressModel(points, triangles, E, 0.35, B, hub_radius_mm=r1, clamp_radius_mm=r2)
+    expected = 4 * E * (B * H**3 / 12) / L * (1 + 3 * r1 / L + 3 * r1**2 / L**2)
+    assert model.linear(1e-4).torque_Nmm / 1e-4 == pytest.approx(expected, rel=0.02)
+
+
+def test_nonlinear_solution_reduces_to_the_linear_one_at_small_angle_and_departs_at_large():
+    r1, r2, H, B, E = 10.0, 41.0, 1.0, 10.0, 1800.0
+    points, triangles = mesh_polygons([radial_beam(r1, r2, H)], MeshSize(0.5, 0.5, 1.0))
+    model = PlaneStressModel(points, triangles, E, 0.35, B, hub_radius_mm=r1, clamp_radius_mm=r2)
+    small, large = model.nonlinear([1e-4, math.radians(20)])
+    linear_small, linear_large = model.linear(1e-4), model.linear(math.radians(20))
+    assert small.torque_Nmm == pytest.approx(linear_small.torque_Nmm, rel=1e-3)
+    # the clamped-clamped bar stretches as it bends: stiffening, as in the beam model
+    assert large.torque_Nmm > 1.05 * linear_large.torque_Nmm
+    negative = model.nonlinear([-math.radians(20)])[0]
+    assert negative.torque_Nmm == pytest.approx(-large.torque_Nmm, rel=1e-4)  # symmetric bar (mesh nearly so)
