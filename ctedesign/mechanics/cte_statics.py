@@ -285,6 +285,7 @@ class BeamModel:
         self._mbs = mbs
         settings = exu.SimulationSettings()
         settings.staticSolver.verboseMode = 0
+        settings.solution.file.write = False  # no solution/ folder in the working directory
         settings.staticSolver.newton.relativeTolerance = NEWTON_RELATIVE_TOLERANCE
         settings.staticSolver.newton.absoluteTolerance = NEWTON_ABSOLUTE_TOLERANCE_PER_EA * section.axial_stiffness_N
         settings.linearSolver.solverType = exu.LinearSolverType.EigenSparse
