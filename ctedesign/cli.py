@@ -99,6 +99,60 @@ def curve(study, thickness, material, max_angle, step, elements, json_path, csv_
 
 
 @cli.command()
+@click.argument("study", type=click.Path(dir_okay=False))
+@click.option("--stl", "stl_path", metavar="PATH", help="Write the solid as binary STL.")
+@click.option("--3mf", "threemf_path", metavar="PATH", help="Write the solid as 3MF.")
+@click.option("--outline", "outline_path", metavar="PATH.dxf|.svg", help="Write the planar outline.")
+@click.option("--tolerance", type=float, metavar="MM", help="Override export.tolerance_mm (chordal).")
+@click.option("--root-fillet", type=float, metavar="MM", help="Override export.root_fillet_mm.")
+@click.option("--thickness", type=float, metavar="MM", help="Override cte.thickness_mm.")
+@click.option("--force", is_flag=True, help="Write files even if printability limits are broken.")
+def export(study, stl_path, threemf_path, outline_path, tolerance, root_fillet, thickness, force):
+    """Printable solid (STL, 3MF) and outline (DXF, SVG) of exactly the simulated geometry."""
+    from pathlib import Path
+
+    from .errors import DesignError
+    from .export import export_study
+    from .geometry.exporters import OUTLINE_FORMATS
+    from .report import export_summary_text
+    from .study import load_study
+
+    if outline_path and Path(outline_path).suffix.lower() not in OUTLINE_FORMATS:
+        raise click.UsageError(f"--outline: {outline_path} must end in {' or '.join(OUTLINE_FORMATS)}")
+    for path in (stl_path, threemf_path, outline_path):
+        if path and not Path(path).resolve().parent.is_dir():
+            raise click.UsageError(f"cannot write {path}: no such folder {Path(path).resolve().parent}")
+    loaded = load_study(study)
+    if thickness is not None:
+        loaded = loaded.replace_cte(thickness_mm=thickness)
+    export_changes = {}
+    if tolerance is not None:
+        export_changes["tolerance_mm"] = tolerance
+    if root_fillet is not None:
+        export_changes["root_fillet_mm"] = root_fillet
+    if export_changes:
+        loaded = loaded.replace_export(**export_changes)
+    for warning in loaded.cte.warnings():
+        click.echo(f"warning: {warning}", err=True)
+
+    result = export_study(loaded)
+    design = loaded.cte
+    click.echo(f"{loaded.name}: {design.beams} beams, {loaded.material.name}, H = {design.thickness_mm:g} mm, "
+               f"B = {design.width_mm:g} mm")
+    click.echo(export_summary_text(result.summary()))
+    if result.problems and not force:
+        more = len(result.problems) - 1
+        raise DesignError(f"not printable: {result.problems[0]}{f' (and {more} more)' if more else ''}; "
+                          "--force writes the files anyway")
+    outputs = [(stl_path, result.stl), (threemf_path, result.threemf),
+               (outline_path, lambda: result.outline(Path(outline_path).suffix))]
+    for path, make in outputs:
+        if path:
+            _write(path, make())
+            click.echo(f"wrote {path}")
+
+
+@cli.command()
 def materials():
     """List the built-in materials."""
     click.echo(f"{'name':<6} {'E MPa':>8} {'nu':>5} {'limit MPa':>10} {'density kg/m3':>14} {'damping N*s/mm':>15}")

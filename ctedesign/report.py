@@ -148,3 +148,32 @@ def _finite(value):
 
 def _fmt(value, width: int, decimals: int) -> str:
     return f"{'-':>{width}}" if value is None or not math.isfinite(value) else f"{value:{width}.{decimals}f}"
+
+
+def export_summary_text(summary: dict) -> str:
+    """Human-readable summary of :meth:`ctedesign.export.ExportResult.summary`."""
+    low, high = summary["bbox_min_mm"], summary["bbox_max_mm"]
+    size = " x ".join(f"{b - a:.2f}" for a, b in zip(low, high))
+
+    def feature(kind):
+        value = summary[f"min_{kind}_mm"]
+        if value is None:
+            return f"none below {summary['searched_up_to_mm']:.2f} mm"
+        return f"{value:.2f} mm, {summary[f'min_{kind}_where']}"
+
+    lines = [
+        f"{'outline area':>14}: {summary['area_mm2']:.2f} mm^2 (tolerance {summary['tolerance_mm']:g} mm, "
+        f"{summary['triangles']} triangles, genus {summary['genus']})",
+        f"{'volume':>14}: {summary['volume_mm3']:.1f} mm^3",
+        f"{'mass':>14}: {summary['mass_g']:.2f} g of {summary['material']}",
+        f"{'bounding box':>14}: {size} mm (x {low[0]:.2f}..{high[0]:.2f}, y {low[1]:.2f}..{high[1]:.2f}, "
+        f"z {low[2]:.2f}..{high[2]:.2f})",
+        f"{'min wall':>14}: {feature('wall')} (limit {summary['limit_min_wall_mm']:g} mm)",
+        f"{'min gap':>14}: {feature('gap')} (limit {summary['limit_min_gap_mm']:g} mm)",
+    ]
+    if summary["fillet_area_mm2"] > 0:
+        lines.append(f"{'root fillets':>14}: {summary['fillet_area_mm2']:.2f} mm^2 of material the beam model does not have")
+    verdict = "yes" if summary["printable"] else f"NO ({len(summary['problems'])} limit(s) broken)"
+    lines.append(f"{'printable':>14}: {verdict} for a {summary['nozzle_mm']:g} mm nozzle")
+    lines.extend(f"{'':>14}  {problem}" for problem in summary["problems"])
+    return "\n".join(lines)

@@ -1,23 +1,25 @@
 """Study files: TOML descriptions of a design, its material and what to compute.
 
-A study has the tables ``[study]`` (name, description), ``[cte]``, ``[material]``, ``[analysis]``
-and ``[print]``. Keys carry their unit in the name (``thickness_mm``, ``max_angle_deg``); angles may be
-given in ``_deg`` or ``_rad``. Unknown tables or keys are rejected so that a typo never passes
+A study has the tables ``[study]`` (name, description), ``[cte]``, ``[material]``, ``[analysis]``,
+``[print]`` and ``[export]`` (what the printed part has besides the simulated rings and beams).
+Keys carry their unit in the name (``thickness_mm``, ``max_angle_deg``); angles may be given in
+``_deg`` or ``_rad``. Unknown tables or keys are rejected so that a typo never passes
 silently.
 """
 
 import dataclasses
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import CtedesignError, StudyError
 from .geometry.cte import CTEDesign, PrintLimits
+from .geometry.outline import BoltCircle, OutlineOptions
 from .materials import Material, builtin_material
 from .mechanics.cte_statics import AnalysisSettings
 
-KNOWN_TABLES = ("study", "cte", "material", "analysis", "print")
+KNOWN_TABLES = ("study", "cte", "material", "analysis", "print", "export")
 
 _CTE_KEYS = ("beams", "width_mm", "thickness_mm", "control_points", "bore_radius_mm",
              "inner_ring_radius_mm", "outer_ring_inner_radius_mm", "outer_ring_radius_mm")
@@ -26,6 +28,13 @@ _ANALYSIS_ANGLES = ("max_angle", "min_angle", "step")
 _ANALYSIS_KEYS = tuple(f"{a}_{u}" for a in _ANALYSIS_ANGLES for u in ("deg", "rad")) + (
     "elements", "bend_refinement_mm")
 _PRINT_KEYS = ("nozzle_mm", "min_wall_mm", "min_gap_mm")
+_EXPORT_LENGTHS = ("tolerance_mm", "root_fillet_mm", "keyway_width_mm", "keyway_depth_mm",
+                   "protrusion_width_mm", "protrusion_height_mm")
+_EXPORT_ANGLES = ("keyway_angle", "protrusion_angle", "inner_bolt_angle", "outer_bolt_angle")
+_EXPORT_BOLT_LENGTHS = tuple(f"{ring}_bolt_{what}_mm" for ring in ("inner", "outer")
+                             for what in ("diameter", "radius"))
+_EXPORT_KEYS = (_EXPORT_LENGTHS + ("protrusions", "inner_bolts", "outer_bolts") + _EXPORT_BOLT_LENGTHS
+                + tuple(f"{a}_{u}" for a in _EXPORT_ANGLES for u in ("deg", "rad")))
 
 
 @dataclass(frozen=True)
@@ -37,12 +46,16 @@ class Study:
     material: Material
     analysis: AnalysisSettings
     description: str = ""
+    export: OutlineOptions = field(default_factory=OutlineOptions)
 
     def replace_cte(self, **changes) -> "Study":
         return dataclasses.replace(self, cte=dataclasses.replace(self.cte, **changes))
 
     def replace_analysis(self, **changes) -> "Study":
         return dataclasses.replace(self, analysis=dataclasses.replace(self.analysis, **changes))
+
+    def replace_export(self, **changes) -> "Study":
+        return dataclasses.replace(self, export=dataclasses.replace(self.export, **changes))
 
 
 def load_study(path: str | Path) -> Study:
@@ -76,6 +89,7 @@ def study_from_dict(data: dict, default_name: str = "study") -> Study:
         cte=_cte(_table(data, "cte"), limits),
         material=_material(_table(data, "material")),
         analysis=_analysis(_table(data, "analysis", required=False)),
+        export=_export(_table(data, "export", required=False)),
     )
 
 
@@ -114,22 +128,55 @@ def _material(table: dict) -> Material:
 
 def _analysis(table: dict) -> AnalysisSettings:
     _reject_unknown(table, _ANALYSIS_KEYS, "analysis.")
-    values = {}
-    for angle in _ANALYSIS_ANGLES:
-        given = [u for u in ("deg", "rad") if f"{angle}_{u}" in table]
-        if len(given) == 2:
-            raise StudyError(f"analysis: give {angle}_deg or {angle}_rad, not both")
-        if given:
-            value = _number(table, f"{angle}_{given[0]}", "analysis.", given[0])
-            values[f"{angle}_rad"] = math.radians(value) if given[0] == "deg" else value
+    values = {f"{name}_rad": value for name, value in _angles(table, _ANALYSIS_ANGLES, "analysis.").items()}
     if "elements" in table:
-        elements = table["elements"]
-        if isinstance(elements, bool) or not isinstance(elements, int):
-            raise StudyError(f"analysis.elements must be a whole number, got {elements!r}")
-        values["elements"] = elements
+        values["elements"] = _whole(table, "elements", "analysis.")
     if "bend_refinement_mm" in table:
         values["bend_refinement_mm"] = _number(table, "bend_refinement_mm", "analysis.", "mm")
     return AnalysisSettings(**values)
+
+
+def _export(table: dict) -> OutlineOptions:
+    _reject_unknown(table, _EXPORT_KEYS, "export.")
+    values = {k: _number(table, k, "export.", "mm") for k in _EXPORT_LENGTHS if k in table}
+    angles = _angles(table, _EXPORT_ANGLES, "export.")
+    for name in ("keyway_angle", "protrusion_angle"):
+        if name in angles:
+            values[f"{name}_rad"] = angles[name]
+    if "protrusions" in table:
+        values["protrusions"] = _whole(table, "protrusions", "export.")
+    for ring in ("inner", "outer"):
+        bolts = {}
+        if f"{ring}_bolts" in table:
+            bolts["count"] = _whole(table, f"{ring}_bolts", "export.")
+        for what in ("diameter", "radius"):
+            key = f"{ring}_bolt_{what}_mm"
+            if key in table:
+                bolts[f"{what}_mm"] = _number(table, key, "export.", "mm")
+        if f"{ring}_bolt_angle" in angles:
+            bolts["angle_rad"] = angles[f"{ring}_bolt_angle"]
+        values[f"{ring}_bolts"] = BoltCircle(**bolts)
+    return OutlineOptions(**values)
+
+
+def _angles(table: dict, names: tuple[str, ...], prefix: str) -> dict[str, float]:
+    """Angles given as ``NAME_deg`` or ``NAME_rad`` (not both), in radians."""
+    values = {}
+    for angle in names:
+        given = [u for u in ("deg", "rad") if f"{angle}_{u}" in table]
+        if len(given) == 2:
+            raise StudyError(f"{prefix.rstrip('.')}: give {angle}_deg or {angle}_rad, not both")
+        if given:
+            value = _number(table, f"{angle}_{given[0]}", prefix, given[0])
+            values[angle] = math.radians(value) if given[0] == "deg" else value
+    return values
+
+
+def _whole(table: dict, key: str, prefix: str) -> int:
+    value = table[key]
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise StudyError(f"{prefix}{key} must be a whole number, got {value!r}")
+    return value
 
 
 def _table(data: dict, name: str, required: bool = True) -> dict:

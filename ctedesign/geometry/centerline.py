@@ -112,6 +112,17 @@ class CenterLine:
         targets = np.linspace(0.0, measure[-1], elements + 1)
         return np.interp(targets, measure, table["u"])
 
+    def chordal_parameters(self, tolerance_mm: float) -> np.ndarray:
+        """Parameters ``u`` (mm) of polyline vertices whose chords stay within ``tolerance_mm`` (mm)
+        of the spline: a chord of length l on a curve of curvature k deviates by about k l^2 / 8, so
+        the vertices are spaced equally in the integral of sqrt(|k| / (8 tolerance))."""
+        table = self._table
+        density = np.sqrt(np.abs(table["curvature"]) / (8.0 * tolerance_mm))
+        measure = np.concatenate(
+            ([0.0], np.cumsum(0.5 * (density[1:] + density[:-1]) * np.diff(table["arc"]))))
+        count = max(1, int(np.ceil(measure[-1])))
+        return np.interp(np.linspace(0.0, measure[-1], count + 1), measure, table["u"])
+
     def samples(self, count: int) -> tuple[np.ndarray, np.ndarray]:
         """``count`` points equally spaced in arc length: (points (count, 2) mm, arc lengths mm)."""
         s = np.linspace(0.0, self.length_mm, count)

@@ -1,0 +1,102 @@
+"""Printable export of a study: the solid of exactly the simulated geometry, its measured walls and
+gaps, and the printability limits it breaks.
+
+An invalid solid raises :class:`DesignError`. Broken printability limits do not raise: they are
+listed in :attr:`ExportResult.problems` for the caller to refuse or override.
+"""
+
+from dataclasses import dataclass
+
+from .geometry.exporters import OUTLINE_FORMATS, stl_bytes, threemf_bytes
+from .geometry.outline import cte_outline
+from .geometry.printability import FeatureSizes, measure_features
+from .geometry.solid import CTESolid, extrude_outline
+from .study import Study
+
+#: 1 tonne in grams, for the printed mass
+GRAMS_PER_TONNE = 1e6
+
+
+@dataclass(frozen=True, eq=False)
+class ExportResult:
+    """The solid of a study and what was measured on it."""
+
+    study: Study
+    solid: CTESolid
+    features: FeatureSizes
+    problems: tuple[str, ...]  # printability limits broken (overridable)
+    warnings: tuple[str, ...]  # the design's beam-model warnings
+
+    @property
+    def printable(self) -> bool:
+        return not self.problems
+
+    def stl(self) -> bytes:
+        return stl_bytes(self.solid.mesh)
+
+    def threemf(self) -> bytes:
+        return threemf_bytes(self.solid.mesh)
+
+    def outline(self, suffix: str) -> bytes:
+        """The planar outline in the format of ``suffix`` (a key of OUTLINE_FORMATS)."""
+        return OUTLINE_FORMATS[suffix.lower()](self.solid.outline.contours)
+
+    def summary(self) -> dict:
+        """Key numbers, units in the keys."""
+        design = self.study.cte
+        limits = design.print_limits
+        low, high = self.solid.mesh.bounds
+        wall, gap = self.features.wall, self.features.gap
+        return {
+            "study": self.study.name,
+            "material": self.study.material.name,
+            "tolerance_mm": self.study.export.tolerance_mm,
+            "area_mm2": self.solid.outline.area_mm2,
+            "volume_mm3": self.solid.volume_mm3,
+            "mass_g": self.solid.volume_mm3 * self.study.material.density_t_per_mm3 * GRAMS_PER_TONNE,
+            "bbox_min_mm": low.tolist(),
+            "bbox_max_mm": high.tolist(),
+            "triangles": self.solid.triangles,
+            "genus": self.solid.genus,
+            "fillet_area_mm2": self.solid.outline.fillet_area_mm2,
+            "min_wall_mm": None if wall is None else wall.size_mm,
+            "min_wall_where": None if wall is None else wall.where,
+            "min_gap_mm": None if gap is None else gap.size_mm,
+            "min_gap_where": None if gap is None else gap.where,
+            "searched_up_to_mm": self.features.searched_mm,
+            "nozzle_mm": limits.nozzle_mm,
+            "limit_min_wall_mm": limits.min_wall_mm,
+            "limit_min_gap_mm": limits.min_gap_mm,
+            "printable": self.printable,
+            "problems": list(self.problems),
+            "warnings": list(self.warnings),
+        }
+
+
+def export_study(study: Study) -> ExportResult:
+    """Outline, solid and printability of ``study``; raises DesignError for an invalid solid."""
+    design, options = study.cte, study.export
+    solid = extrude_outline(cte_outline(design, options))
+    features = measure_features(solid.outline.contours, design)
+    return ExportResult(study, solid, features, tuple(_printability_problems(study, features)),
+                        tuple(design.warnings()))
+
+
+def _printability_problems(study: Study, features: FeatureSizes) -> list[str]:
+    limits, options = study.cte.print_limits, study.export
+    problems = []
+    if features.wall is not None and features.wall.size_mm < limits.min_wall_mm:
+        problems.append(f"wall of {features.wall.size_mm:.2f} mm at {features.wall.where} is below "
+                        f"print.min_wall_mm = {limits.min_wall_mm} mm")
+    if features.gap is not None and features.gap.size_mm < limits.min_gap_mm:
+        problems.append(f"gap of {features.gap.size_mm:.2f} mm {features.gap.where} is below "
+                        f"print.min_gap_mm = {limits.min_gap_mm} mm")
+    for ring in ("inner", "outer"):
+        bolts = getattr(options, f"{ring}_bolts")
+        if bolts.count and bolts.diameter_mm < limits.min_gap_mm:
+            problems.append(f"export.{ring}_bolt_diameter_mm = {bolts.diameter_mm} mm is below "
+                            f"print.min_gap_mm = {limits.min_gap_mm} mm")
+    if 0 < options.keyway_width_mm < limits.min_gap_mm:
+        problems.append(f"export.keyway_width_mm = {options.keyway_width_mm} mm is below "
+                        f"print.min_gap_mm = {limits.min_gap_mm} mm")
+    return problems

@@ -1,0 +1,137 @@
+"""Thinnest walls and narrowest gaps of a planar outline, measured on its polygons.
+
+Two boundary points ``p`` and ``q`` face each other across a wall (through the solid) or a gap
+(through the void) when each lies in front of the other's boundary and they are farther apart along
+the outline than ``FEATURE_ARC_FACTOR`` times their distance in the plane. The second condition
+tells a wall or gap from a corner: in a corner of angle a the ratio is 1 / sin(a/2), so only corners
+sharper than 60 deg (spikes, slivers, notches) count as thin.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .cte import CTEDesign
+
+#: boundary points closer along the outline than this factor times their distance belong to one
+#: corner, not to two faces of a wall or a gap (2.0: corners sharper than 60 deg count)
+FEATURE_ARC_FACTOR = 2.0
+#: spacing (mm) of the probe points laid along every contour; the distance found exceeds the true
+#: one by about spacing^2 / (8 * size), under 0.01 mm for sizes above 0.1 mm
+PROBE_SPACING_MM = 0.1
+#: walls and gaps are searched up to this factor times the largest wall the design is known to have
+SEARCH_MARGIN = 1.1
+
+
+@dataclass(frozen=True)
+class Feature:
+    """A thinnest wall or narrowest gap: its size (mm), the midpoint (mm) and a readable place."""
+
+    kind: str  # "wall" or "gap"
+    size_mm: float
+    point_mm: tuple[float, float]
+    where: str
+
+
+@dataclass(frozen=True)
+class FeatureSizes:
+    """Smallest wall and gap found (None: none up to ``searched_mm``)."""
+
+    wall: Feature | None
+    gap: Feature | None
+    searched_mm: float
+
+
+def measure_features(contours: list[np.ndarray], design: CTEDesign) -> FeatureSizes:
+    """Thinnest wall and narrowest gap of the outline ``contours`` (solid on the left of each)."""
+    points, normals, arc, contour_id, lengths = _probes(contours)
+    search = SEARCH_MARGIN * max(design.thickness_mm, design.inner_ring_radius_mm - design.bore_radius_mm,
+                                 design.outer_ring_radius_mm - design.outer_ring_inner_radius_mm)
+    neighbours = min(len(points), int(math.ceil(2.5 * search / PROBE_SPACING_MM)) + 8)
+    distance, index = cKDTree(points).query(points, k=neighbours, distance_upper_bound=search)
+    found = np.isfinite(distance)
+    index = np.where(found, index, 0)
+    delta = points[index] - points[:, None, :]
+    same = contour_id[index] == contour_id[:, None]
+    along = np.abs(arc[index] - arc[:, None])
+    along = np.minimum(along, lengths[contour_id][:, None] - along)
+    apart = found & (~same | (along > FEATURE_ARC_FACTOR * distance))
+    ahead_p = np.einsum("ijk,ik->ij", delta, normals)  # > 0: q lies inside from p
+    ahead_q = -np.einsum("ijk,ijk->ij", delta, normals[index])  # > 0: p lies inside from q
+    features = {}
+    for kind, facing in (("wall", (ahead_p > 0) & (ahead_q > 0)), ("gap", (ahead_p < 0) & (ahead_q < 0))):
+        candidate = np.where(apart & facing, distance, np.inf)
+        flat = int(np.argmin(candidate))
+        i, j = divmod(flat, neighbours)
+        if not np.isfinite(candidate[i, j]):
+            features[kind] = None
+            continue
+        p, q = points[i], points[index[i, j]]
+        middle = 0.5 * (p + q)
+        where = describe_place(middle, design) if kind == "wall" else _describe_gap(p, q, design)
+        features[kind] = Feature(kind, float(candidate[i, j]), (float(middle[0]), float(middle[1])), where)
+    return FeatureSizes(features["wall"], features["gap"], search)
+
+
+def describe_place(point: np.ndarray, design: CTEDesign) -> str:
+    """Where ``point`` (mm) is, in the designer's terms: a beam and its arc length, or a ring."""
+    beam, arc = _nearest_beam(point, design)
+    radius = float(np.hypot(*point))
+    angle = math.degrees(math.atan2(point[1], point[0])) % 360.0
+    polar = f"r = {radius:.2f} mm, {angle:.1f} deg"
+    if beam is not None:
+        return f"beam {beam} at s = {arc:.1f} mm ({polar})"
+    ring = "hub" if radius < 0.5 * (design.inner_ring_radius_mm + design.outer_ring_inner_radius_mm) else "outer ring"
+    return f"{ring} ({polar})"
+
+
+def _describe_gap(p: np.ndarray, q: np.ndarray, design: CTEDesign) -> str:
+    beam_p, arc_p = _nearest_beam(p, design)
+    beam_q, arc_q = _nearest_beam(q, design)
+    if beam_p is not None and beam_p == beam_q:
+        low, high = sorted((arc_p, arc_q))
+        middle = 0.5 * (p + q)
+        return (f"in a notch of beam {beam_p} between s = {low:.1f} and {high:.1f} mm "
+                f"(r = {np.hypot(*middle):.2f} mm, {math.degrees(math.atan2(middle[1], middle[0])) % 360:.1f} deg)")
+    return f"between {describe_place(p, design)} and {describe_place(q, design)}"
+
+
+def _nearest_beam(point: np.ndarray, design: CTEDesign) -> tuple[int | None, float]:
+    """The beam whose face ``point`` lies on and the arc length (mm) there, or (None, nan)."""
+    samples = max(200, int(design.centerline.length_mm / PROBE_SPACING_MM))
+    best = (math.inf, 0, 0.0)
+    _, arc = design.centerline.samples(samples)
+    for beam in range(design.beams):
+        distance = np.linalg.norm(design.beam_points(beam, samples) - point, axis=1)
+        k = int(np.argmin(distance))
+        if distance[k] < best[0]:
+            best = (float(distance[k]), beam, float(arc[k]))
+    if best[0] <= design.thickness_mm / 2 + PROBE_SPACING_MM and 0.0 < best[2] < design.centerline.length_mm:
+        return best[1], best[2]
+    return None, math.nan
+
+
+def _probes(contours: list[np.ndarray]):
+    """Points every PROBE_SPACING_MM along each closed contour, with inward normals, arc length
+    along the contour, contour index and contour lengths."""
+    points, normals, arcs, ids, lengths = [], [], [], [], []
+    for k, contour in enumerate(contours):
+        closed = np.vstack((contour, contour[:1]))
+        edge = np.diff(closed, axis=0)
+        edge_length = np.linalg.norm(edge, axis=1)
+        keep = edge_length > 0
+        closed_start, edge, edge_length = closed[:-1][keep], edge[keep], edge_length[keep]
+        count = np.maximum(1, np.ceil(edge_length / PROBE_SPACING_MM).astype(int))
+        owner = np.repeat(np.arange(len(edge)), count)
+        offset = np.concatenate([np.arange(c) / c for c in count])
+        start_arc = np.concatenate(([0.0], np.cumsum(edge_length)[:-1]))
+        points.append(closed_start[owner] + offset[:, None] * edge[owner])
+        unit = edge[owner] / edge_length[owner, None]
+        normals.append(np.column_stack((-unit[:, 1], unit[:, 0])))
+        arcs.append(start_arc[owner] + offset * edge_length[owner])
+        ids.append(np.full(len(owner), k))
+        lengths.append(float(edge_length.sum()))
+    return (np.vstack(points), np.vstack(normals), np.concatenate(arcs), np.concatenate(ids),
+            np.array(lengths))
