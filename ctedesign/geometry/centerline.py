@@ -14,6 +14,8 @@ from scipy.interpolate import CubicSpline
 #: samples per chord-length unit used to tabulate arc length and curvature (1/mm)
 _TABLE_SAMPLES_PER_MM = 40
 _TABLE_MIN_SAMPLES = 2001
+#: points per chord at which chordal_parameters measures the spline's deviation from the chord
+_CHORD_PROBES = 15
 
 
 def polar_to_xy(points_polar) -> np.ndarray:
@@ -114,14 +116,27 @@ class CenterLine:
 
     def chordal_parameters(self, tolerance_mm: float) -> np.ndarray:
         """Parameters ``u`` (mm) of polyline vertices whose chords stay within ``tolerance_mm`` (mm)
-        of the spline: a chord of length l on a curve of curvature k deviates by about k l^2 / 8, so
-        the vertices are spaced equally in the integral of sqrt(|k| / (8 tolerance))."""
+        of the spline. A chord of length l on a curve of curvature k deviates by about k l^2 / 8, so
+        the vertices start equally spaced in the integral of sqrt(|k| / (8 tolerance)); chords that
+        still deviate more (curvature varying along them) are halved until none does."""
         table = self._table
         density = np.sqrt(np.abs(table["curvature"]) / (8.0 * tolerance_mm))
         measure = np.concatenate(
             ([0.0], np.cumsum(0.5 * (density[1:] + density[:-1]) * np.diff(table["arc"]))))
         count = max(1, int(np.ceil(measure[-1])))
-        return np.interp(np.linspace(0.0, measure[-1], count + 1), measure, table["u"])
+        u = np.interp(np.linspace(0.0, measure[-1], count + 1), measure, table["u"])
+        probe = np.linspace(0.0, 1.0, _CHORD_PROBES + 2)[1:-1]
+        while True:
+            start, end = self.point(u[:-1]), self.point(u[1:])
+            inner = self.point(u[:-1, None] + probe * np.diff(u)[:, None])  # (chords, probes, 2)
+            chord = end - start
+            cross = chord[:, None, 0] * (inner[..., 1] - start[:, None, 1]) - chord[:, None, 1] * (
+                inner[..., 0] - start[:, None, 0])
+            deviation = np.abs(cross).max(axis=1) / np.linalg.norm(chord, axis=1)
+            split = deviation > tolerance_mm
+            if not np.any(split):
+                return u
+            u = np.sort(np.concatenate((u, 0.5 * (u[:-1] + u[1:])[split])))
 
     def samples(self, count: int) -> tuple[np.ndarray, np.ndarray]:
         """``count`` points equally spaced in arc length: (points (count, 2) mm, arc lengths mm)."""
