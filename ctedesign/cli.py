@@ -144,6 +144,9 @@ def export(study, stl_path, threemf_path, outline_path, tolerance, root_fillet, 
         more = len(result.problems) - 1
         raise DesignError(f"not printable: {result.problems[0]}{f' (and {more} more)' if more else ''}; "
                           "--force writes the files anyway")
+    if result.problems:
+        click.echo(f"warning: --force: writing despite {len(result.problems)} broken printability "
+                   "limit(s)", err=True)
     outputs = [(stl_path, result.stl), (threemf_path, result.threemf),
                (outline_path, lambda: result.outline(Path(outline_path).suffix))]
     for path, make in outputs:

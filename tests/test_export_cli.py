@@ -83,7 +83,8 @@ def test_bad_options_give_one_line_errors_and_no_file(capsys, tmp_path):
 
 def test_export_table_is_read_with_units(tmp_path):
     study = load_study(_study(tmp_path, "[export]\ntolerance_mm = 0.02\nroot_fillet_mm = 0.5\n"
-                                         "outer_bolts = 6\nouter_bolt_diameter_mm = 3.2\nouter_bolt_angle_deg = 15\n"
+                                         "outer_bolts = 6\nouter_bolt_diameter_mm = 3.2\n"
+                                         "outer_bolt_angle_deg = 15\n"
                                          "protrusions = 3\nprotrusion_width_mm = 8\nprotrusion_height_mm = 2\n"
                                          "protrusion_angle_rad = 0.5\n"))
     options = study.export

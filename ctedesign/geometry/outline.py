@@ -34,6 +34,8 @@ MIN_CIRCLE_SEGMENTS = 12
 ROOT_FILLET_REACH = 4.0
 #: width (mm) below which material added by the fillet closing is round-off, not fillet
 SLIVER_MM = 1e-4
+#: errors name option fields as keys of the study's [export] table
+FIELD_PREFIX = "export."
 #: chordal tolerance bounds (mm): finer meshes get huge, coarser ones visibly faceted
 MIN_TOLERANCE_MM = 1e-3
 MAX_TOLERANCE_MM = 0.5
@@ -63,7 +65,6 @@ class OutlineOptions:
         inner_bolts, outer_bolts: bolt holes through the hub and the outer ring.
         protrusions, protrusion_width_mm, protrusion_height_mm, protrusion_angle_rad: rectangular
             tabs on the outside of the outer ring (seed 000 Fig. 5); height beyond the outer radius.
-        field_prefix: how errors name these fields (the study table).
     """
 
     tolerance_mm: float = 0.05
@@ -77,10 +78,9 @@ class OutlineOptions:
     protrusion_width_mm: float = 0.0
     protrusion_height_mm: float = 0.0
     protrusion_angle_rad: float = 0.0
-    field_prefix: str = "export."
 
     def __post_init__(self):
-        p = self.field_prefix
+        p = FIELD_PREFIX
         if not (math.isfinite(self.tolerance_mm) and MIN_TOLERANCE_MM <= self.tolerance_mm <= MAX_TOLERANCE_MM):
             raise DesignError(f"{p}tolerance_mm must lie in [{MIN_TOLERANCE_MM}, {MAX_TOLERANCE_MM}] mm, "
                               f"got {self.tolerance_mm} mm")
@@ -249,7 +249,8 @@ def _root_fillets(body, paths, half_width_mm: float, radius_mm: float, tolerance
         -radius_mm, manifold3d.JoinType.Round, 2.0, segments)
     # the closing reproduces the straight boundary only to round-off: an opening by SLIVER_MM drops
     # the slivers that leaves, so only the wedge fillets remain
-    added = (closed - body).offset(-SLIVER_MM, manifold3d.JoinType.Miter).offset(SLIVER_MM, manifold3d.JoinType.Miter)
+    miter = manifold3d.JoinType.Miter
+    added = (closed - body).offset(-SLIVER_MM, miter).offset(SLIVER_MM, miter)
     reach = half_width_mm + ROOT_FILLET_REACH * radius_mm
     zones = [manifold3d.CrossSection([_circle(reach, tolerance_mm) + root])
              for path in paths for root in path.root_points]
@@ -283,7 +284,7 @@ def _bolt_centers(bolts: BoltCircle, radius_mm: float) -> np.ndarray:
 def _check_options_fit(design: CTEDesign, options: OutlineOptions, paths: tuple[BeamPath, ...]):
     """Cuts and holes must stay inside their ring and off the beam roots, or the solid is not the
     simulated spring (these are errors, not printability warnings)."""
-    p = options.field_prefix
+    p = FIELD_PREFIX
     if options.keyway_width_mm > 0:
         wall = design.inner_ring_radius_mm - design.bore_radius_mm
         if options.keyway_depth_mm >= wall:
@@ -313,8 +314,13 @@ def _check_options_fit(design: CTEDesign, options: OutlineOptions, paths: tuple[
                 clearance = _polyline_distance(center, path.points) - design.thickness_mm / 2.0 - hole
                 if clearance < 0:
                     raise DesignError(
-                        f"{p}{ring}_bolts: hole {k} at {math.degrees(math.atan2(center[1], center[0])):.1f} deg "
+                        f"{p}{ring}_bolts: hole {k} at {_degrees(center):.1f} deg "
                         f"cuts into the root of beam {i}; turn the pattern with {p}{ring}_bolt_angle_deg")
+
+
+def _degrees(point: np.ndarray) -> float:
+    """Polar angle of ``point`` in degrees, 0..360."""
+    return math.degrees(math.atan2(point[1], point[0])) % 360.0
 
 
 def _polyline_distance(point: np.ndarray, polyline: np.ndarray) -> float:

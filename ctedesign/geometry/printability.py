@@ -83,7 +83,8 @@ def describe_place(point: np.ndarray, design: CTEDesign) -> str:
     polar = f"r = {radius:.2f} mm, {angle:.1f} deg"
     if beam is not None:
         return f"beam {beam} at s = {arc:.1f} mm ({polar})"
-    ring = "hub" if radius < 0.5 * (design.inner_ring_radius_mm + design.outer_ring_inner_radius_mm) else "outer ring"
+    middle_radius = 0.5 * (design.inner_ring_radius_mm + design.outer_ring_inner_radius_mm)
+    ring = "hub" if radius < middle_radius else "outer ring"
     return f"{ring} ({polar})"
 
 
@@ -93,8 +94,9 @@ def _describe_gap(p: np.ndarray, q: np.ndarray, design: CTEDesign) -> str:
     if beam_p is not None and beam_p == beam_q:
         low, high = sorted((arc_p, arc_q))
         middle = 0.5 * (p + q)
+        angle = math.degrees(math.atan2(middle[1], middle[0])) % 360.0
         return (f"in a notch of beam {beam_p} between s = {low:.1f} and {high:.1f} mm "
-                f"(r = {np.hypot(*middle):.2f} mm, {math.degrees(math.atan2(middle[1], middle[0])) % 360:.1f} deg)")
+                f"(r = {np.hypot(*middle):.2f} mm, {angle:.1f} deg)")
     return f"between {describe_place(p, design)} and {describe_place(q, design)}"
 
 
