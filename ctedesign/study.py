@@ -1,8 +1,9 @@
 """Study files: TOML descriptions of a design, its material and what to compute.
 
-A study has the tables ``[study]`` (name, description), ``[cte]``, ``[material]``, ``[analysis]``
-and ``[print]``. Keys carry their unit in the name (``thickness_mm``, ``max_angle_deg``); angles may be
-given in ``_deg`` or ``_rad``. Unknown tables or keys are rejected so that a typo never passes
+A study has the tables ``[study]`` (name, description), ``[cte]``, ``[material]``, ``[analysis]``,
+``[print]`` and ``[export]`` (what the printed part has besides the simulated rings and beams).
+Keys carry their unit in the name (``thickness_mm``, ``max_angle_deg``); angles may be given in
+``_deg`` or ``_rad``. Unknown tables or keys are rejected so that a typo never passes
 silently.
 """
 
@@ -15,12 +16,13 @@ from pathlib import Path
 
 from .errors import CtedesignError, StudyError
 from .geometry.cte import CTEDesign, PrintLimits
+from .geometry.outline import BoltCircle, OutlineOptions
 from .materials import Material, builtin_material
 from .mechanics.cte_statics import AnalysisSettings
 from .optimize_settings import OBJECTIVES, OptimizeSettings
 from .validation import Requirements
 
-KNOWN_TABLES = ("study", "cte", "material", "analysis", "print", "requirements", "optimize")
+KNOWN_TABLES = ("study", "cte", "material", "analysis", "print", "export", "requirements", "optimize")
 
 _CTE_KEYS = ("beams", "width_mm", "thickness_mm", "control_points", "bore_radius_mm",
              "inner_ring_radius_mm", "outer_ring_inner_radius_mm", "outer_ring_radius_mm")
@@ -37,6 +39,13 @@ _OPTIMIZE_KEYS = ("objective", "method", "variables", "design_deflection_deg", "
                   "target_torque_Nmm", "seed", "max_iterations", "workers", "population")
 #: a design path such as ``cte.thickness_mm`` or ``cte.control_points[2][0]``
 _PATH = re.compile(r"^(cte|material)\.([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\]\[(\d+)\])?$")
+_EXPORT_LENGTHS = ("tolerance_mm", "root_fillet_mm", "keyway_width_mm", "keyway_depth_mm",
+                   "protrusion_width_mm", "protrusion_height_mm")
+_EXPORT_ANGLES = ("keyway_angle", "protrusion_angle", "inner_bolt_angle", "outer_bolt_angle")
+_EXPORT_BOLT_LENGTHS = tuple(f"{ring}_bolt_{what}_mm" for ring in ("inner", "outer")
+                             for what in ("diameter", "radius"))
+_EXPORT_KEYS = (_EXPORT_LENGTHS + ("protrusions", "inner_bolts", "outer_bolts") + _EXPORT_BOLT_LENGTHS
+                + tuple(f"{a}_{u}" for a in _EXPORT_ANGLES for u in ("deg", "rad")))
 
 
 @dataclass(frozen=True)
@@ -51,12 +60,16 @@ class Study:
     requirements: Requirements | None = None
     optimize: OptimizeSettings | None = None
     source_text: str = field(default="", repr=False, compare=False)
+    export: OutlineOptions = field(default_factory=OutlineOptions)
 
     def replace_cte(self, **changes) -> "Study":
         return dataclasses.replace(self, cte=dataclasses.replace(self.cte, **changes))
 
     def replace_analysis(self, **changes) -> "Study":
         return dataclasses.replace(self, analysis=dataclasses.replace(self.analysis, **changes))
+
+    def replace_export(self, **changes) -> "Study":
+        return dataclasses.replace(self, export=dataclasses.replace(self.export, **changes))
 
     def value(self, path: str):
         """The value at a design path (see :func:`parse_path`)."""
@@ -142,6 +155,7 @@ def study_from_dict(data: dict, default_name: str = "study") -> Study:
         material=_material(_table(data, "material")),
         analysis=_analysis(_table(data, "analysis", required=False)),
         requirements=_requirements(data["requirements"]) if "requirements" in data else None,
+        export=_export(_table(data, "export", required=False)),
     )
     if "optimize" in data:
         study = dataclasses.replace(study, optimize=_optimize(_table(data, "optimize"), study))
@@ -217,9 +231,9 @@ def _optimize(table: dict, study: Study) -> OptimizeSettings:
             raise StudyError(f"optimize.variables.{path}: low must be below high, got [{lo}, {hi}]")
         bounds[path] = (lo, hi)
     values = {"objective": objective, "bounds": bounds}
-    deflection = _angle(table, "design_deflection", "optimize")
-    if deflection is not None:
-        values["design_deflection_rad"] = deflection
+    deflection = _angles(table, ("design_deflection",), "optimize.")
+    if deflection:
+        values["design_deflection_rad"] = deflection["design_deflection"]
     for key in ("target_a1_Nmm_per_rad", "target_a2_Nmm_per_rad2", "target_a2_over_a1_per_rad"):
         if key in table:
             values[key] = _number(table, key, "optimize.", key.split("_", 3)[-1])
@@ -233,9 +247,7 @@ def _optimize(table: dict, study: Study) -> OptimizeSettings:
         values["method"] = table["method"]
     for key in ("seed", "max_iterations", "workers", "population"):
         if key in table:
-            if isinstance(table[key], bool) or not isinstance(table[key], int):
-                raise StudyError(f"optimize.{key} must be a whole number, got {table[key]!r}")
-            values[key] = table[key]
+            values[key] = _whole(table, key, "optimize.")
     return OptimizeSettings(**values)
 
 
@@ -249,9 +261,7 @@ def _cte(table: dict, limits: PrintLimits) -> CTEDesign:
         isinstance(p, list) and len(p) == 2 and all(_is_number(v) for v in p) for p in points
     ):
         raise StudyError("cte.control_points must be a list of [r_mm, phi_rad] number pairs")
-    beams = table["beams"]
-    if isinstance(beams, bool) or not isinstance(beams, int):
-        raise StudyError(f"cte.beams must be a whole number, got {beams!r}")
+    beams = _whole(table, "beams", "cte.")
     values = {k: _number(table, k, "cte.", "mm") for k in _CTE_KEYS if k.endswith("_mm")}
     return CTEDesign(beams=beams, control_points=tuple(map(tuple, points)), print_limits=limits, **values)
 
@@ -274,21 +284,54 @@ def _material(table: dict) -> Material:
 
 def _analysis(table: dict) -> AnalysisSettings:
     _reject_unknown(table, _ANALYSIS_KEYS, "analysis.")
-    values = {}
-    for angle in _ANALYSIS_ANGLES:
-        value = _angle(table, angle, "analysis")
-        if isinstance(value, list):
-            raise StudyError(f"analysis.{angle}_deg must be one number")
-        if value is not None:
-            values[f"{angle}_rad"] = value
+    values = {f"{name}_rad": value for name, value in _angles(table, _ANALYSIS_ANGLES, "analysis.").items()}
     if "elements" in table:
-        elements = table["elements"]
-        if isinstance(elements, bool) or not isinstance(elements, int):
-            raise StudyError(f"analysis.elements must be a whole number, got {elements!r}")
-        values["elements"] = elements
+        values["elements"] = _whole(table, "elements", "analysis.")
     if "bend_refinement_mm" in table:
         values["bend_refinement_mm"] = _number(table, "bend_refinement_mm", "analysis.", "mm")
     return AnalysisSettings(**values)
+
+
+def _export(table: dict) -> OutlineOptions:
+    _reject_unknown(table, _EXPORT_KEYS, "export.")
+    values = {k: _number(table, k, "export.", "mm") for k in _EXPORT_LENGTHS if k in table}
+    angles = _angles(table, _EXPORT_ANGLES, "export.")
+    for name in ("keyway_angle", "protrusion_angle"):
+        if name in angles:
+            values[f"{name}_rad"] = angles[name]
+    if "protrusions" in table:
+        values["protrusions"] = _whole(table, "protrusions", "export.")
+    for ring in ("inner", "outer"):
+        bolts = {}
+        if f"{ring}_bolts" in table:
+            bolts["count"] = _whole(table, f"{ring}_bolts", "export.")
+        for what in ("diameter", "radius"):
+            key = f"{ring}_bolt_{what}_mm"
+            if key in table:
+                bolts[f"{what}_mm"] = _number(table, key, "export.", "mm")
+        if f"{ring}_bolt_angle" in angles:
+            bolts["angle_rad"] = angles[f"{ring}_bolt_angle"]
+        values[f"{ring}_bolts"] = BoltCircle(**bolts)
+    return OutlineOptions(**values)
+
+
+def _angles(table: dict, names: tuple[str, ...], prefix: str) -> dict[str, float]:
+    """Single angles given as ``NAME_deg`` or ``NAME_rad`` (not both), in radians."""
+    values = {}
+    for angle in names:
+        value = _angle(table, angle, prefix.rstrip("."))
+        if isinstance(value, list):
+            raise StudyError(f"{prefix}{angle}_deg must be one number")
+        if value is not None:
+            values[angle] = value
+    return values
+
+
+def _whole(table: dict, key: str, prefix: str) -> int:
+    value = table[key]
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise StudyError(f"{prefix}{key} must be a whole number, got {value!r}")
+    return value
 
 
 def _table(data: dict, name: str, required: bool = True) -> dict:
