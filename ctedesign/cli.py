@@ -256,16 +256,13 @@ def export(study, stl_path, threemf_path, outline_path, tolerance, root_fillet, 
     from .export import export_study
     from .geometry.exporters import OUTLINE_FORMATS
     from .report import export_summary_text
-    from .study import load_study
 
     if outline_path and Path(outline_path).suffix.lower() not in OUTLINE_FORMATS:
         raise click.UsageError(f"--outline: {outline_path} must end in {' or '.join(OUTLINE_FORMATS)}")
     for path in (stl_path, threemf_path, outline_path):
         if path and not Path(path).resolve().parent.is_dir():
             raise click.UsageError(f"cannot write {path}: no such folder {Path(path).resolve().parent}")
-    loaded = load_study(study)
-    if thickness is not None:
-        loaded = loaded.replace_cte(thickness_mm=thickness)
+    loaded = _load(study, thickness)
     export_changes = {}
     if tolerance is not None:
         export_changes["tolerance_mm"] = tolerance
@@ -273,8 +270,6 @@ def export(study, stl_path, threemf_path, outline_path, tolerance, root_fillet, 
         export_changes["root_fillet_mm"] = root_fillet
     if export_changes:
         loaded = loaded.replace_export(**export_changes)
-    for warning in loaded.cte.warnings():
-        click.echo(f"warning: {warning}", err=True)
 
     result = export_study(loaded)
     design = loaded.cte
