@@ -15,3 +15,7 @@ class DesignError(CtedesignError, ValueError):
 
 class SolverError(CtedesignError, RuntimeError):
     """A simulation did not converge or the solver failed."""
+
+
+class WorkspaceError(CtedesignError, ValueError):
+    """A posture or a set of joint angles lies outside the mechanism's workspace."""

@@ -1,9 +1,12 @@
 """Study files: TOML descriptions of a design, its material and what to compute.
 
-A study has the tables ``[study]`` (name, description), ``[cte]``, ``[material]``, ``[analysis]``
+A CTE study has the tables ``[study]`` (name, description), ``[cte]``, ``[material]``, ``[analysis]``
 and ``[print]``. Keys carry their unit in the name (``thickness_mm``, ``max_angle_deg``); angles may be
 given in ``_deg`` or ``_rad``. Unknown tables or keys are rejected so that a typo never passes
 silently.
+
+A wrist study (:func:`load_wrist_study`) has ``[study]``, ``[transmission]`` and optionally
+``[kinematics]``, ``[calibration]``, ``[load]`` and ``[analysis]`` (see ``studies/wrist.toml``).
 """
 
 import dataclasses
@@ -48,14 +51,7 @@ class Study:
 def load_study(path: str | Path) -> Study:
     """Read and validate a study file; every error names the file and the offending key."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as error:
-        raise StudyError(f"{path}: cannot read study file ({error.strerror or error})") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise StudyError(f"{path}: malformed TOML: {error}") from None
+    data = _read_toml(path)
     try:
         return study_from_dict(data, default_name=path.stem)
     except CtedesignError as error:
@@ -64,6 +60,8 @@ def load_study(path: str | Path) -> Study:
 
 def study_from_dict(data: dict, default_name: str = "study") -> Study:
     """Build a :class:`Study` from the parsed TOML tables."""
+    if "transmission" in data and "cte" not in data:
+        raise StudyError("this is a wrist study ([transmission], no [cte]): use the `ctedesign wrist` commands")
     _reject_unknown(data, KNOWN_TABLES, "")
     meta = _table(data, "study", required=False)
     _reject_unknown(meta, ("name", "description"), "study.")
@@ -160,3 +158,168 @@ def _number(table: dict, key: str, prefix: str, unit: str) -> float:
         unit_text = f" in {unit}" if unit else ""
         raise StudyError(f"{prefix}{key} must be a number{unit_text}, got {value!r}")
     return float(value)
+
+
+# ------------------------------------------------------------------------------- wrist studies
+WRIST_TABLES = ("study", "transmission", "kinematics", "calibration", "load", "analysis")
+
+_TRANSMISSION_POINTS = ("motor_pulley_center_mm", "joint_pulley_center_mm", "lever_pivot_mm")
+_TRANSMISSION_LENGTHS = ("pulley_radius_mm", "oblique_arm_mm", "horizontal_arm_mm", "mobile_pulley_radius_mm",
+                         "spring_rate_N_per_mm", "spring_free_length_mm", "spring_rest_length_mm",
+                         "spring_max_extension_mm", "tendon_length_mm", "motor_torque_limit_Nmm",
+                         "frame_diameter_mm")
+_TRANSMISSION_ANGLES = ("arm_angle", "motor_clamp", "joint_clamp", "lever_travel")
+_KINEMATICS_LENGTHS = ("link_offset_mm", "coupler_radius_mm")
+_KINEMATICS_ANGLES = ("link_twist", "tilt_limit")
+_CALIBRATION_KEYS = ("posture_polynomial_y", "posture_polynomial_z", "ps_gain_per_rad", "ps_offset")
+_LOAD_KEYS = ("mass_kg", "arm_mm", "gravity_direction")
+_WRIST_ANALYSIS_ANGLES = ("max_deflection", "step")
+
+
+@dataclass(frozen=True)
+class WristStudy:
+    """A validated wrist study: the 2-DoF joint, its calibration, the test payload and the curve range."""
+
+    name: str
+    wrist: "Wrist"
+    calibration: "Calibration"
+    payload: "Payload"
+    max_deflection_rad: float
+    step_rad: float
+    description: str = ""
+
+    @property
+    def transmission(self):
+        return self.wrist.transmission
+
+    @property
+    def geometry(self):
+        return self.wrist.geometry
+
+    def replace_transmission(self, **changes) -> "WristStudy":
+        transmission = dataclasses.replace(self.wrist.transmission, **changes)
+        return dataclasses.replace(self, wrist=dataclasses.replace(self.wrist, transmission=transmission))
+
+
+def load_wrist_study(path: str | Path) -> WristStudy:
+    """Read and validate a wrist study file (tables: study, transmission, kinematics, calibration,
+    load, analysis); every error names the file and the offending key."""
+    path = Path(path)
+    data = _read_toml(path)
+    try:
+        return wrist_study_from_dict(data, default_name=path.stem)
+    except CtedesignError as error:
+        raise type(error)(f"{path}: {error}") from None
+
+
+def wrist_study_from_dict(data: dict, default_name: str = "wrist") -> WristStudy:
+    """Build a :class:`WristStudy` from the parsed TOML tables."""
+    from .wrist.control import Calibration
+    from .wrist.kinematics import WristGeometry
+    from .wrist.statics import Payload, Wrist
+    from .wrist.transmission import TransmissionDesign
+
+    _reject_unknown(data, WRIST_TABLES, "")
+    if "transmission" not in data:
+        raise StudyError("missing table [transmission] (a wrist study describes its elastic transmission)")
+    meta = _table(data, "study", required=False)
+    _reject_unknown(meta, ("name", "description"), "study.")
+
+    table = _table(data, "transmission")
+    known = _TRANSMISSION_POINTS + _TRANSMISSION_LENGTHS + _angle_keys(_TRANSMISSION_ANGLES)
+    _reject_unknown(table, known, "transmission.")
+    values = {k: _point(table, k, "transmission.") for k in _TRANSMISSION_POINTS if k in table}
+    values.update({k: _number(table, k, "transmission.", _unit_of(k)) for k in _TRANSMISSION_LENGTHS if k in table})
+    values.update(_angles(table, _TRANSMISSION_ANGLES, "transmission."))
+    missing = [k for k in _TRANSMISSION_POINTS + _TRANSMISSION_LENGTHS[:-2] if k not in values]
+    missing += [f"{a}_deg" for a in _TRANSMISSION_ANGLES if f"{a}_rad" not in values]
+    if missing:
+        raise StudyError(f"missing key transmission.{missing[0]}")
+    transmission = TransmissionDesign(**values)
+
+    table = _table(data, "kinematics", required=False)
+    _reject_unknown(table, _KINEMATICS_LENGTHS + _angle_keys(_KINEMATICS_ANGLES), "kinematics.")
+    values = {k: _number(table, k, "kinematics.", "mm") for k in _KINEMATICS_LENGTHS if k in table}
+    values.update(_angles(table, _KINEMATICS_ANGLES, "kinematics."))
+    geometry = WristGeometry(**values)
+
+    table = _table(data, "calibration", required=False)
+    _reject_unknown(table, _CALIBRATION_KEYS, "calibration.")
+    values = {}
+    for key, size in (("posture_polynomial_y", None), ("posture_polynomial_z", None), ("ps_gain_per_rad", 4),
+                      ("ps_offset", 4)):
+        if key in table:
+            values[key] = _numbers(table, key, "calibration.", size)
+    calibration = Calibration(**values)
+
+    table = _table(data, "load", required=False)
+    _reject_unknown(table, _LOAD_KEYS, "load.")
+    values = {}
+    if "mass_kg" in table:
+        values["mass_t"] = _number(table, "mass_kg", "load.", "kg") * 1e-3
+    if "arm_mm" in table:
+        values["arm_mm"] = _number(table, "arm_mm", "load.", "mm")
+    if "gravity_direction" in table:
+        values["gravity_direction"] = _numbers(table, "gravity_direction", "load.", 3)
+    payload = Payload(**values)
+
+    table = _table(data, "analysis", required=False)
+    _reject_unknown(table, _angle_keys(_WRIST_ANALYSIS_ANGLES), "analysis.")
+    analysis = _angles(table, _WRIST_ANALYSIS_ANGLES, "analysis.")
+    max_deflection = analysis.get("max_deflection_rad", 0.6)
+    step = analysis.get("step_rad", 0.05)
+    if not (max_deflection > 0 and step > 0):
+        raise StudyError("analysis.max_deflection and analysis.step must be positive")
+    return WristStudy(name=str(meta.get("name", default_name)), description=str(meta.get("description", "")),
+                      wrist=Wrist(geometry, transmission), calibration=calibration, payload=payload,
+                      max_deflection_rad=max_deflection, step_rad=step)
+
+
+def _read_toml(path: Path) -> dict:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as error:
+        raise StudyError(f"{path}: cannot read study file ({error.strerror or error})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise StudyError(f"{path}: malformed TOML: {error}") from None
+
+
+def _angle_keys(names) -> tuple[str, ...]:
+    return tuple(f"{a}_{u}" for a in names for u in ("deg", "rad"))
+
+
+def _angles(table: dict, names, prefix: str) -> dict:
+    """``{name}_deg`` or ``{name}_rad`` keys as ``{name}_rad`` values in radians."""
+    values = {}
+    for angle in names:
+        given = [u for u in ("deg", "rad") if f"{angle}_{u}" in table]
+        if len(given) == 2:
+            raise StudyError(f"{prefix.rstrip('.')}: give {angle}_deg or {angle}_rad, not both")
+        if given:
+            value = _number(table, f"{angle}_{given[0]}", prefix, given[0])
+            values[f"{angle}_rad"] = math.radians(value) if given[0] == "deg" else value
+    return values
+
+
+def _point(table: dict, key: str, prefix: str) -> tuple[float, float]:
+    value = table[key]
+    if not (isinstance(value, list) and len(value) == 2 and all(_is_number(v) for v in value)):
+        raise StudyError(f"{prefix}{key} must be [x_mm, y_mm], got {value!r}")
+    return float(value[0]), float(value[1])
+
+
+def _numbers(table: dict, key: str, prefix: str, size: int | None) -> tuple[float, ...]:
+    value = table[key]
+    if not (isinstance(value, list) and all(_is_number(v) for v in value) and (size is None or len(value) == size)):
+        count = f"{size} " if size else ""
+        raise StudyError(f"{prefix}{key} must be a list of {count}numbers, got {value!r}")
+    return tuple(float(v) for v in value)
+
+
+def _unit_of(key: str) -> str:
+    for suffix, unit in (("_N_per_mm", "N/mm"), ("_Nmm", "N*mm"), ("_mm", "mm")):
+        if key.endswith(suffix):
+            return unit
+    return ""
