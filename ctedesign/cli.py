@@ -109,6 +109,104 @@ def materials():
         click.echo(f"       source: {m.source}")
 
 
+# ------------------------------------------------------------------------------------- wrist
+@cli.group()
+def wrist():
+    """The VS-Wrist: elastic transmission, kinematics and stiffness (seed 001)."""
+
+
+def _emit_json(json_path, data):
+    from .wrist.report import to_json
+
+    if json_path == "-":
+        click.echo(to_json(data), nl=False)
+    elif json_path:
+        _write(json_path, to_json(data))
+
+
+@wrist.command("transmission")
+@click.argument("study", type=click.Path(dir_okay=False))
+@click.option("--max-deflection", type=ANGLE, help="Range +-ANGLE of delta, e.g. 0.6rad.")
+@click.option("--step", type=ANGLE, help="Deflection step, e.g. 0.05rad.")
+@click.option("--exudyn", "with_exudyn", is_flag=True, help="Also solve the Exudyn model and compare.")
+@click.option("--json", "json_path", metavar="PATH|-", help="Write the curve as JSON ('-' for stdout).")
+@click.option("--plot", "plot_path", metavar="PATH.png", help="Plot torque and stiffness.")
+def wrist_transmission(study, max_deflection, step, with_exudyn, json_path, plot_path):
+    """Torque and stiffness of one leg's transmission against the deflection delta."""
+    from .study import load_wrist_study
+    from .wrist.analysis import transmission_curve
+    from .wrist.report import transmission_plot_png, transmission_table
+
+    loaded = load_wrist_study(study)
+    curve = transmission_curve(loaded.transmission, max_deflection or loaded.max_deflection_rad,
+                               step or loaded.step_rad, with_exudyn)
+    _emit_json(json_path, curve)
+    if plot_path:
+        _write(plot_path, transmission_plot_png(curve, f"{loaded.name}: elastic transmission of one leg"))
+    if json_path != "-":
+        click.echo(transmission_table(curve))
+
+
+@wrist.command("ik")
+@click.argument("study", type=click.Path(dir_okay=False))
+@click.option("--posture", nargs=2, type=ANGLE, required=True, metavar="AY AZ",
+              help="alpha_y alpha_z, e.g. 20deg -10deg.")
+@click.option("--preload", type=ANGLE, default=0.0, help="delta_ref for the motor references (eq 22).")
+@click.option("--json", "json_path", metavar="PATH|-", help="Write the result as JSON ('-' for stdout).")
+def wrist_ik(study, posture, preload, json_path):
+    """Joint angles of the three legs and motor references for a posture."""
+    from .study import load_wrist_study
+    from .wrist.analysis import inverse_report
+    from .wrist.report import kinematics_text
+
+    report = inverse_report(load_wrist_study(study), posture, preload)
+    _emit_json(json_path, report)
+    if json_path != "-":
+        click.echo(kinematics_text(report))
+
+
+@wrist.command("fk")
+@click.argument("study", type=click.Path(dir_okay=False))
+@click.option("--q1", nargs=2, type=ANGLE, required=True, metavar="QA QB",
+              help="Measured first-joint angles of legs A and B (DH, 157.5deg is neutral).")
+@click.option("--calibrated-at", "preload", type=ANGLE, help="Apply the eq 27 correction at this preload.")
+@click.option("--json", "json_path", metavar="PATH|-", help="Write the result as JSON ('-' for stdout).")
+def wrist_fk(study, q1, preload, json_path):
+    """Posture of the coupler from the two measured first-joint angles."""
+    from .study import load_wrist_study
+    from .wrist.analysis import forward_report
+    from .wrist.report import kinematics_text
+
+    report = forward_report(load_wrist_study(study), q1[0], q1[1], preload)
+    _emit_json(json_path, report)
+    if json_path != "-":
+        click.echo(kinematics_text(report))
+
+
+@wrist.command("stiffness")
+@click.argument("study", type=click.Path(dir_okay=False))
+@click.option("--posture", nargs=2, type=ANGLE, default=(0.0, 0.0), metavar="AY AZ",
+              help="Reference posture alpha_y alpha_z (default neutral).")
+@click.option("--preload", type=ANGLE, multiple=True, help="delta_ref; repeat for a sweep (default 0..0.6 rad).")
+@click.option("--no-load", is_flag=True, help="Skip the [load] payload.")
+@click.option("--json", "json_path", metavar="PATH|-", help="Write the reports as JSON ('-' for stdout).")
+@click.option("--plot", "plot_path", metavar="PATH.png", help="Plot the compliance ellipses.")
+def wrist_stiffness(study, posture, preload, no_load, json_path, plot_path):
+    """Coupler stiffness K_u, motor torques and payload deflection against the preload."""
+    from .study import load_wrist_study
+    from .wrist.analysis import stiffness_sweep
+    from .wrist.report import ellipse_plot_png, stiffness_table
+
+    loaded = load_wrist_study(study)
+    preloads = preload or tuple(0.1 * i for i in range(7))
+    reports = stiffness_sweep(loaded, posture, preloads, with_payload=not no_load)
+    _emit_json(json_path, reports)
+    if plot_path:
+        _write(plot_path, ellipse_plot_png(reports, f"{loaded.name}: compliance of the coupler"))
+    if json_path != "-":
+        click.echo(stiffness_table(reports))
+
+
 def _write(path: str, data: str | bytes):
     try:
         write_atomic(path, data)

@@ -26,3 +26,10 @@ def tpu_study():
 @pytest.fixture
 def rng():
     return np.random.default_rng(20261213)
+
+
+@pytest.fixture(scope="session")
+def wrist_study():
+    from ctedesign.study import load_wrist_study
+
+    return load_wrist_study(STUDIES / "wrist.toml")

@@ -1,0 +1,72 @@
+"""One-call analyses behind the wrist commands: plain dicts of numbers with unit-suffixed keys."""
+
+import numpy as np
+
+from ..errors import DesignError
+from .control import motor_references
+from .kinematics import LEG_NAMES, forward_kinematics, inverse_kinematics
+from .statics import saturation_preload, stiffness_report
+from .transmission import TransmissionDesign
+
+
+def transmission_curve(design: TransmissionDesign, max_deflection_rad: float, step_rad: float,
+                       with_exudyn: bool = False) -> dict:
+    """tau, K, energy, lever angles and tensions over delta in [-max, max] (rad, N*mm, N), the
+    saturation preload and the packaging; optionally the Exudyn model's torque at the same points."""
+    if not max_deflection_rad > 0 or not step_rad > 0:
+        raise DesignError("the deflection range and step must be positive")
+    count = int(round(max_deflection_rad / step_rad))
+    deltas = np.linspace(-count * step_rad, count * step_rad, 2 * count + 1)
+    states = [design.joint_state(d) for d in deltas]
+    out = dict(
+        delta_rad=deltas.tolist(),
+        torque_Nmm=[s["torque_Nmm"] for s in states],
+        stiffness_Nmm_per_rad=[s["stiffness_Nmm_per_rad"] for s in states],
+        energy_Nmm=[s["energy_Nmm"] for s in states],
+        right_gamma_rad=[s["right"]["gamma_rad"] for s in states],
+        left_gamma_rad=[s["left"]["gamma_rad"] for s in states],
+        right_tension_N=[s["right"]["tension_N"] for s in states],
+        left_tension_N=[s["left"]["tension_N"] for s in states],
+        saturation_preload_rad=saturation_preload(design),
+        slack_deflection_rad=design.slack_deflection_rad,
+        lever_travel_deflection_rad=design.deflection_range_rad,
+        motor_torque_limit_Nmm=design.motor_torque_limit_Nmm,
+        packaging=design.packaging(),
+    )
+    if with_exudyn:
+        from .transmission_exudyn import TransmissionModel
+
+        model = TransmissionModel(design).torque_curve(deltas)
+        out["exudyn_torque_Nmm"] = [s["torque_Nmm"] for s in model]
+        scale = max(abs(t) for t in out["torque_Nmm"])
+        out["exudyn_max_deviation_percent"] = 100.0 * max(
+            abs(a - b) for a, b in zip(out["exudyn_torque_Nmm"], out["torque_Nmm"])) / scale
+    return out
+
+
+def inverse_report(study, posture, preload: float = 0.0) -> dict:
+    """Joint angles of the three legs (rad) and the motor references (eq 22) for u = (alpha_y, alpha_z)."""
+    joints = inverse_kinematics(study.geometry, posture)
+    motors = motor_references(study.geometry, posture, preload, study.calibration)
+    return dict(posture_rad=[float(v) for v in posture], preload_rad=float(preload),
+                legs={name: q.tolist() for name, q in zip(LEG_NAMES, joints)},
+                motor_references_rad=motors.tolist())
+
+
+def forward_report(study, q1_a: float, q1_b: float, preload: float | None = None) -> dict:
+    """Pose from the two measured first-joint angles (rad); with ``preload`` also the eq 27 correction."""
+    result = forward_kinematics(study.geometry, q1_a, q1_b)
+    out = dict(q1_rad=[q1_a, q1_b], pose=result["pose"].tolist(), posture_rad=result["posture"].tolist(),
+               legs={name: q.tolist() for name, q in zip(LEG_NAMES, result["joints"])})
+    if preload is not None:
+        corrected = study.calibration.corrected_pose(study.geometry, result["transform"], preload)
+        out["calibrated_pose"] = corrected.tolist()
+        out["calibrated_posture_rad"] = corrected[1:3].tolist()
+        out["preload_rad"] = float(preload)
+    return out
+
+
+def stiffness_sweep(study, posture, preloads, with_payload: bool = True) -> list[dict]:
+    """:func:`ctedesign.wrist.statics.stiffness_report` for each preload (rad) at ``posture``."""
+    payload = study.payload if with_payload else None
+    return [stiffness_report(study.wrist, posture, p, payload) for p in preloads]
