@@ -84,10 +84,16 @@ def _simulate(loaded):
     return result
 
 
-def _emit_json(path, text):
+def _emit_json(path, document):
+    """Write a JSON document (a dict, or text already formatted) to ``path``, or stdout for '-'."""
+    import json
+
+    if not path:
+        return
+    text = document if isinstance(document, str) else json.dumps(document, indent=2, allow_nan=False) + "\n"
     if path == "-":
         click.echo(text, nl=False)
-    elif path:
+    else:
         _write(path, text)
 
 
@@ -139,8 +145,6 @@ DIRECTIONS = {"auto": None, "clockwise": -1, "counterclockwise": 1}
 @click.option("--json", "json_path", metavar="PATH|-", help="Write the fit as JSON ('-' for stdout).")
 def fit(study, thickness, material, max_angle, step, elements, degree, fit_range, floor, direction, json_path):
     """Fit the torque curve: psi(e) = a2 e^2 + a1 e with psi' >= floor (cvxpy)."""
-    import json
-
     from .fitting import fit_curve
     from .report import fit_text
 
@@ -152,7 +156,7 @@ def fit(study, thickness, material, max_angle, step, elements, degree, fit_range
             raise click.UsageError(f"--range: write LO,HI such as -10deg,15deg, got {fit_range!r}")
         range_rad = tuple(parse_angle(p, field="--range") for p in parts)
     result = fit_curve(_simulate(loaded), degree, floor, range_rad, DIRECTIONS[direction])
-    _emit_json(json_path, json.dumps({"study": loaded.name, **result.to_dict()}, indent=2) + "\n")
+    _emit_json(json_path, {"study": loaded.name, **result.to_dict()})
     if json_path != "-":
         click.echo(fit_text(result))
 
@@ -165,8 +169,6 @@ def fit(study, thickness, material, max_angle, step, elements, degree, fit_range
 @click.pass_context
 def validate(ctx, study, thickness, material, max_angle, step, elements, model, json_path):
     """Pass/fail of the study's [requirements] for a joint of two such CTEs; exit 1 on any fail."""
-    import json
-
     from .errors import StudyError
     from .fitting import fit_curve
     from .joint import CTECharacteristic
@@ -179,7 +181,7 @@ def validate(ctx, study, thickness, material, max_angle, step, elements, model, 
     characteristic = (CTECharacteristic.from_curve(simulated) if model == "curve"
                       else CTECharacteristic.from_fit(fit_curve(simulated), simulated))
     result = validate_joint(characteristic, loaded.material, loaded.requirements)
-    _emit_json(json_path, json.dumps({"study": loaded.name, **result.to_dict()}, indent=2) + "\n")
+    _emit_json(json_path, {"study": loaded.name, **result.to_dict()})
     if json_path != "-":
         click.echo(f"{loaded.name}: joint of two CTEs, {loaded.material.name}, H = {loaded.cte.thickness_mm:g} mm")
         click.echo(validation_table(result))
@@ -198,7 +200,6 @@ def validate(ctx, study, thickness, material, max_angle, step, elements, model, 
 @click.option("--max-iterations", type=click.IntRange(min=1), help="Override optimize.max_iterations.")
 def optimize(study, out_path, report_path, plot_path, method, workers, seed, max_iterations):
     """Optimise the design over the study's [optimize] variables and objective."""
-    import json
     from pathlib import Path
 
     from .errors import StudyError
@@ -213,10 +214,10 @@ def optimize(study, out_path, report_path, plot_path, method, workers, seed, max
                                  ("max_iterations", max_iterations)) if v is not None}
     if changes:
         loaded = dataclasses.replace(loaded, optimize=dataclasses.replace(loaded.optimize, **changes))
-    progress = None
-    if sys.stderr.isatty():
-        def progress(count):
-            click.echo(f"\r{count} evaluations", err=True, nl=False)
+    def show_progress(count):
+        click.echo(f"\r{count} evaluations", err=True, nl=False)
+
+    progress = show_progress if sys.stderr.isatty() else None
     result = optimize_study(loaded, progress)
     if progress:
         click.echo(err=True)
@@ -225,8 +226,7 @@ def optimize(study, out_path, report_path, plot_path, method, workers, seed, max
               f"{loaded.optimize.objective}, {result.method}, {result.status}; "
               f"{'feasible' if result.feasible else 'INFEASIBLE (closest design found)'}")
     _write(out_path, study_to_toml(result.study, header))
-    _emit_json(report_path, json.dumps({"study": loaded.name, "output": out_path, **result.to_dict()},
-                                       indent=2, allow_nan=False) + "\n")
+    _emit_json(report_path, {"study": loaded.name, "output": out_path, **result.to_dict()})
     if plot_path and result.best_curve is not None:
         _write(plot_path, optimization_plot_png(result))
     if report_path != "-":
@@ -300,6 +300,95 @@ def materials():
         click.echo(f"{m.name:<6} {m.E_MPa:8g} {m.nu:5.2f} {m.stress_limit_MPa:10g} "
                    f"{m.density_t_per_mm3 * 1e12:14g} {damping:>15}")
         click.echo(f"       source: {m.source}")
+
+
+# ------------------------------------------------------------------------------------- wrist
+@cli.group()
+def wrist():
+    """The VS-Wrist: elastic transmission, kinematics and stiffness (seed 001)."""
+
+
+@wrist.command("transmission")
+@click.argument("study", type=click.Path(dir_okay=False))
+@click.option("--max-deflection", type=ANGLE, help="Range +-ANGLE of delta, e.g. 0.6rad.")
+@click.option("--step", type=ANGLE, help="Deflection step, e.g. 0.05rad.")
+@click.option("--exudyn", "with_exudyn", is_flag=True, help="Also solve the Exudyn model and compare.")
+@click.option("--json", "json_path", metavar="PATH|-", help="Write the curve as JSON ('-' for stdout).")
+@click.option("--plot", "plot_path", metavar="PATH.png", help="Plot torque and stiffness.")
+def wrist_transmission(study, max_deflection, step, with_exudyn, json_path, plot_path):
+    """Torque and stiffness of one leg's transmission against the deflection delta."""
+    from .wrist.study import load_wrist_study
+    from .wrist.analysis import transmission_curve
+    from .wrist.report import transmission_plot_png, transmission_table
+
+    loaded = load_wrist_study(study)
+    curve = transmission_curve(loaded.transmission, max_deflection or loaded.max_deflection_rad,
+                               step or loaded.step_rad, with_exudyn)
+    _emit_json(json_path, curve)
+    if plot_path:
+        _write(plot_path, transmission_plot_png(curve, f"{loaded.name}: elastic transmission of one leg"))
+    if json_path != "-":
+        click.echo(transmission_table(curve))
+
+
+@wrist.command("ik")
+@click.argument("study", type=click.Path(dir_okay=False))
+@click.option("--posture", nargs=2, type=ANGLE, required=True, metavar="AY AZ",
+              help="alpha_y alpha_z, e.g. 20deg -10deg.")
+@click.option("--preload", type=ANGLE, default=0.0, help="delta_ref for the motor references (eq 22).")
+@click.option("--json", "json_path", metavar="PATH|-", help="Write the result as JSON ('-' for stdout).")
+def wrist_ik(study, posture, preload, json_path):
+    """Joint angles of the three legs and motor references for a posture."""
+    from .wrist.study import load_wrist_study
+    from .wrist.analysis import inverse_report
+    from .wrist.report import kinematics_text
+
+    report = inverse_report(load_wrist_study(study), posture, preload)
+    _emit_json(json_path, report)
+    if json_path != "-":
+        click.echo(kinematics_text(report))
+
+
+@wrist.command("fk")
+@click.argument("study", type=click.Path(dir_okay=False))
+@click.option("--q1", nargs=2, type=ANGLE, required=True, metavar="QA QB",
+              help="Measured first-joint angles of legs A and B (DH, 157.5deg is neutral).")
+@click.option("--calibrated-at", "preload", type=ANGLE, help="Apply the eq 27 correction at this preload.")
+@click.option("--json", "json_path", metavar="PATH|-", help="Write the result as JSON ('-' for stdout).")
+def wrist_fk(study, q1, preload, json_path):
+    """Posture of the coupler from the two measured first-joint angles."""
+    from .wrist.study import load_wrist_study
+    from .wrist.analysis import forward_report
+    from .wrist.report import kinematics_text
+
+    report = forward_report(load_wrist_study(study), q1[0], q1[1], preload)
+    _emit_json(json_path, report)
+    if json_path != "-":
+        click.echo(kinematics_text(report))
+
+
+@wrist.command("stiffness")
+@click.argument("study", type=click.Path(dir_okay=False))
+@click.option("--posture", nargs=2, type=ANGLE, default=(0.0, 0.0), metavar="AY AZ",
+              help="Reference posture alpha_y alpha_z (default neutral).")
+@click.option("--preload", type=ANGLE, multiple=True, help="delta_ref; repeat for a sweep (default 0..0.6 rad).")
+@click.option("--no-load", is_flag=True, help="Skip the [load] payload.")
+@click.option("--json", "json_path", metavar="PATH|-", help="Write the reports as JSON ('-' for stdout).")
+@click.option("--plot", "plot_path", metavar="PATH.png", help="Plot the compliance ellipses.")
+def wrist_stiffness(study, posture, preload, no_load, json_path, plot_path):
+    """Coupler stiffness K_u, motor torques and payload deflection against the preload."""
+    from .wrist.study import load_wrist_study
+    from .wrist.analysis import stiffness_sweep
+    from .wrist.report import ellipse_plot_png, stiffness_table
+
+    loaded = load_wrist_study(study)
+    preloads = preload or tuple(0.1 * i for i in range(7))
+    reports = stiffness_sweep(loaded, posture, preloads, with_payload=not no_load)
+    _emit_json(json_path, reports)
+    if plot_path:
+        _write(plot_path, ellipse_plot_png(reports, f"{loaded.name}: compliance of the coupler"))
+    if json_path != "-":
+        click.echo(stiffness_table(reports))
 
 
 def _write(path: str, data: str | bytes):

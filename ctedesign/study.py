@@ -4,7 +4,7 @@ A study has the tables ``[study]`` (name, description), ``[cte]``, ``[material]`
 ``[print]`` and ``[export]`` (what the printed part has besides the simulated rings and beams).
 Keys carry their unit in the name (``thickness_mm``, ``max_angle_deg``); angles may be given in
 ``_deg`` or ``_rad``. Unknown tables or keys are rejected so that a typo never passes
-silently.
+silently. Wrist studies have their own loader, :mod:`ctedesign.wrist.study`.
 """
 
 import dataclasses
@@ -126,14 +126,7 @@ def parse_path(path: str, study: "Study") -> tuple[str, str, int | None, int | N
 def load_study(path: str | Path) -> Study:
     """Read and validate a study file; every error names the file and the offending key."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as error:
-        raise StudyError(f"{path}: cannot read study file ({error.strerror or error})") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise StudyError(f"{path}: malformed TOML: {error}") from None
+    text, data = _read_toml(path)
     try:
         return dataclasses.replace(study_from_dict(data, default_name=path.stem), source_text=text)
     except CtedesignError as error:
@@ -142,6 +135,8 @@ def load_study(path: str | Path) -> Study:
 
 def study_from_dict(data: dict, default_name: str = "study") -> Study:
     """Build a :class:`Study` from the parsed TOML tables."""
+    if "transmission" in data and "cte" not in data:
+        raise StudyError("this is a wrist study ([transmission], no [cte]): use the `ctedesign wrist` commands")
     _reject_unknown(data, KNOWN_TABLES, "")
     meta = _table(data, "study", required=False)
     _reject_unknown(meta, ("name", "description"), "study.")
@@ -231,9 +226,7 @@ def _optimize(table: dict, study: Study) -> OptimizeSettings:
             raise StudyError(f"optimize.variables.{path}: low must be below high, got [{lo}, {hi}]")
         bounds[path] = (lo, hi)
     values = {"objective": objective, "bounds": bounds}
-    deflection = _angles(table, ("design_deflection",), "optimize.")
-    if deflection:
-        values["design_deflection_rad"] = deflection["design_deflection"]
+    values.update(_angles(table, ("design_deflection",), "optimize."))
     for key in ("target_a1_Nmm_per_rad", "target_a2_Nmm_per_rad2", "target_a2_over_a1_per_rad"):
         if key in table:
             values[key] = _number(table, key, "optimize.", key.split("_", 3)[-1])
@@ -284,7 +277,7 @@ def _material(table: dict) -> Material:
 
 def _analysis(table: dict) -> AnalysisSettings:
     _reject_unknown(table, _ANALYSIS_KEYS, "analysis.")
-    values = {f"{name}_rad": value for name, value in _angles(table, _ANALYSIS_ANGLES, "analysis.").items()}
+    values = _angles(table, _ANALYSIS_ANGLES, "analysis.")
     if "elements" in table:
         values["elements"] = _whole(table, "elements", "analysis.")
     if "bend_refinement_mm" in table:
@@ -296,9 +289,9 @@ def _export(table: dict) -> OutlineOptions:
     _reject_unknown(table, _EXPORT_KEYS, "export.")
     values = {k: _number(table, k, "export.", "mm") for k in _EXPORT_LENGTHS if k in table}
     angles = _angles(table, _EXPORT_ANGLES, "export.")
-    for name in ("keyway_angle", "protrusion_angle"):
+    for name in ("keyway_angle_rad", "protrusion_angle_rad"):
         if name in angles:
-            values[f"{name}_rad"] = angles[name]
+            values[name] = angles[name]
     if "protrusions" in table:
         values["protrusions"] = _whole(table, "protrusions", "export.")
     for ring in ("inner", "outer"):
@@ -309,21 +302,21 @@ def _export(table: dict) -> OutlineOptions:
             key = f"{ring}_bolt_{what}_mm"
             if key in table:
                 bolts[f"{what}_mm"] = _number(table, key, "export.", "mm")
-        if f"{ring}_bolt_angle" in angles:
-            bolts["angle_rad"] = angles[f"{ring}_bolt_angle"]
+        if f"{ring}_bolt_angle_rad" in angles:
+            bolts["angle_rad"] = angles[f"{ring}_bolt_angle_rad"]
         values[f"{ring}_bolts"] = BoltCircle(**bolts)
     return OutlineOptions(**values)
 
 
 def _angles(table: dict, names: tuple[str, ...], prefix: str) -> dict[str, float]:
-    """Single angles given as ``NAME_deg`` or ``NAME_rad`` (not both), in radians."""
+    """Single angles given as ``NAME_deg`` or ``NAME_rad`` (not both), as ``NAME_rad`` in radians."""
     values = {}
     for angle in names:
         value = _angle(table, angle, prefix.rstrip("."))
         if isinstance(value, list):
             raise StudyError(f"{prefix}{angle}_deg must be one number")
         if value is not None:
-            values[angle] = value
+            values[f"{angle}_rad"] = value
     return values
 
 
@@ -387,3 +380,15 @@ def study_to_toml(study: Study, comment: str = "") -> str:
         table[key] = new
     text = tomlkit.dumps(document)
     return "".join(f"# {line}\n" for line in comment.splitlines()) + text if comment else text
+
+
+def _read_toml(path: Path) -> tuple[str, dict]:
+    """The file's text and its parsed tables; errors name the file."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as error:
+        raise StudyError(f"{path}: cannot read study file ({error.strerror or error})") from None
+    try:
+        return text, tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise StudyError(f"{path}: malformed TOML: {error}") from None

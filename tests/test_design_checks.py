@@ -81,7 +81,6 @@ def test_neighbouring_beams_overlapping_or_too_close_are_rejected():
 
 
 def _neighbour_gap(d):
-    import numpy as np
     from scipy.spatial.distance import cdist
 
     a = d.beam_points(0, 800)

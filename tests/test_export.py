@@ -13,10 +13,10 @@ import trimesh
 from ctedesign.errors import DesignError
 from ctedesign.export import export_study
 from ctedesign.geometry import CTEDesign
-from ctedesign.geometry.outline import BoltCircle, OutlineOptions, cte_outline
+from ctedesign.geometry.outline import BoltCircle, cte_outline
 from ctedesign.geometry.printability import PROBE_SPACING_MM, measure_features
 
-from .conftest import RINGS, TABLE2_POINTS
+from .conftest import RINGS
 
 #: mesh volume against outline area * B after the float32 STL round trip (the issue's 0.1 %)
 VOLUME_RTOL = 1e-3

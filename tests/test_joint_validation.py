@@ -52,7 +52,7 @@ def test_validation_passes_and_fails_with_the_right_margins():
     k_needed = (2 * (A1 - 2 * A2 * 0.1), 2 * (A1 + 2 * A2 * 0.1))
     ok = validate_joint(cte, material, Requirements(stiffness_range_Nmm_per_rad=k_needed))
     assert ok.passed
-    low, high = ok.checks[0], ok.checks[1]
+    high = ok.checks[1]
     # reachable range over the whole allowed preload range -0.3..0.3 (stress 9 MPa at 0.3 > 8: limited)
     assert high.achieved == pytest.approx(2 * (A1 + 2 * A2 * 8 / 30), rel=1e-3)
     stress = next(c for c in ok.checks if c.name.startswith("peak CTE stress"))

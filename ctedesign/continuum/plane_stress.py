@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.sparse.linalg import spsolve
 from skfem import Basis, BilinearForm, ElementTriP1, ElementTriP2, ElementVector, LinearForm, MeshTri, asm, condense
-from skfem.helpers import ddot, det, grad, identity, mul, trace, transpose
+from skfem.helpers import ddot, grad, identity, mul, trace, transpose
 
 from ..errors import DesignError, SolverError
 

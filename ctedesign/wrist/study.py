@@ -1,0 +1,148 @@
+"""Wrist study files (seed 001): ``[study]``, ``[transmission]`` and optionally ``[kinematics]``,
+``[calibration]``, ``[load]`` and ``[analysis]`` (see ``studies/wrist.toml``). Same rules as CTE
+studies: units in the key names, angles in ``_deg`` or ``_rad``, unknown tables or keys rejected."""
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..errors import CtedesignError, StudyError
+from ..study import _angles, _is_number, _number, _read_toml, _reject_unknown, _table
+from .control import Calibration
+from .kinematics import WristGeometry
+from .statics import Payload, Wrist
+from .transmission import TransmissionDesign
+
+WRIST_TABLES = ("study", "transmission", "kinematics", "calibration", "load", "analysis")
+
+_TRANSMISSION_POINTS = ("motor_pulley_center_mm", "joint_pulley_center_mm", "lever_pivot_mm")
+_TRANSMISSION_LENGTHS = ("pulley_radius_mm", "oblique_arm_mm", "horizontal_arm_mm", "mobile_pulley_radius_mm",
+                         "spring_rate_N_per_mm", "spring_free_length_mm", "spring_rest_length_mm",
+                         "spring_max_extension_mm", "tendon_length_mm", "motor_torque_limit_Nmm",
+                         "frame_diameter_mm")
+_TRANSMISSION_ANGLES = ("arm_angle", "motor_clamp", "joint_clamp", "lever_travel")
+_KINEMATICS_LENGTHS = ("link_offset_mm", "coupler_radius_mm")
+_KINEMATICS_ANGLES = ("link_twist", "tilt_limit")
+_CALIBRATION_KEYS = ("posture_polynomial_y", "posture_polynomial_z", "ps_gain_per_rad", "ps_offset")
+_LOAD_KEYS = ("mass_kg", "arm_mm", "gravity_direction")
+_WRIST_ANALYSIS_ANGLES = ("max_deflection", "step")
+
+
+@dataclass(frozen=True)
+class WristStudy:
+    """A validated wrist study: the 2-DoF joint, its calibration, the test payload and the curve range."""
+
+    name: str
+    wrist: Wrist
+    calibration: Calibration
+    payload: Payload
+    max_deflection_rad: float
+    step_rad: float
+    description: str = ""
+
+    @property
+    def transmission(self):
+        return self.wrist.transmission
+
+    @property
+    def geometry(self):
+        return self.wrist.geometry
+
+    def replace_transmission(self, **changes) -> "WristStudy":
+        transmission = dataclasses.replace(self.wrist.transmission, **changes)
+        return dataclasses.replace(self, wrist=dataclasses.replace(self.wrist, transmission=transmission))
+
+
+def load_wrist_study(path: str | Path) -> WristStudy:
+    """Read and validate a wrist study file (tables: study, transmission, kinematics, calibration,
+    load, analysis); every error names the file and the offending key."""
+    path = Path(path)
+    _, data = _read_toml(path)
+    try:
+        return wrist_study_from_dict(data, default_name=path.stem)
+    except CtedesignError as error:
+        raise type(error)(f"{path}: {error}") from None
+
+
+def wrist_study_from_dict(data: dict, default_name: str = "wrist") -> WristStudy:
+    """Build a :class:`WristStudy` from the parsed TOML tables."""
+    _reject_unknown(data, WRIST_TABLES, "")
+    if "transmission" not in data:
+        raise StudyError("missing table [transmission] (a wrist study describes its elastic transmission)")
+    meta = _table(data, "study", required=False)
+    _reject_unknown(meta, ("name", "description"), "study.")
+
+    table = _table(data, "transmission")
+    known = _TRANSMISSION_POINTS + _TRANSMISSION_LENGTHS + _angle_keys(_TRANSMISSION_ANGLES)
+    _reject_unknown(table, known, "transmission.")
+    values = {k: _point(table, k, "transmission.") for k in _TRANSMISSION_POINTS if k in table}
+    values.update({k: _number(table, k, "transmission.", _unit_of(k)) for k in _TRANSMISSION_LENGTHS if k in table})
+    values.update(_angles(table, _TRANSMISSION_ANGLES, "transmission."))
+    missing = [k for k in _TRANSMISSION_POINTS + _TRANSMISSION_LENGTHS[:-2] if k not in values]
+    missing += [f"{a}_deg" for a in _TRANSMISSION_ANGLES if f"{a}_rad" not in values]
+    if missing:
+        raise StudyError(f"missing key transmission.{missing[0]}")
+    transmission = TransmissionDesign(**values)
+
+    table = _table(data, "kinematics", required=False)
+    _reject_unknown(table, _KINEMATICS_LENGTHS + _angle_keys(_KINEMATICS_ANGLES), "kinematics.")
+    values = {k: _number(table, k, "kinematics.", "mm") for k in _KINEMATICS_LENGTHS if k in table}
+    values.update(_angles(table, _KINEMATICS_ANGLES, "kinematics."))
+    geometry = WristGeometry(**values)
+
+    table = _table(data, "calibration", required=False)
+    _reject_unknown(table, _CALIBRATION_KEYS, "calibration.")
+    values = {}
+    for key, size in (("posture_polynomial_y", None), ("posture_polynomial_z", None), ("ps_gain_per_rad", 4),
+                      ("ps_offset", 4)):
+        if key in table:
+            values[key] = _numbers(table, key, "calibration.", size)
+    calibration = Calibration(**values)
+
+    table = _table(data, "load", required=False)
+    _reject_unknown(table, _LOAD_KEYS, "load.")
+    values = {}
+    if "mass_kg" in table:
+        values["mass_t"] = _number(table, "mass_kg", "load.", "kg") * 1e-3
+    if "arm_mm" in table:
+        values["arm_mm"] = _number(table, "arm_mm", "load.", "mm")
+    if "gravity_direction" in table:
+        values["gravity_direction"] = _numbers(table, "gravity_direction", "load.", 3)
+    payload = Payload(**values)
+
+    table = _table(data, "analysis", required=False)
+    _reject_unknown(table, _angle_keys(_WRIST_ANALYSIS_ANGLES), "analysis.")
+    analysis = _angles(table, _WRIST_ANALYSIS_ANGLES, "analysis.")
+    max_deflection = analysis.get("max_deflection_rad", 0.6)
+    step = analysis.get("step_rad", 0.05)
+    if not (max_deflection > 0 and step > 0):
+        raise StudyError("analysis.max_deflection and analysis.step must be positive")
+    return WristStudy(name=str(meta.get("name", default_name)), description=str(meta.get("description", "")),
+                      wrist=Wrist(geometry, transmission), calibration=calibration, payload=payload,
+                      max_deflection_rad=max_deflection, step_rad=step)
+
+
+def _angle_keys(names) -> tuple[str, ...]:
+    return tuple(f"{a}_{u}" for a in names for u in ("deg", "rad"))
+
+
+def _point(table: dict, key: str, prefix: str) -> tuple[float, float]:
+    value = table[key]
+    if not (isinstance(value, list) and len(value) == 2 and all(_is_number(v) for v in value)):
+        raise StudyError(f"{prefix}{key} must be [x_mm, y_mm], got {value!r}")
+    return float(value[0]), float(value[1])
+
+
+def _numbers(table: dict, key: str, prefix: str, size: int | None) -> tuple[float, ...]:
+    value = table[key]
+    if not (isinstance(value, list) and all(_is_number(v) for v in value) and (size is None or len(value) == size)):
+        count = f"{size} " if size else ""
+        raise StudyError(f"{prefix}{key} must be a list of {count}numbers, got {value!r}")
+    return tuple(float(v) for v in value)
+
+
+def _unit_of(key: str) -> str:
+    for suffix, unit in (("_N_per_mm", "N/mm"), ("_Nmm", "N*mm"), ("_mm", "mm")):
+        if key.endswith(suffix):
+            return unit
+    return ""
