@@ -24,7 +24,7 @@ from skfem.helpers import ddot, grad, identity, mul, trace, transpose
 
 from ..errors import DesignError, SolverError
 
-#: a boundary facet belongs to a rim when both its ends lie within this fraction of the rim radius
+#: a boundary facet belongs to a rim when its points lie within this fraction of the rim radius
 RIM_TOLERANCE = 1e-3
 #: Newton converges when the free residual falls below this fraction of the internal-force scale
 NEWTON_TOLERANCE = 1e-9
@@ -48,7 +48,8 @@ class PlaneStressModel:
     """Plane-stress model of a meshed part (points (n, 2) mm, triangles (m, 3))."""
 
     def __init__(self, points, triangles, E_MPa: float, nu: float, thickness_mm: float,
-                 hub_radius_mm: float, clamp_radius_mm: float, order: int = 2):
+                 hub_radius_mm: float, clamp_radius_mm: float, order: int = 2,
+                 rim_tolerance_mm: float = 0.0):
         if order not in (1, 2):
             raise DesignError(f"element order must be 1 or 2, got {order}")
         self.mesh = MeshTri(np.ascontiguousarray(np.asarray(points, dtype=float).T),
@@ -58,8 +59,8 @@ class PlaneStressModel:
         self.thickness_mm = thickness_mm
         self.mu = E_MPa / (2 * (1 + nu))
         self.lam = E_MPa * nu / (1 - nu**2)  # plane-stress Lame parameter
-        self.hub_dofs = self._rim_dofs(hub_radius_mm, "hub")
-        self.clamp_dofs = self._rim_dofs(clamp_radius_mm, "clamped")
+        self.hub_dofs = self._rim_dofs(hub_radius_mm, rim_tolerance_mm, "hub")
+        self.clamp_dofs = self._rim_dofs(clamp_radius_mm, rim_tolerance_mm, "clamped")
         self.fixed = np.concatenate((self.hub_dofs, self.clamp_dofs))
         self.locations = self.basis.doflocs  # (2, ndofs)
         self.component = np.zeros(self.basis.N, dtype=int)
@@ -70,8 +71,10 @@ class PlaneStressModel:
     def dofs(self) -> int:
         return self.basis.N
 
-    def _rim_dofs(self, radius_mm: float, label: str) -> np.ndarray:
-        tolerance = RIM_TOLERANCE * radius_mm
+    def _rim_dofs(self, radius_mm: float, tolerance_mm: float, label: str) -> np.ndarray:
+        """Dofs on boundary facets within max(RIM_TOLERANCE * r, tolerance_mm) of the circle r:
+        a polygonal rim's chords dip inside the circle by up to its chordal tolerance."""
+        tolerance = max(RIM_TOLERANCE * radius_mm, tolerance_mm)
         facets = self.mesh.facets_satisfying(
             lambda x: np.abs(np.hypot(x[0], x[1]) - radius_mm) < tolerance, boundaries_only=True)
         if len(facets) == 0:
@@ -102,8 +105,7 @@ class PlaneStressModel:
                            dofs + (1 if component == 1 else -1))
         return displacement[partner]
 
-    def linear(self, angle_rad: float) -> ContinuumState:
-        """Small-strain solution for a hub rotation ``angle_rad``."""
+    def _linear_stiffness_matrix(self):
         if self._linear_stiffness is None:
             lam, mu = self.lam, self.mu
 
@@ -114,12 +116,12 @@ class PlaneStressModel:
                 return ddot(stress, 0.5 * (grad(v) + transpose(grad(v))))
 
             self._linear_stiffness = asm(stiffness, self.basis) * self.thickness_mm
-        K = self._linear_stiffness
-        u = np.zeros(self.dofs)
-        u[self.hub_dofs] = self._hub_displacement(angle_rad, exact=False)
-        u = _solve(*condense(K, np.zeros(self.dofs), x=u, D=self.fixed))
-        force = K @ u
-        torque = self._torque(force, np.zeros(self.dofs))
+        return self._linear_stiffness
+
+    def linear(self, angle_rad: float) -> ContinuumState:
+        """Small-strain solution for a hub rotation ``angle_rad``."""
+        u = self._linear_displacement(angle_rad)
+        torque = self._torque(self._linear_stiffness_matrix() @ u, np.zeros(self.dofs))
         vm, where = self._von_mises(u, nonlinear=False)
         return ContinuumState(angle_rad, torque, vm, where)
 
@@ -130,6 +132,7 @@ class PlaneStressModel:
         for sign in (1, -1):
             branch = sorted((i for i in range(len(angles)) if sign * angles[i] > 0), key=lambda i: abs(angles[i]))
             u, current = np.zeros(self.dofs), 0.0
+            self._history = [(0.0, u)]
             failed = False
             for i in branch:
                 if failed:
@@ -156,21 +159,38 @@ class PlaneStressModel:
             remaining = target - current
             next_angle = target if abs(remaining) <= step * (1 + 1e-9) else current + math.copysign(step, remaining)
             try:
-                u, iterations = self._newton(u, current, next_angle)
+                u_next, iterations = self._newton(self._predict(u, current, next_angle), current, next_angle)
             except SolverError:
                 step /= 2
                 if step < step_rad / 2**MAX_STEP_HALVINGS:
                     raise
                 continue
-            current = next_angle
+            self._history = (self._history + [(next_angle, u_next)])[-2:]
+            u, current = u_next, next_angle
             iterations_total += iterations
         return u, current, iterations_total
 
-    def _newton(self, u_start, angle_from, angle_to):
-        u = u_start.copy()
-        # predictor: rigid update of the hub dofs only
-        u[self.hub_dofs] = self._hub_displacement(angle_to, exact=True)
-        u[self.clamp_dofs] = 0.0
+    def _predict(self, u, current, target) -> np.ndarray:
+        """Start of Newton at ``target``: secant through the last two converged states of this
+        branch, or the small-strain solution when leaving the rest state."""
+        history = [h for h in self._history if h[0] * target > 0 or h[0] == 0]
+        if current == 0 or len(history) < 2:
+            guess = self._linear_displacement(target)
+        else:
+            (a0, u0), (a1, u1) = history
+            guess = u1 + (u1 - u0) * ((target - a1) / (a1 - a0))
+        guess[self.hub_dofs] = self._hub_displacement(target, exact=True)
+        guess[self.clamp_dofs] = 0.0
+        return guess
+
+    def _linear_displacement(self, angle_rad: float) -> np.ndarray:
+        K = self._linear_stiffness_matrix()
+        u = np.zeros(self.dofs)
+        u[self.hub_dofs] = self._hub_displacement(angle_rad, exact=False)
+        return _solve(*condense(K, np.zeros(self.dofs), x=u, D=self.fixed))
+
+    def _newton(self, guess, angle_from, angle_to):
+        u = guess.copy()
         free = np.setdiff1d(np.arange(self.dofs), self.fixed)
         scale = None
         for iteration in range(1, NEWTON_MAX_ITERATIONS + 1):
@@ -191,43 +211,44 @@ class PlaneStressModel:
         raise SolverError(f"plane-stress Newton did not converge from {math.degrees(angle_from):.3f} to "
                           f"{math.degrees(angle_to):.3f} deg")
 
-    def _kinematics(self, w):
-        F = identity(grad(w["u"])) + grad(w["u"])
-        E = 0.5 * (mul(transpose(F), F) - identity(F))
-        S = self.lam * trace(E) * identity(F) + 2 * self.mu * E
+    def _deformation(self, u) -> tuple[np.ndarray, np.ndarray]:
+        """Deformation gradient F and second Piola-Kirchhoff stress S (St Venant-Kirchhoff) at the
+        quadrature points, shape (2, 2, elements, points); computed once per assembly."""
+        F = np.eye(2)[:, :, None, None] + self.basis.interpolate(u).grad
+        E = 0.5 * (np.einsum("kiep,kjep->ijep", F, F) - np.eye(2)[:, :, None, None])
+        S = self.lam * (E[0, 0] + E[1, 1]) * np.eye(2)[:, :, None, None] + 2 * self.mu * E
         return F, S
 
     def _internal_force(self, u) -> np.ndarray:
         @LinearForm
         def internal(v, w):
-            F, S = self._kinematics(w)
-            return ddot(mul(F, S), grad(v))
+            return ddot(mul(w["F"], w["S"]), grad(v))
 
-        return asm(internal, self.basis, u=self.basis.interpolate(u)) * self.thickness_mm
+        F, S = self._deformation(u)
+        return asm(internal, self.basis, F=F, S=S) * self.thickness_mm
 
     def _tangent(self, u):
         lam, mu = self.lam, self.mu
 
         @BilinearForm
         def tangent(du, v, w):
-            F, S = self._kinematics(w)
+            F, S = w["F"], w["S"]
             dF = grad(du)
             dE = 0.5 * (mul(transpose(dF), F) + mul(transpose(F), dF))
             dS = lam * trace(dE) * identity(F) + 2 * mu * dE
             return ddot(mul(dF, S) + mul(F, dS), grad(v))
 
-        return asm(tangent, self.basis, u=self.basis.interpolate(u)).tocsr() * self.thickness_mm
+        F, S = self._deformation(u)
+        return asm(tangent, self.basis, F=F, S=S).tocsr() * self.thickness_mm
 
     def _von_mises(self, u, nonlinear: bool):
-        gradient = self.basis.interpolate(u).grad  # (2, 2, elements, points)
         eye = np.eye(2)[:, :, None, None]
         if nonlinear:
-            F = eye + gradient
-            E = 0.5 * (np.einsum("kiep,kjep->ijep", F, F) - eye)
-            S = self.lam * (E[0, 0] + E[1, 1]) * eye + 2 * self.mu * E
+            F, S = self._deformation(u)
             J = F[0, 0] * F[1, 1] - F[0, 1] * F[1, 0]
             sigma = np.einsum("ikep,klep,jlep->ijep", F, S, F) / J
         else:
+            gradient = self.basis.interpolate(u).grad  # (2, 2, elements, points)
             strain = 0.5 * (gradient + gradient.transpose(1, 0, 2, 3))
             sigma = self.lam * (strain[0, 0] + strain[1, 1]) * eye + 2 * self.mu * strain
         sxx, syy, sxy = sigma[0, 0], sigma[1, 1], sigma[0, 1]

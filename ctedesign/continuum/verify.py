@@ -1,0 +1,195 @@
+"""Continuum check of the beam model (seed 000 verified its CTE with a 3D FEA, Sect. 4, Fig. 8).
+
+The printed outline (:func:`ctedesign.geometry.outline.cte_outline`, the object `export` writes) is
+meshed with gmsh, refined near the beam centre lines, and solved in plane stress with the CTE width
+B as thickness: the bore rim turned rigidly by theta, the outer rim clamped. The mesh is refined
+(fine size halved) until the small-strain hub stiffness changes by less than ``mesh_tolerance``;
+the geometrically non-linear solution at the requested angles then runs on that mesh and is set
+beside the beam model's torque and peak stress.
+
+The FE peak von Mises stress sits where the beam roots meet the rings: a re-entrant corner, where
+linear elasticity has a stress singularity unless the root is filleted ([export] root_fillet_mm).
+Such a peak grows with refinement; it is flagged, and the beam model's stress is the design value.
+"""
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from ..errors import DesignError
+from ..geometry.outline import cte_outline
+from ..mechanics.cte_statics import torque_curve
+from ..study import Study
+from .mesher import MeshSize, mesh_polygons
+from .plane_stress import PlaneStressModel
+
+#: stop refining when the small-strain hub torque changes by less than this fraction
+MESH_TOLERANCE = 0.01
+MAX_REFINEMENTS = 4
+#: default fine element size as a fraction of the beam thickness H (quadratic elements)
+FINE_SIZE_PER_THICKNESS = 0.5
+#: coarse (ring) element size as a multiple of the fine size, capped by the ring wall
+COARSE_FACTOR = 4.0
+#: the fine region reaches this many thicknesses from the beam centre lines
+BAND_PER_THICKNESS = 1.0
+#: a stress peak within this many thicknesses of a ring radius counts as at a beam root
+ROOT_ZONE_PER_THICKNESS = 1.0
+#: continuation step of the non-linear solve (rad)
+NONLINEAR_STEP_RAD = math.radians(5.0)
+#: rim facets are found within this multiple of the outline's chordal tolerance of the rim circle
+RIM_TOLERANCE_PER_CHORD = 2.0
+#: centre-line samples per beam used to refine the mesh
+REFINE_SAMPLES = 200
+
+
+@dataclass(frozen=True)
+class AngleComparison:
+    """Beam model and continuum at one hub angle (torques N*mm for the spring, stresses MPa)."""
+
+    angle_rad: float
+    beam_torque_Nmm: float
+    continuum_torque_Nmm: float | None
+    beam_stress_MPa: float
+    continuum_von_mises_MPa: float | None
+    continuum_peak_mm: tuple[float, float] | None
+    peak_at_root: bool | None
+
+    @property
+    def torque_difference(self) -> float | None:
+        """(continuum - beam) / |beam|."""
+        if self.continuum_torque_Nmm is None or self.beam_torque_Nmm == 0:
+            return None
+        return (self.continuum_torque_Nmm - self.beam_torque_Nmm) / abs(self.beam_torque_Nmm)
+
+    def to_dict(self) -> dict:
+        peak = self.continuum_peak_mm
+        return {
+            "angle_deg": math.degrees(self.angle_rad), "beam_torque_Nmm": self.beam_torque_Nmm,
+            "continuum_torque_Nmm": self.continuum_torque_Nmm, "torque_difference": self.torque_difference,
+            "beam_stress_MPa": self.beam_stress_MPa, "continuum_von_mises_MPa": self.continuum_von_mises_MPa,
+            "continuum_peak_r_mm": None if peak is None else math.hypot(*peak),
+            "continuum_peak_deg": None if peak is None else math.degrees(math.atan2(peak[1], peak[0])),
+            "peak_at_beam_root": self.peak_at_root,
+        }
+
+
+@dataclass
+class VerificationResult:
+    """What the continuum check found; ``agrees`` compares every torque with ``tolerance``."""
+
+    study: str
+    angles: list[AngleComparison]
+    refinement: list[dict]
+    converged_mesh: bool
+    fine_size_mm: float
+    elements: int
+    dofs: int
+    linear_stiffness_continuum_Nmm_per_rad: float
+    linear_stiffness_beam_Nmm_per_rad: float
+    tolerance: float
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def agrees(self) -> bool:
+        return all(a.torque_difference is not None and abs(a.torque_difference) <= self.tolerance
+                   for a in self.angles)
+
+    def to_dict(self) -> dict:
+        return {
+            "study": self.study, "agrees": self.agrees, "tolerance": self.tolerance,
+            "converged_mesh": self.converged_mesh, "fine_size_mm": self.fine_size_mm,
+            "elements": self.elements, "dofs": self.dofs,
+            "linear_stiffness_continuum_Nmm_per_rad": self.linear_stiffness_continuum_Nmm_per_rad,
+            "linear_stiffness_beam_Nmm_per_rad": self.linear_stiffness_beam_Nmm_per_rad,
+            "refinement": self.refinement, "angles": [a.to_dict() for a in self.angles], "notes": self.notes,
+        }
+
+
+def build_model(study: Study, fine_mm: float, order: int = 2) -> PlaneStressModel:
+    """Plane-stress model of the study's printed outline with fine elements of ``fine_mm``."""
+    design = study.cte
+    outline = cte_outline(design, study.export)
+    wall = min(design.inner_ring_radius_mm - design.bore_radius_mm,
+               design.outer_ring_radius_mm - design.outer_ring_inner_radius_mm)
+    size = MeshSize(fine_mm, max(fine_mm, min(COARSE_FACTOR * fine_mm, wall)),
+                    BAND_PER_THICKNESS * design.thickness_mm)
+    seeds = np.vstack([design.beam_points(i, REFINE_SAMPLES) for i in range(design.beams)])
+    points, triangles = mesh_polygons(outline.contours, size, seeds)
+    return PlaneStressModel(points, triangles, study.material.E_MPa, study.material.nu, design.width_mm,
+                            hub_radius_mm=design.bore_radius_mm, clamp_radius_mm=design.outer_ring_radius_mm,
+                            order=order, rim_tolerance_mm=RIM_TOLERANCE_PER_CHORD * study.export.tolerance_mm)
+
+
+def verify_study(study: Study, angles_rad, fine_mm: float | None = None, order: int = 2,
+                 tolerance: float = 0.05, refine: bool = True, progress=None) -> VerificationResult:
+    """Beam model against the plane-stress continuum at ``angles_rad`` (see module docstring)."""
+    angles = np.asarray(angles_rad, dtype=float)
+    if angles.size == 0 or not np.all(np.isfinite(angles)):
+        raise DesignError("verify needs at least one finite angle")
+    if not tolerance > 0:
+        raise DesignError(f"verify tolerance must be positive, got {tolerance}")
+    design = study.cte
+    fine = FINE_SIZE_PER_THICKNESS * design.thickness_mm if fine_mm is None else float(fine_mm)
+    if not fine > 0:
+        raise DesignError(f"--mesh-size must be positive, got {fine} mm")
+    probe = math.radians(1.0)
+    history, previous, converged = [], None, False
+    for level in range(MAX_REFINEMENTS + 1 if refine else 1):
+        model = build_model(study, fine, order)
+        stiffness = model.linear(probe).torque_Nmm / probe
+        change = None if previous is None else abs(stiffness / previous - 1)
+        history.append({"fine_size_mm": fine, "elements": int(model.mesh.t.shape[1]), "dofs": model.dofs,
+                        "linear_stiffness_Nmm_per_rad": stiffness, "relative_change": change})
+        if progress:
+            progress(f"mesh {fine:.3g} mm: {model.dofs} dofs, k0 = {stiffness:.1f} N*mm/rad")
+        if change is not None and change < MESH_TOLERANCE:
+            converged = True
+            break
+        previous = stiffness
+        if level < (MAX_REFINEMENTS if refine else 0):
+            fine /= 2
+    states = model.nonlinear(angles, NONLINEAR_STEP_RAD)
+    beam = _beam_values(study, angles)
+    root_zone = ROOT_ZONE_PER_THICKNESS * design.thickness_mm
+    comparisons = []
+    for angle, state, (beam_torque, beam_stress) in zip(angles, states, beam):
+        at_root = None
+        if state is not None and angle != 0:
+            r = math.hypot(*state.max_location_mm)
+            at_root = (abs(r - design.inner_ring_radius_mm) < root_zone
+                       or abs(r - design.outer_ring_inner_radius_mm) < root_zone)
+        comparisons.append(AngleComparison(
+            float(angle), beam_torque, None if state is None else state.torque_Nmm, beam_stress,
+            None if state is None else state.max_von_mises_MPa,
+            None if state is None or angle == 0 else state.max_location_mm, at_root))
+    beam_k0 = _beam_values(study, np.array([-probe, probe]))
+    notes = []
+    if not converged and refine:
+        notes.append(f"the small-strain stiffness still changed by {history[-1]['relative_change']:.2%} at the "
+                     f"finest mesh ({fine:.3g} mm); the torque comparison carries that uncertainty")
+    if any(c.continuum_torque_Nmm is None for c in comparisons):
+        notes.append("the non-linear continuum solve did not converge at some angles (left empty)")
+    if any(c.peak_at_root for c in comparisons) and study.export.root_fillet_mm == 0:
+        notes.append("the continuum stress peaks at a beam root, a sharp re-entrant corner: that value grows "
+                     "with refinement (a singularity); set [export] root_fillet_mm to model a real fillet")
+    return VerificationResult(
+        study=study.name, angles=comparisons, refinement=history, converged_mesh=converged,
+        fine_size_mm=fine, elements=int(model.mesh.t.shape[1]), dofs=model.dofs,
+        linear_stiffness_continuum_Nmm_per_rad=stiffness,
+        linear_stiffness_beam_Nmm_per_rad=(beam_k0[1][0] - beam_k0[0][0]) / (2 * probe),
+        tolerance=tolerance, notes=notes)
+
+
+def _beam_values(study: Study, angles: np.ndarray) -> list[tuple[float, float]]:
+    """Spring torque (N*mm) and peak stress (MPa) of the beam model at ``angles`` (cubic
+    interpolation of a curve whose range covers them, at the study's step)."""
+    reach = max(float(np.abs(angles).max()), study.analysis.step_rad)
+    settings = study.replace_analysis(max_angle_rad=reach, min_angle_rad=-reach).analysis
+    curve = torque_curve(study.cte, study.material, settings)
+    if not curve.all_converged:
+        raise DesignError(f"the beam model does not converge over +-{math.degrees(reach):g} deg: {curve.failures[0]}")
+    torque = CubicSpline(curve.angle_rad, curve.torque_Nmm)(angles)
+    stress = np.interp(angles, curve.angle_rad, curve.max_stress_MPa)
+    return [(float(t), float(s)) for t, s in zip(torque, stress)]
