@@ -24,7 +24,8 @@ KNOWN_TABLES = ("study", "cte", "material", "analysis", "print", "requirements",
 
 _CTE_KEYS = ("beams", "width_mm", "thickness_mm", "control_points", "bore_radius_mm",
              "inner_ring_radius_mm", "outer_ring_inner_radius_mm", "outer_ring_radius_mm")
-_MATERIAL_KEYS = ("name", "E_MPa", "nu", "stress_limit_MPa", "density_t_per_mm3", "damping_Ns_per_mm")
+_MATERIAL_KEYS = ("name", "E_MPa", "nu", "stress_limit_MPa", "density_t_per_mm3", "damping_Ns_per_mm",
+                  "retardation_time_s")
 _ANALYSIS_ANGLES = ("max_angle", "min_angle", "step")
 _ANALYSIS_KEYS = tuple(f"{a}_{u}" for a in _ANALYSIS_ANGLES for u in ("deg", "rad")) + (
     "elements", "bend_refinement_mm")
@@ -259,7 +260,7 @@ def _cte(table: dict, limits: PrintLimits) -> CTEDesign:
 def _material(table: dict) -> Material:
     _reject_unknown(table, _MATERIAL_KEYS, "material.")
     units = {"E_MPa": "MPa", "nu": "", "stress_limit_MPa": "MPa", "density_t_per_mm3": "t/mm^3",
-             "damping_Ns_per_mm": "N*s/mm"}
+             "damping_Ns_per_mm": "N*s/mm", "retardation_time_s": "s"}
     overrides = {k: _number(table, k, "material.", units[k]) for k in table if k != "name"}
     if "name" in table:
         base = builtin_material(table["name"])

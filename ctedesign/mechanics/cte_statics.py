@@ -62,13 +62,24 @@ class BeamSection:
     thickness_mm: float
     density_t_per_mm3: float = 0.0
     shear_factor: float = RECTANGLE_SHEAR_FACTOR
+    retardation_time_s: float = 0.0
+
+    def __post_init__(self):
+        for name, unit in (("E_MPa", "MPa"), ("G_MPa", "MPa"), ("width_mm", "mm"), ("thickness_mm", "mm")):
+            if not getattr(self, name) > 0:
+                raise DesignError(f"section.{name} must be positive, got {getattr(self, name)} {unit}")
+        if not (self.density_t_per_mm3 >= 0 and self.retardation_time_s >= 0):
+            raise DesignError(f"section density ({self.density_t_per_mm3} t/mm^3) and retardation time "
+                              f"({self.retardation_time_s} s) must be >= 0")
 
     @classmethod
     def of(cls, design: CTEDesign, material: Material, **overrides) -> "BeamSection":
-        """Section of ``design``'s beams made of ``material``; keywords override fields."""
+        """Section of ``design``'s beams made of ``material``; keywords override fields. The
+        material's retardation time (0 when unknown) sets the Kelvin-Voigt damping."""
         values = dict(E_MPa=material.E_MPa, G_MPa=material.G_MPa, width_mm=design.width_mm,
                       thickness_mm=design.thickness_mm,
-                      density_t_per_mm3=material.density_t_per_mm3)
+                      density_t_per_mm3=material.density_t_per_mm3,
+                      retardation_time_s=material.retardation_time_s or 0.0)
         values.update(overrides)
         return cls(**values)
 
@@ -91,6 +102,21 @@ class BeamSection:
     @property
     def shear_stiffness_N(self) -> float:
         return self.shear_factor * self.G_MPa * self.area_mm2
+
+    @property
+    def bending_damping_Nmm2s(self) -> float:
+        """Kelvin-Voigt bending damping tau_d * EI (N*mm^2*s): moment per curvature rate."""
+        return self.retardation_time_s * self.bending_stiffness_Nmm2
+
+    @property
+    def axial_damping_Ns(self) -> float:
+        """tau_d * EA (N*s): axial force per axial strain rate."""
+        return self.retardation_time_s * self.axial_stiffness_N
+
+    @property
+    def shear_damping_Ns(self) -> float:
+        """tau_d * kGA (N*s): shear force per shear strain rate."""
+        return self.retardation_time_s * self.shear_stiffness_N
 
     def stress_MPa(self, axial_force_N, moment_Nmm):
         """Peak fibre stress |N|/A + |M|(H/2)/I (MPa)."""
@@ -273,6 +299,9 @@ class BeamModel:
                 bendingStiffness=section.bending_stiffness_Nmm2,
                 axialStiffness=section.axial_stiffness_N,
                 shearStiffness=section.shear_stiffness_N,
+                bendingDamping=section.bending_damping_Nmm2s,
+                axialDamping=section.axial_damping_Ns,
+                shearDamping=section.shear_damping_Ns,
                 includeReferenceRotations=False,
             ))
         self._constraints = []
@@ -283,8 +312,10 @@ class BeamModel:
                     CoordinateConstraint(markerNumbers=[ground_marker, marker])))
         mbs.Assemble()
         self._mbs = mbs
+        self.ground_node = ground
         settings = exu.SimulationSettings()
         settings.staticSolver.verboseMode = 0
+        settings.solution.file.write = False  # no solution/ folder in the working directory
         settings.staticSolver.newton.relativeTolerance = NEWTON_RELATIVE_TOLERANCE
         settings.staticSolver.newton.absoluteTolerance = NEWTON_ABSOLUTE_TOLERANCE_PER_EA * section.axial_stiffness_N
         settings.linearSolver.solverType = exu.LinearSolverType.EigenSparse
@@ -355,7 +386,7 @@ class BeamModel:
                           for c in self._constraints[:3])
         force = np.array([fx, fy])
         hub = positions[0]
-        torque = moment + hub[0] * fy - hub[1] * fx
+        torque = hub_torque_Nmm(hub, fx, fy, moment)
         lever = positions - hub
         node_moment = -moment + lever[:, 0] * fy - lever[:, 1] * fx
         cos, sin = np.cos(rotation), np.sin(rotation)
@@ -372,6 +403,16 @@ class BeamModel:
             strain_energy_Nmm=self._strain_energy(positions, rotation, node_moment, force),
             node_positions_mm=positions,
         )
+
+    @property
+    def mbs(self):
+        """The Exudyn system (assembled); the dynamics module adds its drive and sensors to it."""
+        return self._mbs
+
+    @property
+    def hub_constraints(self) -> list[int]:
+        """Object numbers of the hub's x, y and phi coordinate constraints."""
+        return self._constraints[:3]
 
     def _strain_energy(self, positions, rotation, node_moment, force) -> float:
         """Energy of the discrete model: one Gauss point per element at its midpoint, where the
@@ -400,6 +441,12 @@ class BeamModel:
             torque = mbs.GetObjectOutputBody(element, exu.OutputVariableType.TorqueLocal, [0.0, 0.0, 0.0])
             out.append((force[0], force[1], torque[2]))
         return np.array(out)
+
+
+def hub_torque_Nmm(hub_mm, fx_N, fy_N, moment_Nmm):
+    """Torque about the centre applied to the inner ring by the hub clamp, from the clamp's constraint
+    forces (Lagrange multipliers) and the hub node position (sign pinned by the tests)."""
+    return moment_Nmm + hub_mm[0] * fy_N - hub_mm[1] * fx_N
 
 
 ProgressCallback = Callable[[int, int], None]
