@@ -240,13 +240,99 @@ def optimize(study, out_path, report_path, plot_path, method, workers, seed, max
 
 
 @cli.command()
+@_study_options
+@click.option("--json", "json_path", metavar="PATH|-", help="Write the loop and the identification as JSON.")
+@click.option("--plot", "plot_path", metavar="PATH.png", help="Plot the loop, the static curve and the eq 10 fit.")
+def hysteresis(study, thickness, material, max_angle, step, elements, json_path, plot_path):
+    """Damped CTE under the rig's sinusoidal rotation: hysteresis loop and b1 of eq 10 (Exudyn)."""
+    from .pipeline import identify_cte
+    from .report import hysteresis_json, hysteresis_plot_png, hysteresis_text
+
+    loaded = _load(study, thickness, material, max_angle, step, elements)
+    identified = identify_cte(loaded)
+    _emit_json(json_path, hysteresis_json(identified, loaded))
+    if plot_path:
+        _write(plot_path, hysteresis_plot_png(identified, f"{loaded.name}: {loaded.material.name} hysteresis"))
+    if json_path != "-":
+        click.echo(hysteresis_text(identified, loaded))
+
+
+@cli.group()
+def control():
+    """Closed-loop simulations of the joint controllers."""
+
+
+CASE_CHOICES = ["a", "b", "c", "all"]
+
+
+@control.command("elbow")
+@click.argument("study", type=click.Path(dir_okay=False))
+@click.option("--case", type=click.Choice(CASE_CHOICES), default="all", show_default=True,
+              help="a: static FL without damping, b: static FL with damping, c: dynamic FL.")
+@click.option("--uncertainty", "uncertainties", multiple=True, metavar="SPEC",
+              help="Controller model error: exact, all=+20% or b1=+20%,a2=-20%,J_q=+20% (repeatable; "
+                   "default: exact, all=+20%, all=-20%).")
+@click.option("--experiment", type=click.Choice(["sine", "step", "all"]), default="all", show_default=True)
+@click.option("--plant", "plant_model", type=click.Choice(["curve", "quadratic"]), default="curve",
+              show_default=True, help="CTE torque of the plant: the simulated curve or the quadratic fit.")
+@click.option("--sample-rate", type=click.FloatRange(min=0), metavar="HZ",
+              help="Override the controller rate; 0 for continuous feedback.")
+@click.option("--position-noise", type=ANGLE, help="Measurement noise on the positions (std), e.g. 0.01deg.")
+@click.option("--velocity-noise", type=click.FloatRange(min=0), metavar="RAD/S", help="Noise on the velocities (std).")
+@click.option("--seed", type=int, help="Seed of the measurement noise.")
+@click.option("--duration", type=click.FloatRange(min=0, min_open=True), metavar="S", help="Override the duration.")
+@click.option("--json", "json_path", metavar="PATH|-", help="Write the runs (metrics and 100 Hz series) as JSON.")
+@click.option("--plot", "plot_prefix", metavar="PREFIX", help="Write PREFIX_sine.png and PREFIX_step.png.")
+def control_elbow(study, case, uncertainties, experiment, plant_model, sample_rate, position_noise, velocity_noise,
+                  seed, duration, json_path, plot_prefix):
+    """Elbow position and stiffness control, cases a/b/c, the Sect. 6 experiments of seed 000."""
+    from .control.elbow import CASES
+    from .control.elbow_experiments import DEFAULT_UNCERTAINTIES, EXPERIMENTS, ElbowControlSettings, Uncertainty
+    from .pipeline import elbow_control_study
+    from .report import elbow_control_json, elbow_control_plot_png, elbow_control_text
+
+    loaded = _load(study)
+    settings = loaded.elbow_control or ElbowControlSettings()
+    changes = {k: v for k, v in (("position_noise_rad", position_noise), ("velocity_noise_rad_per_s", velocity_noise),
+                                 ("seed", seed), ("duration_s", duration)) if v is not None}
+    if sample_rate is not None:
+        changes["sample_rate_Hz"] = sample_rate or None
+    if changes:
+        settings = dataclasses.replace(settings, **changes)
+    loaded = dataclasses.replace(loaded, elbow_control=settings)
+    scenarios = tuple(Uncertainty.parse(u) for u in uncertainties) or DEFAULT_UNCERTAINTIES
+    cases = CASES if case == "all" else (case,)
+    experiments = EXPERIMENTS if experiment == "all" else (experiment,)
+    progress = None
+    if sys.stderr.isatty():
+        def progress(done, total):
+            click.echo(f"\r{done}/{total} runs", err=True, nl=False)
+    result, identified = elbow_control_study(loaded, cases, scenarios, plant_model, progress,
+                                             experiments=experiments)
+    if progress:
+        click.echo(err=True)
+    _emit_json(json_path, elbow_control_json(result, identified, loaded))
+    if plot_prefix:
+        for name in experiments:
+            _write(f"{plot_prefix}_{name}.png", elbow_control_plot_png(result, name, f"{loaded.name}: {name} experiment"))
+    if json_path != "-":
+        click.echo(elbow_control_text(result, identified))
+    outside = [r for r in result.runs if not r.within_cte_range]
+    if outside:
+        click.echo(f"warning: {len(outside)} runs deflected a CTE beyond the simulated range "
+                   "(widen [analysis] or lower the references)", err=True)
+
+
+@cli.command()
 def materials():
     """List the built-in materials."""
-    click.echo(f"{'name':<6} {'E MPa':>8} {'nu':>5} {'limit MPa':>10} {'density kg/m3':>14} {'damping N*s/mm':>15}")
+    click.echo(f"{'name':<6} {'E MPa':>8} {'nu':>5} {'limit MPa':>10} {'density kg/m3':>14} {'damping N*s/mm':>15}"
+               f" {'tau_d s':>8}")
     for m in BUILTIN_MATERIALS.values():
         damping = "-" if m.damping_Ns_per_mm is None else f"{m.damping_Ns_per_mm:g}"
+        retardation = "-" if m.retardation_time_s is None else f"{m.retardation_time_s:g}"
         click.echo(f"{m.name:<6} {m.E_MPa:8g} {m.nu:5.2f} {m.stress_limit_MPa:10g} "
-                   f"{m.density_t_per_mm3 * 1e12:14g} {damping:>15}")
+                   f"{m.density_t_per_mm3 * 1e12:14g} {damping:>15} {retardation:>8}")
         click.echo(f"       source: {m.source}")
 
 

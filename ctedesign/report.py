@@ -210,3 +210,163 @@ def _finite(value):
 
 def _fmt(value, width: int, decimals: int) -> str:
     return f"{'-':>{width}}" if value is None or not math.isfinite(value) else f"{value:{width}.{decimals}f}"
+
+
+# ------------------------------------------------------------------------ hysteresis and control
+
+def hysteresis_text(identified, study: Study) -> str:
+    """The loop's energy and the identified eq-10 coefficients."""
+    loop, damping = identified.loop, identified.damping
+    settings = loop.settings
+    data = damping.to_dict()
+    lines = [
+        f"{study.name}: {loop.material}, retardation time {loop.retardation_time_s:g} s, drive "
+        f"{math.degrees(settings.amplitude_rad):g} deg at {settings.frequency_Hz:g} Hz "
+        f"({settings.elements} elements, {settings.steps_per_cycle} steps per cycle, Exudyn generalized-alpha)",
+        f"  dissipated energy per cycle W = {damping.dissipated_energy_Nmm:.3f} N*mm, loss factor "
+        f"{damping.loss_factor:.4f}",
+        f"  eq 10 fit psi = a2 e^2 + a1 e + b1 de/dt ({'clockwise' if loop.direction < 0 else 'counterclockwise'} "
+        "rotation counts as positive e):",
+    ]
+    if "a1_Nmm_per_rad" in data:
+        lines.append(f"    a1 = {data['a1_Nmm_per_rad']:.2f} N*mm/rad, a2 = {data['a2_Nmm_per_rad2']:.2f} N*mm/rad^2 "
+                     f"(static fit: a1 = {identified.fit.a1_Nmm_per_rad:.2f}, a2 = {identified.fit.a2_Nmm_per_rad2:.2f})")
+    lines += [
+        f"    b1 = {damping.b1_Nmms_per_rad:.4g} N*mm*s/rad (least squares), "
+        f"{damping.b1_energy_Nmms_per_rad:.4g} N*mm*s/rad (energy-equivalent)",
+        f"    residual RMS {damping.residual_rms_Nmm:.3f} N*mm",
+        f"  energy of the fitted model per cycle {damping.model_energy_Nmm:.3f} N*mm: "
+        f"{100 * damping.energy_error:.3f} % from the simulated loop",
+    ]
+    return "\n".join(lines)
+
+
+def hysteresis_json(identified, study: Study) -> str:
+    document = {"study": study.name, "identification": identified.damping.to_dict(),
+                "static_fit": identified.fit.to_dict(), **identified.loop.to_dict()}
+    return json.dumps(document, indent=2, allow_nan=False) + "\n"
+
+
+def hysteresis_plot_png(identified, title: str = "") -> bytes:
+    """Loop torque against rotation, with the static curve and the fitted eq-10 model."""
+    from matplotlib.figure import Figure
+
+    loop, damping = identified.loop, identified.damping
+    cycle = loop.loop
+    e = loop.direction * loop.angle_rad[cycle]
+    rate = loop.direction * loop.rate_rad_per_s[cycle]
+    powers = np.arange(1, len(damping.elastic_coefficients) + 1)
+    model = (e[:, None] ** powers) @ np.array(damping.elastic_coefficients) + damping.b1_Nmms_per_rad * rate
+    figure = Figure(figsize=(7.0, 5.0), layout="constrained")
+    ax = figure.subplots()
+    ax.plot(np.degrees(e), loop.direction * loop.torque_Nmm[cycle], label="Exudyn, damped (last cycle)")
+    ax.plot(np.degrees(e), model, "--", label=f"eq 10 fit, b1 = {damping.b1_Nmms_per_rad:.3g} N*mm*s/rad")
+    curve = identified.curve
+    ax.plot(loop.direction * np.degrees(curve.angle_rad), loop.direction * curve.torque_Nmm, "k:", label="static curve")
+    ax.set_xlabel("deflection e [deg]")
+    ax.set_ylabel("CTE torque psi [N*mm]")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    if title:
+        figure.suptitle(title)
+    return _png(figure)
+
+
+def elbow_control_text(result, identified) -> str:
+    """The summary table: RMS and peak position (deg) and stiffness (N*mm/rad) errors per run."""
+    model = result.model
+    lines = [
+        f"model: J_q = {model.link_inertia_Nmms2:.3f} N*mm*s^2, J_m = {model.motor_inertia_Nmms2:.3f} N*mm*s^2, "
+        f"a1 = {model.a1_Nmm_per_rad:.1f} N*mm/rad, a2 = {model.a2_Nmm_per_rad2:.1f} N*mm/rad^2, "
+        f"b1 = {model.b1_Nmms_per_rad:.2f} N*mm*s/rad, G = {model.gravity_torque_Nmm:.1f} N*mm",
+        f"plant: {result.plant.cte.source} + b1; motor limit {result.plant.motor_torque_limit_Nmm:.0f} N*mm; "
+        f"controller {'continuous' if result.settings.sample_rate_Hz is None else f'at {result.settings.sample_rate_Hz:g} Hz'}, "
+        f"poles -{result.settings.position_pole_rad_per_s:g} (position), -{result.settings.stiffness_pole_rad_per_s:g} "
+        "(stiffness) rad/s",
+        f"{'experiment':<10} {'case':<4} {'model':<22} {'RMS q err':>10} {'peak q err':>10} {'RMS k err':>10} "
+        f"{'peak k err':>10} {'peak tau':>9} {'sat':>5}",
+        f"{'':<10} {'':<4} {'':<22} {'deg':>10} {'deg':>10} {'N*mm/rad':>10} {'N*mm/rad':>10} {'N*mm':>9} {'%':>5}",
+    ]
+    for row in result.table():
+        flag = "" if row["within_cte_range"] else "  (CTE deflection beyond the simulated range)"
+        lines.append(
+            f"{row['experiment']:<10} {row['case']:<4} {row['model']:<22} {row['rms_position_error_deg']:10.4f} "
+            f"{row['peak_position_error_deg']:10.4f} {row['rms_stiffness_error_Nmm_per_rad']:10.1f} "
+            f"{row['peak_stiffness_error_Nmm_per_rad']:10.1f} {row['peak_motor_torque_Nmm']:9.0f} "
+            f"{100 * row['saturated_fraction']:5.1f}{flag}")
+    return "\n".join(lines)
+
+
+#: time series in the JSON are thinned to at most this rate (Hz)
+JSON_SERIES_RATE_HZ = 100.0
+
+
+def elbow_control_json(result, identified, study: Study) -> str:
+    runs = []
+    for run in result.runs:
+        stride = max(1, int(round(1.0 / (JSON_SERIES_RATE_HZ * (run.time_s[1] - run.time_s[0])))))
+        runs.append({
+            "experiment": run.experiment, "case": run.case, "model": run.label, **run.metrics(),
+            "series": {
+                "time_s": run.time_s[::stride].tolist(),
+                "position_deg": np.degrees(run.position_rad[::stride]).tolist(),
+                "position_reference_deg": np.degrees(run.position_reference_rad[::stride]).tolist(),
+                "stiffness_Nmm_per_rad": run.stiffness_Nmm_per_rad[::stride].tolist(),
+                "stiffness_reference_Nmm_per_rad": run.stiffness_reference_Nmm_per_rad[::stride].tolist(),
+                "motor_torque_Nmm": run.motor_torque_Nmm[::stride].tolist(),
+            },
+        })
+    model = result.model
+    document = {
+        "study": study.name,
+        "b1_Nmms_per_rad": model.b1_Nmms_per_rad,
+        "model": {"link_inertia_Nmms2": model.link_inertia_Nmms2, "motor_inertia_Nmms2": model.motor_inertia_Nmms2,
+                  "link_damping_Nmms_per_rad": model.link_damping_Nmms_per_rad,
+                  "a1_Nmm_per_rad": model.a1_Nmm_per_rad, "a2_Nmm_per_rad2": model.a2_Nmm_per_rad2,
+                  "gravity_torque_Nmm": model.gravity_torque_Nmm},
+        "plant_cte": result.plant.cte.source,
+        "motor_torque_limit_Nmm": result.plant.motor_torque_limit_Nmm,
+        "sample_rate_Hz": result.settings.sample_rate_Hz,
+        "position_pole_rad_per_s": -result.settings.position_pole_rad_per_s,
+        "stiffness_pole_rad_per_s": -result.settings.stiffness_pole_rad_per_s,
+        "runs": runs,
+    }
+    return json.dumps(document, indent=2, allow_nan=False) + "\n"
+
+
+def elbow_control_plot_png(result, experiment: str, title: str = "") -> bytes:
+    """Figs. 13-18 style: references, position error and stiffness error against time per case;
+    solid lines with the exact model, dashed with the first wrong one."""
+    from matplotlib.figure import Figure
+
+    runs = [r for r in result.runs if r.experiment == experiment]
+    labels = list(dict.fromkeys(r.label for r in runs))[:2]
+    figure = Figure(figsize=(8.0, 9.0), layout="constrained")
+    axes = figure.subplots(4, 1, sharex=True)
+    first = runs[0]
+    axes[0].plot(first.time_s, np.degrees(first.position_reference_rad), "k")
+    axes[0].set_ylabel("q_d [deg]")
+    axes[1].plot(first.time_s, first.stiffness_reference_Nmm_per_rad, "k")
+    axes[1].set_ylabel("k_d [N*mm/rad]")
+    colors = {"a": "tab:red", "b": "tab:blue", "c": "tab:green"}
+    for run in runs:
+        if run.label not in labels:
+            continue
+        style = "-" if run.label == labels[0] else "--"
+        name = f"case {run.case}, {run.label}"
+        axes[2].plot(run.time_s, np.degrees(run.position_error_rad), style, color=colors[run.case], label=name, lw=1)
+        axes[3].plot(run.time_s, run.stiffness_error_Nmm_per_rad, style, color=colors[run.case], label=name, lw=1)
+    axes[2].set_ylabel("position error [deg]")
+    axes[3].set_ylabel("stiffness error [N*mm/rad]")
+    axes[3].set_xlabel("time [s]")
+    axes[2].legend(fontsize=7, ncol=2)
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    figure.suptitle(title or f"{experiment} experiment")
+    return _png(figure)
+
+
+def _png(figure) -> bytes:
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=110)
+    return buffer.getvalue()

@@ -14,13 +14,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import CtedesignError, StudyError
+from .control.elbow import ElbowDevice
+from .control.elbow_experiments import ElbowControlSettings
 from .geometry.cte import CTEDesign, PrintLimits
 from .materials import Material, builtin_material
+from .mechanics.cte_dynamics import HysteresisSettings
 from .mechanics.cte_statics import AnalysisSettings
 from .optimize_settings import OBJECTIVES, OptimizeSettings
 from .validation import Requirements
 
-KNOWN_TABLES = ("study", "cte", "material", "analysis", "print", "requirements", "optimize")
+KNOWN_TABLES = ("study", "cte", "material", "analysis", "print", "requirements", "optimize", "hysteresis",
+                "elbow", "elbow_control")
 
 _CTE_KEYS = ("beams", "width_mm", "thickness_mm", "control_points", "bore_radius_mm",
              "inner_ring_radius_mm", "outer_ring_inner_radius_mm", "outer_ring_radius_mm")
@@ -36,6 +40,28 @@ _REQUIREMENT_KEYS = ("stiffness_range_Nmm_per_rad", "external_torque_Nmm", "moto
 _OPTIMIZE_KEYS = ("objective", "method", "variables", "design_deflection_deg", "design_deflection_rad",
                   "target_a1_Nmm_per_rad", "target_a2_Nmm_per_rad2", "target_a2_over_a1_per_rad",
                   "target_torque_Nmm", "seed", "max_iterations", "workers", "population")
+_HYSTERESIS_KEYS = ("amplitude_deg", "amplitude_rad", "frequency_Hz", "ramp_cycles", "cycles", "steps_per_cycle",
+                    "elements")
+#: [elbow] key -> (ElbowDevice field, factor to internal units, unit)
+_ELBOW_KEYS = {
+    "forearm_mass_g": ("forearm_mass_t", 1e-6, "g"),
+    "forearm_length_mm": ("forearm_length_mm", 1.0, "mm"),
+    "payload_mass_g": ("payload_mass_t", 1e-6, "g"),
+    "payload_arm_mm": ("payload_arm_mm", 1.0, "mm"),
+    "motor_rotor_inertia_gcm2": ("motor_rotor_inertia_t_mm2", 1e-4, "g*cm^2"),
+    "motor_rated_torque_mNm": ("motor_rated_torque_Nmm", 1.0, "mN*m"),
+    "transmission_efficiency": ("transmission_efficiency", 1.0, ""),
+    "link_damping_Nmms_per_rad": ("link_damping_Nmms_per_rad", 1.0, "N*mm*s/rad"),
+    "gravity_mm_per_s2": ("gravity_mm_per_s2", 1.0, "mm/s^2"),
+}
+_ELBOW_RATIOS = ("gearbox_ratio", "bevel_ratio")
+_ELBOW_CONTROL_NUMBERS = {
+    "position_pole_rad_per_s": "rad/s", "stiffness_pole_rad_per_s": "rad/s", "step_s": "s", "duration_s": "s",
+    "sine_frequency_Hz": "Hz", "sine_ramp_s": "s", "stiffness_initial_Nmm_per_rad": "N*mm/rad",
+    "transition_s": "s", "velocity_noise_rad_per_s": "rad/s"}
+_ELBOW_CONTROL_KEYS = tuple(_ELBOW_CONTROL_NUMBERS) + (
+    "sample_rate_Hz", "sine_amplitude_deg", "sine_amplitude_rad", "position_steps_deg", "position_steps_rad",
+    "stiffness_steps_Nmm_per_rad", "position_noise_deg", "position_noise_rad", "seed")
 #: a design path such as ``cte.thickness_mm`` or ``cte.control_points[2][0]``
 _PATH = re.compile(r"^(cte|material)\.([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\]\[(\d+)\])?$")
 
@@ -51,6 +77,9 @@ class Study:
     description: str = ""
     requirements: Requirements | None = None
     optimize: OptimizeSettings | None = None
+    hysteresis: HysteresisSettings | None = None
+    elbow: ElbowDevice | None = None
+    elbow_control: ElbowControlSettings | None = None
     source_text: str = field(default="", repr=False, compare=False)
 
     def replace_cte(self, **changes) -> "Study":
@@ -143,6 +172,9 @@ def study_from_dict(data: dict, default_name: str = "study") -> Study:
         material=_material(_table(data, "material")),
         analysis=_analysis(_table(data, "analysis", required=False)),
         requirements=_requirements(data["requirements"]) if "requirements" in data else None,
+        hysteresis=_hysteresis(_table(data, "hysteresis")) if "hysteresis" in data else None,
+        elbow=_elbow(_table(data, "elbow")) if "elbow" in data else None,
+        elbow_control=_elbow_control(_table(data, "elbow_control")) if "elbow_control" in data else None,
     )
     if "optimize" in data:
         study = dataclasses.replace(study, optimize=_optimize(_table(data, "optimize"), study))
@@ -290,6 +322,79 @@ def _analysis(table: dict) -> AnalysisSettings:
     if "bend_refinement_mm" in table:
         values["bend_refinement_mm"] = _number(table, "bend_refinement_mm", "analysis.", "mm")
     return AnalysisSettings(**values)
+
+
+def _whole(table: dict, key: str, prefix: str) -> int:
+    value = table[key]
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise StudyError(f"{prefix}{key} must be a whole number, got {value!r}")
+    return value
+
+
+def _hysteresis(table: dict) -> HysteresisSettings:
+    _reject_unknown(table, _HYSTERESIS_KEYS, "hysteresis.")
+    values = {}
+    amplitude = _angle(table, "amplitude", "hysteresis")
+    if amplitude is not None:
+        if isinstance(amplitude, list):
+            raise StudyError("hysteresis.amplitude_deg must be one number")
+        values["amplitude_rad"] = amplitude
+    if "frequency_Hz" in table:
+        values["frequency_Hz"] = _number(table, "frequency_Hz", "hysteresis.", "Hz")
+    for key in ("ramp_cycles", "cycles", "steps_per_cycle", "elements"):
+        if key in table:
+            values[key] = _whole(table, key, "hysteresis.")
+    return HysteresisSettings(**values)
+
+
+def _elbow(table: dict) -> ElbowDevice:
+    _reject_unknown(table, tuple(_ELBOW_KEYS) + _ELBOW_RATIOS, "elbow.")
+    values = {}
+    for key, (name, factor, unit) in _ELBOW_KEYS.items():
+        if key in table:
+            values[name] = _number(table, key, "elbow.", unit) * factor
+    for key in ("forearm_mass_g", "forearm_length_mm", "motor_rotor_inertia_gcm2", "motor_rated_torque_mNm"):
+        if key not in table:
+            raise StudyError(f"missing key elbow.{key}")
+    ratio = 1.0
+    for key in _ELBOW_RATIOS:
+        if key in table:
+            ratio *= _number(table, key, "elbow.", "")
+    return ElbowDevice(gear_ratio=ratio, **values)
+
+
+def _elbow_control(table: dict) -> ElbowControlSettings:
+    _reject_unknown(table, _ELBOW_CONTROL_KEYS, "elbow_control.")
+    values = {key: _number(table, key, "elbow_control.", unit)
+              for key, unit in _ELBOW_CONTROL_NUMBERS.items() if key in table}
+    if "sample_rate_Hz" in table:
+        rate = _number(table, "sample_rate_Hz", "elbow_control.", "Hz")
+        values["sample_rate_Hz"] = None if rate == 0 else rate  # 0: continuous feedback
+    for name in ("sine_amplitude", "position_noise"):
+        value = _angle(table, name, "elbow_control")
+        if isinstance(value, list):
+            raise StudyError(f"elbow_control.{name}_deg must be one number")
+        if value is not None:
+            values[f"{name}_rad"] = value
+    given = [u for u in ("deg", "rad") if f"position_steps_{u}" in table]
+    if len(given) == 2:
+        raise StudyError("elbow_control: give position_steps_deg or position_steps_rad, not both")
+    if given:
+        steps = _pairs(table, f"position_steps_{given[0]}", "[time_s, angle]")
+        values["position_steps_rad"] = tuple((t, math.radians(a) if given[0] == "deg" else a) for t, a in steps)
+    if "stiffness_steps_Nmm_per_rad" in table:
+        values["stiffness_steps_Nmm_per_rad"] = _pairs(table, "stiffness_steps_Nmm_per_rad", "[time_s, N*mm/rad]")
+    if "seed" in table:
+        values["seed"] = _whole(table, "seed", "elbow_control.")
+    return ElbowControlSettings(**values)
+
+
+def _pairs(table: dict, key: str, what: str) -> tuple[tuple[float, float], ...]:
+    value = table[key]
+    if not (isinstance(value, list) and all(
+            isinstance(p, list) and len(p) == 2 and all(_is_number(v) for v in p) for p in value)):
+        raise StudyError(f"elbow_control.{key} must be a list of {what} pairs")
+    return tuple((float(a), float(b)) for a, b in value)
 
 
 def _table(data: dict, name: str, required: bool = True) -> dict:

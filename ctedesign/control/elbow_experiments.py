@@ -1,0 +1,165 @@
+"""The Sect. 6 experiments of seed 000 on the simulated elbow: cases a, b, c, exact and wrong models.
+
+Two experiments (Figs. 13-18): ``sine``, a sinusoidal position reference with step changes of the
+stiffness reference during the motion; ``step``, smoothed position steps with the same stiffness
+steps. Each runs for every requested case and model-error scenario; the plant is always the
+simulated CTE curve plus the identified b1, the controller's model the quadratic fit with b1,
+a2 and the link inertia scaled by the scenario's errors.
+"""
+
+import math
+import re
+from dataclasses import dataclass
+
+from ..errors import StudyError
+from .elbow import CASES, ElbowController, ElbowDevice, ElbowPlant, ElbowRun, SimulationSettings, simulate
+from .elbow_model import ModelParameters
+from .references import SmoothSine, SmoothSteps
+
+EXPERIMENTS = ("sine", "step")
+
+
+@dataclass(frozen=True)
+class Uncertainty:
+    """Relative errors of the controller's model (0.2 = +20 %) on b1, a2 and the link inertia J_q."""
+
+    b1: float = 0.0
+    a2: float = 0.0
+    J_q: float = 0.0
+
+    def __post_init__(self):
+        for name in ("b1", "a2", "J_q"):
+            if not -1.0 < getattr(self, name) < 10.0:
+                raise StudyError(f"uncertainty {name} must lie in (-100 %, 1000 %), got {getattr(self, name):+.0%}")
+
+    @property
+    def label(self) -> str:
+        if not (self.b1 or self.a2 or self.J_q):
+            return "exact"
+        if self.b1 == self.a2 == self.J_q:
+            return f"all {self.b1:+.0%}"
+        return " ".join(f"{n} {getattr(self, n):+.0%}" for n in ("b1", "a2", "J_q") if getattr(self, n))
+
+    @classmethod
+    def parse(cls, text: str) -> "Uncertainty":
+        """``exact``, ``all=+20%`` or a comma list such as ``b1=+20%,a2=-20%,J_q=+20%``."""
+        text = text.strip()
+        if text == "exact":
+            return cls()
+        values = {}
+        for part in text.split(","):
+            match = re.fullmatch(r"\s*(b1|a2|J_q|all)\s*=\s*([-+]?\d+(?:\.\d*)?)\s*%\s*", part)
+            if not match:
+                raise StudyError(f"--uncertainty: cannot read {part!r} (write exact, all=+20% or "
+                                 "b1=+20%,a2=-20%,J_q=+20%)")
+            names = ("b1", "a2", "J_q") if match.group(1) == "all" else (match.group(1),)
+            for name in names:
+                values[name] = float(match.group(2)) / 100.0
+        return cls(**values)
+
+
+DEFAULT_UNCERTAINTIES = (Uncertainty(), Uncertainty(0.2, 0.2, 0.2), Uncertainty(-0.2, -0.2, -0.2))
+
+
+@dataclass(frozen=True)
+class ElbowControlSettings:
+    """Controller and experiment settings (study table ``[elbow_control]``; rad, s, N*mm/rad).
+
+    Poles: every pole of the position chain at -position_pole_rad_per_s, of the stiffness chain at
+    -stiffness_pole_rad_per_s (eqs 41-42 and 63 by pole placement).
+    """
+
+    position_pole_rad_per_s: float = 60.0
+    stiffness_pole_rad_per_s: float = 40.0
+    sample_rate_Hz: float | None = 1000.0
+    step_s: float = 5e-4
+    duration_s: float = 8.0
+    sine_amplitude_rad: float = math.radians(30.0)
+    sine_frequency_Hz: float = 0.5
+    sine_ramp_s: float = 1.0
+    position_steps_rad: tuple[tuple[float, float], ...] = (
+        (1.0, math.radians(30.0)), (4.0, math.radians(-30.0)), (6.5, 0.0))
+    stiffness_initial_Nmm_per_rad: float = 12000.0
+    stiffness_steps_Nmm_per_rad: tuple[tuple[float, float], ...] = ((2.0, 14000.0), (5.0, 11000.0))
+    transition_s: float = 0.5
+    position_noise_rad: float = 0.0
+    velocity_noise_rad_per_s: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self):
+        for name, unit in (("position_pole_rad_per_s", "rad/s"), ("stiffness_pole_rad_per_s", "rad/s"),
+                           ("duration_s", "s"), ("sine_frequency_Hz", "Hz"), ("sine_ramp_s", "s"),
+                           ("transition_s", "s"), ("stiffness_initial_Nmm_per_rad", "N*mm/rad")):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise StudyError(f"elbow_control.{name} must be positive, got {value} {unit}")
+        if any(not k > 0 for _, k in self.stiffness_steps_Nmm_per_rad):
+            raise StudyError("elbow_control.stiffness_steps: every stiffness must be positive (N*mm/rad)")
+        self.references("sine"), self.references("step")  # validates the step lists
+        self.simulation()
+
+    def simulation(self) -> SimulationSettings:
+        return SimulationSettings(duration_s=self.duration_s, sample_rate_Hz=self.sample_rate_Hz, step_s=self.step_s,
+                                  position_noise_rad=self.position_noise_rad,
+                                  velocity_noise_rad_per_s=self.velocity_noise_rad_per_s, seed=self.seed)
+
+    def references(self, experiment: str):
+        """(position reference, stiffness reference) of an experiment."""
+        stiffness = SmoothSteps(self.stiffness_initial_Nmm_per_rad, self.stiffness_steps_Nmm_per_rad, self.transition_s)
+        if experiment == "sine":
+            return SmoothSine(0.0, self.sine_amplitude_rad, self.sine_frequency_Hz, ramp_s=self.sine_ramp_s), stiffness
+        if experiment == "step":
+            return SmoothSteps(0.0, self.position_steps_rad, self.transition_s), stiffness
+        raise StudyError(f"unknown experiment {experiment!r} (known: {', '.join(EXPERIMENTS)})")
+
+
+@dataclass
+class ElbowControlResult:
+    """All runs of :func:`run_elbow_experiments` and the models they used."""
+
+    runs: list[ElbowRun]
+    model: ModelParameters
+    plant: ElbowPlant
+    settings: ElbowControlSettings
+
+    def table(self) -> list[dict]:
+        return [{"experiment": r.experiment, "case": r.case, "model": r.label, **r.metrics()} for r in self.runs]
+
+
+def nominal_model(device: ElbowDevice, a1_Nmm_per_rad: float, a2_Nmm_per_rad2: float,
+                  b1_Nmms_per_rad: float) -> ModelParameters:
+    """The controller's model with the device's inertias and the identified CTE coefficients."""
+    return ModelParameters(link_inertia_Nmms2=device.link_inertia_Nmms2, motor_inertia_Nmms2=device.motor_inertia_Nmms2,
+                           link_damping_Nmms_per_rad=device.link_damping_Nmms_per_rad, b1_Nmms_per_rad=b1_Nmms_per_rad,
+                           a1_Nmm_per_rad=a1_Nmm_per_rad, a2_Nmm_per_rad2=a2_Nmm_per_rad2,
+                           gravity_torque_Nmm=device.gravity_torque_Nmm)
+
+
+def device_plant(device: ElbowDevice, cte, b1_Nmms_per_rad: float) -> ElbowPlant:
+    """The plant of the device with a CTE characteristic and its identified damping."""
+    return ElbowPlant(cte=cte, b1_Nmms_per_rad=b1_Nmms_per_rad, link_inertia_Nmms2=device.link_inertia_Nmms2,
+                      motor_inertia_Nmms2=device.motor_inertia_Nmms2,
+                      link_damping_Nmms_per_rad=device.link_damping_Nmms_per_rad,
+                      gravity_torque_Nmm=device.gravity_torque_Nmm,
+                      motor_torque_limit_Nmm=device.motor_torque_limit_Nmm)
+
+
+def run_elbow_experiments(plant: ElbowPlant, model: ModelParameters, settings: ElbowControlSettings,
+                          cases=CASES, uncertainties=DEFAULT_UNCERTAINTIES, experiments=EXPERIMENTS,
+                          progress=None) -> ElbowControlResult:
+    """Every (experiment, uncertainty, case) run; ``progress(done, total)`` after each."""
+    runs = []
+    total = len(cases) * len(uncertainties) * len(experiments)
+    for experiment in experiments:
+        position, stiffness = settings.references(experiment)
+        for uncertainty in uncertainties:
+            wrong = model.perturbed(b1=uncertainty.b1, a2=uncertainty.a2, J_q=uncertainty.J_q)
+            for case in cases:
+                controller = ElbowController(case, wrong, -settings.position_pole_rad_per_s,
+                                             -settings.stiffness_pole_rad_per_s)
+                run = simulate(plant, controller, position, stiffness, settings.simulation())
+                run.label, run.experiment = uncertainty.label, experiment
+                runs.append(run)
+                if progress:
+                    progress(len(runs), total)
+    return ElbowControlResult(runs=runs, model=model, plant=plant, settings=settings)

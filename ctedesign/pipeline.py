@@ -1,0 +1,71 @@
+"""The chain from a study to its controller simulation: static curve, quadratic fit, hysteresis and
+b1, then the elbow experiments. Pure functions of the study (no printing)."""
+
+from dataclasses import dataclass
+
+from .errors import SolverError, StudyError
+from .fitting import PolynomialFit, fit_curve, stiffening_direction
+from .joint import CTECharacteristic
+from .mechanics import torque_curve
+from .mechanics.cte_dynamics import (DampingIdentification, HysteresisLoop, HysteresisSettings, identify_damping,
+                                     simulate_hysteresis)
+from .mechanics.cte_statics import TorqueCurve
+from .study import Study
+
+
+@dataclass
+class CTEIdentification:
+    """The static curve, its quadratic fit (a1, a2) and the hysteresis loop with its b1."""
+
+    curve: TorqueCurve
+    fit: PolynomialFit
+    loop: HysteresisLoop
+    damping: DampingIdentification
+
+
+def static_curve(study: Study) -> TorqueCurve:
+    """The study's torque curve; a failed point is an error for everything built on it."""
+    curve = torque_curve(study.cte, study.material, study.analysis)
+    if not curve.all_converged:
+        raise SolverError(f"{curve.failures[0]} (run `ctedesign curve` to see which points)")
+    return curve
+
+
+def identify_cte(study: Study, curve: TorqueCurve | None = None) -> CTEIdentification:
+    """Fit a1, a2 on the static curve and identify b1 from the study's hysteresis run."""
+    if not study.material.retardation_time_s:
+        raise StudyError(f"material {study.material.name} has no retardation_time_s: no damping to simulate")
+    curve = curve or static_curve(study)
+    fit = fit_curve(curve)
+    settings = study.hysteresis or HysteresisSettings(elements=study.analysis.elements)
+    loop = simulate_hysteresis(study.cte, study.material, settings, direction=stiffening_direction(curve))
+    return CTEIdentification(curve=curve, fit=fit, loop=loop, damping=identify_damping(loop))
+
+
+def elbow_control_study(study: Study, cases, uncertainties, plant_model: str = "curve", progress=None,
+                        experiments=("sine", "step")):
+    """(ElbowControlResult, CTEIdentification): the Sect. 6 experiments of the study's elbow.
+
+    ``plant_model`` "curve" (the simulated CTE curve, the default) or "quadratic" (the fit: the
+    controller's own model, for checking that an exact model tracks exactly).
+    """
+    from .control.elbow import QuadraticCTE, TabulatedCTE
+    from .control.elbow_experiments import (ElbowControlSettings, device_plant, nominal_model,
+                                            run_elbow_experiments)
+
+    if study.elbow is None:
+        raise StudyError("the study has no [elbow] table (device inertias, motors and gears)")
+    identified = identify_cte(study)
+    b1 = identified.damping.b1_Nmms_per_rad
+    fit = identified.fit
+    if plant_model == "curve":
+        cte = TabulatedCTE.from_characteristic(CTECharacteristic.from_curve(identified.curve, fit.direction))
+    elif plant_model == "quadratic":
+        cte = QuadraticCTE(fit.a1_Nmm_per_rad, fit.a2_Nmm_per_rad2, fit.range_rad)
+    else:
+        raise StudyError(f"unknown plant model {plant_model!r} (curve or quadratic)")
+    model = nominal_model(study.elbow, fit.a1_Nmm_per_rad, fit.a2_Nmm_per_rad2, b1)
+    plant = device_plant(study.elbow, cte, b1)
+    settings = study.elbow_control or ElbowControlSettings()
+    result = run_elbow_experiments(plant, model, settings, cases, uncertainties, experiments, progress)
+    return result, identified

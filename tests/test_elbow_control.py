@@ -1,0 +1,218 @@
+"""Elbow controllers: Lie derivatives against finite differences, exact linearisation, designed
+error decay, and the Sect. 6 comparison of cases a, b and c on the simulated TPU elbow."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from ctedesign.control.elbow import (ElbowController, ElbowPlant, QuadraticCTE, SimulationSettings, TabulatedCTE,
+                                     simulate)
+from ctedesign.control.elbow_experiments import (ElbowControlSettings, Uncertainty, device_plant, nominal_model,
+                                                 run_elbow_experiments)
+from ctedesign.control.elbow_model import TERM_NAMES, ModelParameters, derived_terms, lie_terms
+from ctedesign.control.linear import closed_loop_matrix, hurwitz_gains
+from ctedesign.control.references import MAX_ORDER, SmoothSine, SmoothSteps
+from ctedesign.errors import StudyError
+from ctedesign.fitting import fit_curve
+from ctedesign.joint import CTECharacteristic
+from ctedesign.mechanics import torque_curve
+
+#: b1 of the TPU spring as `ctedesign hysteresis studies/elbow_tpu.toml` identifies it (about
+#: 254 N*mm*s/rad); the tests need a realistic value, not that exact one
+TPU_B1 = 250.0
+MODEL = ModelParameters(link_inertia_Nmms2=3.4, motor_inertia_Nmms2=3.9, link_damping_Nmms_per_rad=5.0,
+                        b1_Nmms_per_rad=TPU_B1, a1_Nmm_per_rad=6276.0, a2_Nmm_per_rad2=4265.0, gravity_torque_Nmm=320.0)
+
+
+def quadratic_plant(model: ModelParameters, limit=math.inf) -> ElbowPlant:
+    """The controller's own model as the plant, written in motor coordinates (independent code)."""
+    return ElbowPlant(QuadraticCTE(model.a1_Nmm_per_rad, model.a2_Nmm_per_rad2), model.b1_Nmms_per_rad,
+                      model.link_inertia_Nmms2, model.motor_inertia_Nmms2, model.link_damping_Nmms_per_rad,
+                      model.gravity_torque_Nmm, limit)
+
+
+def test_lie_derivatives_match_finite_differences_along_the_plant(rng):
+    """d/dt L_f^i h(x(t)) along the plant's own trajectory (motor coordinates, eqs 7-10, not the
+    sympy model) equals L_f^{i+1} h + L_g L_f^i h u, by central differences, at random states."""
+    plant = quadratic_plant(MODEL)
+    controller = ElbowController("c", MODEL, -30.0, -30.0)
+    terms = lie_terms()
+    p = MODEL.vector
+    names = {n: i for i, n in enumerate(TERM_NAMES)}
+    h = 1e-6  # central differences: error ~ h^2, below 1e-6 relative here
+    for _ in range(5):
+        X = list(rng.normal(0, [0.3, 1.0, 0.3, 1.0, 0.3, 1.0]))
+        tau, tau_k = rng.normal(0, 300.0, 2)
+        tau_a, tau_b = 0.5 * (tau_k + tau), 0.5 * (tau_k - tau)
+
+        def step(state, dt):  # RK4 with the inputs held
+            k1 = plant.derivative(state, tau_a, tau_b)
+            k2 = plant.derivative([s + 0.5 * dt * d for s, d in zip(state, k1)], tau_a, tau_b)
+            k3 = plant.derivative([s + 0.5 * dt * d for s, d in zip(state, k2)], tau_a, tau_b)
+            k4 = plant.derivative([s + dt * d for s, d in zip(state, k3)], tau_a, tau_b)
+            return [s + dt / 6 * (a + 2 * b + 2 * c + d) for s, a, b, c, d in zip(state, k1, k2, k3, k4)]
+
+        now = terms(controller.model_state(X), p)
+        ahead = terms(controller.model_state(step(X, h)), p)
+        behind = terms(controller.model_state(step(X, -h)), p)
+        for i in range(4):
+            rate = (ahead[names[f"Lf{i}_hq"]] - behind[names[f"Lf{i}_hq"]]) / (2 * h)
+            expected = now[names[f"Lf{i + 1}_hq"]]
+            if i >= 2:
+                expected += now[names[f"Lg_tau_Lf{i}_hq"]] * tau + now[names[f"Lg_tauk_Lf{i}_hq"]] * tau_k
+            assert rate == pytest.approx(expected, rel=2e-6)
+        for i in range(2):
+            rate = (ahead[names[f"Lf{i}_hk"]] - behind[names[f"Lf{i}_hk"]]) / (2 * h)
+            expected = now[names[f"Lf{i + 1}_hk"]]
+            if i == 1:
+                expected += now[names["Lg_tau_Lf1_hk"]] * tau + now[names["Lg_tauk_Lf1_hk"]] * tau_k
+            assert rate == pytest.approx(expected, rel=2e-6)
+
+
+def test_printed_third_derivative_misses_the_stiffness_rate_term():
+    """Seed 000's printed L_f^3 h_q (Sect. 5.1.1, with b_q, tau_e = 0) differs from the derived
+    one by exactly -k'(q - theta)/J_q; the decoupling terms of eqs 17, 21, 33 and r1, q1 of eq 50
+    agree with the derivation."""
+    import sympy as sp
+
+    terms = derived_terms()
+    q, dq, th, dth, k, dk = sp.symbols("q dq theta dtheta k dk", real=True)
+    J_q, J_m, b_q, b1, a1, a2, G = sp.symbols("J_q J_m b_q b1 a1 a2 G", positive=True)
+    J_th, b_th, J_k = 2 * J_m, 2 * b1, J_m / (2 * a2)
+    printed = ((b_th + b_q) * (b_th * (dq - dth) + b_q * dq + k * (q - th)) / J_q**2 - k * (dq - dth) / J_q
+               - (b_th**2 * (dth - dq) + b_th * k * (th - q)) / (J_th * J_q))
+    derived = terms["Lf3_hq"].subs(G, 0)
+    assert sp.simplify(derived - printed + dk * (q - th) / J_q) == 0
+    assert sp.simplify(terms["Lg_tau_Lf2_hq"] - b_th / (J_th * J_q)) == 0  # q1, eq 17
+    r1 = -b_th * (b_th + b_q) / (J_q**2 * J_th) + k / (J_q * J_th) - b_th**2 / (J_q * J_th**2)
+    assert sp.simplify(terms["Lg_tau_Lf3_hq"] - r1) == 0  # eq 50
+    assert sp.simplify(terms["Lg_tauk_Lf1_hk"] - 1 / J_k) == 0  # eq 21
+    assert sp.simplify(terms["Lg_tauk_Lf3_hq"] - (th - q) / (J_q * J_k)) == 0  # missing from eq 50
+
+
+def test_references_have_consistent_derivatives():
+    h = 1e-5
+    for reference in (SmoothSine(0.1, 0.5, 0.5, start_s=0.2, ramp_s=1.0),
+                      SmoothSteps(1.0, ((0.5, 2.0), (1.3, -1.0)), transition_s=0.5)):
+        for t in np.linspace(0.05, 1.95, 20):  # off the blend ends (0.2, 0.5, 1.0, ...): the 5th derivative jumps there
+            ahead, behind, now = reference(t + h), reference(t - h), reference(t)
+            for n in range(MAX_ORDER):
+                assert (ahead[n] - behind[n]) / (2 * h) == pytest.approx(now[n + 1], rel=1e-5, abs=1e-5 * max(1, abs(now[n + 1])) + 1e-6)
+    assert SmoothSteps(1.0, ((0.5, 2.0),), 0.5)(1.0)[0] == 2.0 and SmoothSine(0, 1, 1)(0.0)[1] == 0.0
+    with pytest.raises(StudyError):
+        SmoothSteps(0.0, ((1.0, 1.0), (1.2, 2.0)), transition_s=0.5)
+
+
+def test_pole_placement_gives_the_hurwitz_coefficients():
+    assert hurwitz_gains([-2.0, -2.0, -2.0]).tolist() == pytest.approx([8.0, 12.0, 6.0])
+    eigenvalues = np.sort_complex(np.linalg.eigvals(closed_loop_matrix(hurwitz_gains([-1 + 2j, -1 - 2j, -5]))))
+    assert eigenvalues == pytest.approx(np.sort_complex(np.array([-5, -1 - 2j, -1 + 2j])), abs=1e-9)
+    with pytest.raises(StudyError):
+        hurwitz_gains([1.0, -2.0])
+
+
+SINE = SmoothSine(0.0, math.radians(30.0), 0.5, ramp_s=0.5)
+STIFFNESS_STEP = SmoothSteps(12000.0, ((0.3, 14000.0),), transition_s=0.5)
+CONTINUOUS = SimulationSettings(duration_s=1.0, sample_rate_Hz=None, step_s=5e-4)
+
+
+@pytest.mark.parametrize("case", ["b", "c"])
+def test_exact_model_tracks_at_integration_level(case):
+    """Plant = the controller's model, continuous feedback, a C^4 reference: the position and
+    stiffness errors are RK4 truncation (they shrink ~h^4) and nothing else."""
+    errors = []
+    for step in (1e-3, 5e-4):
+        run = simulate(quadratic_plant(MODEL), ElbowController(case, MODEL, -40.0, -40.0), SINE, STIFFNESS_STEP,
+                       dataclasses.replace(CONTINUOUS, step_s=step))
+        errors.append((np.abs(run.position_error_rad).max(), np.abs(run.stiffness_error_Nmm_per_rad).max()))
+    (q_coarse, k_coarse), (q_fine, k_fine) = errors
+    assert q_fine < 1e-8 and k_fine < 1e-4
+    assert q_fine < q_coarse / 8 and k_fine < k_coarse / 8
+
+
+def test_case_a_ignoring_damping_is_clearly_worse_on_an_exact_model():
+    run_a = simulate(quadratic_plant(MODEL), ElbowController("a", MODEL, -40.0, -40.0), SINE, STIFFNESS_STEP, CONTINUOUS)
+    assert np.abs(run_a.position_error_rad).max() > math.radians(0.05)
+
+
+@pytest.mark.parametrize("case", ["b", "c"])
+def test_linearised_error_decays_with_the_designed_poles(case):
+    """From a wrong start the error of the linear coordinates follows e(t) = expm((A - BK) t) e(0)."""
+    poles_q, poles_k = [-20.0, -30.0, -40.0, -50.0][: 3 if case == "b" else 4], [-25.0, -35.0]
+    controller = ElbowController(case, MODEL, poles_q, poles_k)
+    hold = SmoothSteps(0.2)
+    run = simulate(quadratic_plant(MODEL), controller, hold, SmoothSteps(12000.0),
+                   dataclasses.replace(CONTINUOUS, duration_s=0.4, step_s=2.5e-4, initial_position_offset_rad=0.05))
+    n = controller.position_order
+    e0 = run.linear_error[0]
+    assert abs(e0[0]) == pytest.approx(0.05)
+    position = closed_loop_matrix(hurwitz_gains(poles_q))
+    for i in (40, 400, len(run.time_s) - 1):
+        expected = expm(position * run.time_s[i]) @ e0[:n]
+        assert run.linear_error[i, :n] == pytest.approx(expected, rel=1e-6, abs=1e-8)
+    assert abs(run.linear_error[-1, 0]) < 0.01 * abs(e0[0])
+    assert np.abs(run.linear_error[:, n:]).max() < 1e-6  # the stiffness loop is not disturbed
+
+
+def test_torque_limit_is_respected():
+    plant = quadratic_plant(MODEL, limit=600.0)
+    run = simulate(plant, ElbowController("b", MODEL, -40.0, -40.0), SINE, STIFFNESS_STEP,
+                   SimulationSettings(duration_s=1.0))
+    assert np.abs(run.motor_torque_Nmm).max() <= 600.0 + 1e-9
+    assert run.saturated_fraction > 0
+
+
+def test_noise_is_seeded():
+    settings = SimulationSettings(duration_s=0.3, position_noise_rad=1e-4, velocity_noise_rad_per_s=1e-3, seed=3)
+    runs = [simulate(quadratic_plant(MODEL), ElbowController("b", MODEL, -40.0, -40.0), SINE, STIFFNESS_STEP, s)
+            for s in (settings, settings, dataclasses.replace(settings, seed=4))]
+    assert np.array_equal(runs[0].position_rad, runs[1].position_rad)
+    assert not np.array_equal(runs[0].position_rad, runs[2].position_rad)
+    with pytest.raises(StudyError, match="sample rate"):
+        SimulationSettings(duration_s=1.0, sample_rate_Hz=None, position_noise_rad=1e-4)
+
+
+def test_uncertainty_parsing():
+    assert Uncertainty.parse("exact") == Uncertainty()
+    assert Uncertainty.parse("all=+20%") == Uncertainty(0.2, 0.2, 0.2)
+    assert Uncertainty.parse("b1=-20%, J_q=10%") == Uncertainty(b1=-0.2, J_q=0.1)
+    with pytest.raises(StudyError, match="cannot read"):
+        Uncertainty.parse("mass=20%")
+
+
+@pytest.fixture(scope="module")
+def tpu_elbow(tpu_study):
+    """The TPU elbow of the study: simulated-curve plant, quadratic-fit model."""
+    curve = torque_curve(tpu_study.cte, tpu_study.material, tpu_study.analysis)
+    fit = fit_curve(curve)
+    cte = TabulatedCTE.from_characteristic(CTECharacteristic.from_curve(curve))
+    device = tpu_study.elbow
+    return (device_plant(device, cte, TPU_B1),
+            nominal_model(device, fit.a1_Nmm_per_rad, fit.a2_Nmm_per_rad2, TPU_B1))
+
+
+def test_tabulated_plant_uses_the_simulated_curve(tpu_study, tpu_elbow):
+    plant, _ = tpu_elbow
+    curve = torque_curve(tpu_study.cte, tpu_study.material, tpu_study.analysis)
+    i = curve.at(-math.radians(10.0))
+    psi, stiffness = plant.cte.torque_and_stiffness(math.radians(10.0))
+    assert psi == pytest.approx(-curve.torque_Nmm[i], rel=1e-9)
+    assert stiffness == pytest.approx(curve.stiffness_Nmm_per_rad[i], rel=0.01)
+
+
+def test_sine_experiment_case_a_clearly_worse_than_b_and_c(tpu_elbow):
+    """Figs. 17-18: with TPU damping, neglecting it (case a) costs position accuracy, with the
+    exact model and with +-20 % errors on b1, a2 and J_q."""
+    plant, model = tpu_elbow
+    settings = dataclasses.replace(ElbowControlSettings(), duration_s=4.0)
+    result = run_elbow_experiments(plant, model, settings, experiments=("sine",))
+    rows = {(r["model"], r["case"]): r for r in result.table()}
+    assert len(rows) == 9
+    for label in ("exact", "all +20%", "all -20%"):
+        a = rows[(label, "a")]["rms_position_error_deg"]
+        for case in "bc":
+            assert a > 3 * rows[(label, case)]["rms_position_error_deg"]
+        assert all(rows[(label, c)]["within_cte_range"] for c in "abc")
