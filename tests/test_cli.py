@@ -192,3 +192,37 @@ def test_infeasible_optimisation_exits_1_and_writes_the_closest_design(capsys, t
     assert code == 1 and len(error_lines(err)) == 1
     assert "infeasible" in err and "violates stress" in err and str(out_toml) in err
     assert "INFEASIBLE, blocked by stress" in out and out_toml.exists()
+
+
+def test_hysteresis_command_prints_b1_and_writes_files(capsys, tmp_path):
+    json_path, png_path = tmp_path / "h.json", tmp_path / "h.png"
+    code, out, err = run(capsys, "hysteresis", TPU, "--elements", "20", "--json", str(json_path), "--plot", str(png_path))
+    assert code == 0, err
+    assert "b1 =" in out and "dissipated energy per cycle" in out
+    data = json.loads(json_path.read_text())
+    assert data["identification"]["b1_Nmms_per_rad"] > 100 and data["identification"]["energy_error"] < 0.05
+    assert len(data["loop"]["torque_Nmm"]) == 200
+    assert png_path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_hysteresis_without_material_damping_is_bad_input(capsys):
+    code, _, err = run(capsys, "hysteresis", TPU, "--material", "PLA")
+    assert code == 2 and error_lines(err) == ["error: material PLA has no retardation_time_s: no damping to simulate"]
+
+
+def test_control_elbow_one_case_short_run(capsys, tmp_path):
+    json_path = tmp_path / "c.json"
+    code, out, err = run(capsys, "control", "elbow", TPU, "--case", "b", "--experiment", "sine", "--duration", "1.0",
+                         "--uncertainty", "exact", "--uncertainty", "b1=+20%", "--json", str(json_path),
+                         "--plot", str(tmp_path / "c"))
+    assert code == 0, err
+    assert "RMS q err" in out and "exact" in out and "b1 +20%" in out
+    data = json.loads(json_path.read_text())
+    assert [(r["case"], r["model"]) for r in data["runs"]] == [("b", "exact"), ("b", "b1 +20%")]
+    assert data["runs"][0]["rms_position_error_deg"] < 0.05
+    assert (tmp_path / "c_sine.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_control_elbow_bad_uncertainty_is_one_line(capsys):
+    code, _, err = run(capsys, "control", "elbow", TPU, "--uncertainty", "mass=5%")
+    assert code == 2 and len(error_lines(err)) == 1 and "cannot read 'mass=5%'" in err
