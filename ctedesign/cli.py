@@ -177,9 +177,14 @@ def fit(study, thickness, material, max_angle, step, elements, degree, fit_range
 @_study_options
 @click.option("--model", type=click.Choice(["curve", "quadratic"]), default="curve", show_default=True,
               help="CTE torque from the simulated curve or from its quadratic fit.")
+@click.option("--verify", "with_verify", is_flag=True,
+              help="Add the plane-stress continuum check of the torque at both range ends (minutes).")
+@click.option("--verify-tolerance", type=float, default=5.0, show_default=True, metavar="PERCENT",
+              help="Largest accepted torque difference beam vs continuum.")
 @click.option("--json", "json_path", metavar="PATH|-", help="Write the checks as JSON ('-' for stdout).")
 @click.pass_context
-def validate(ctx, study, thickness, material, max_angle, step, elements, model, json_path):
+def validate(ctx, study, thickness, material, max_angle, step, elements, model, with_verify, verify_tolerance,
+             json_path):
     """Pass/fail of the study's [requirements] for a joint of two such CTEs; exit 1 on any fail."""
     from .errors import StudyError
     from .fitting import fit_curve
@@ -193,6 +198,14 @@ def validate(ctx, study, thickness, material, max_angle, step, elements, model, 
     characteristic = (CTECharacteristic.from_curve(simulated) if model == "curve"
                       else CTECharacteristic.from_fit(fit_curve(simulated), simulated))
     result = validate_joint(characteristic, loaded.material, loaded.requirements)
+    if with_verify:
+        from .continuum.verify import verify_study
+        from .validation import continuum_check
+
+        verification = verify_study(loaded, [loaded.analysis.min_angle_rad, loaded.analysis.max_angle_rad],
+                                    tolerance=verify_tolerance / 100.0)
+        result.checks.append(continuum_check(verification))
+        result.notes.extend(verification.notes)
     _emit_json(json_path, {"study": loaded.name, **result.to_dict()})
     if json_path != "-":
         click.echo(f"{loaded.name}: joint of two CTEs, {loaded.material.name}, H = {loaded.cte.thickness_mm:g} mm")
@@ -379,6 +392,39 @@ def control_elbow(study, case, uncertainties, experiment, plant_model, sample_ra
     if outside:
         click.echo(f"warning: {len(outside)} runs deflected a CTE beyond the simulated range "
                    "(widen [analysis] or lower the references)", err=True)
+
+
+@cli.command()
+@_study_options
+@click.option("--angles", metavar="A,B,...", help="Hub angles to compare (default: both ends of the range).")
+@click.option("--mesh-size", type=float, metavar="MM", help="Starting fine element size (default H/2).")
+@click.option("--order", type=click.Choice(["1", "2"]), default="2", show_default=True, help="Triangle order.")
+@click.option("--no-refine", is_flag=True, help="One mesh only, no refinement study.")
+@click.option("--tolerance", type=float, default=5.0, show_default=True, metavar="PERCENT",
+              help="Largest accepted torque difference beam vs continuum.")
+@click.option("--json", "json_path", metavar="PATH|-", help="Write the comparison as JSON ('-' for stdout).")
+@click.option("--plot", "plot_path", metavar="PATH.png", help="Plot beam curve and continuum points.")
+@click.pass_context
+def verify(ctx, study, thickness, material, max_angle, step, elements, angles, mesh_size, order, no_refine,
+           tolerance, json_path, plot_path):
+    """Plane-stress FE of the printed outline against the beam model; exit 1 if they disagree."""
+    from .continuum.verify import verify_study
+    from .report import verification_plot_png, verification_text
+
+    loaded = _load(study, thickness, material, max_angle, step, elements)
+    if angles is None:
+        angle_list = [loaded.analysis.min_angle_rad, loaded.analysis.max_angle_rad]
+    else:
+        angle_list = [parse_angle(a, field="--angles") for a in angles.split(",")]
+    progress = (lambda text: click.echo(text, err=True)) if sys.stderr.isatty() else None
+    result = verify_study(loaded, angle_list, mesh_size, int(order), tolerance / 100.0, not no_refine, progress)
+    _emit_json(json_path, result.to_dict())
+    if plot_path:
+        _write(plot_path, verification_plot_png(result, _simulate(loaded)))
+    if json_path != "-":
+        click.echo(verification_text(result))
+    if not result.agrees:
+        ctx.exit(EXIT_FAILED)
 
 
 @cli.command()

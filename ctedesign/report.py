@@ -398,3 +398,62 @@ def _png(figure) -> bytes:
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png", dpi=110)
     return buffer.getvalue()
+
+
+def verification_text(result) -> str:
+    """Beam model against continuum, one row per angle, for :class:`~ctedesign.continuum.verify.VerificationResult`."""
+    lines = [f"{result.study}: plane-stress continuum (P2 triangles, {result.elements} elements, {result.dofs} dofs, "
+             f"fine size {result.fine_size_mm:.3g} mm) against the beam model"]
+    for step in result.refinement:
+        change = "" if step["relative_change"] is None else f", change {100 * step['relative_change']:.2f} %"
+        lines.append(f"  mesh {step['fine_size_mm']:.3g} mm: {step['dofs']} dofs, small-strain stiffness "
+                     f"{step['linear_stiffness_Nmm_per_rad']:.1f} N*mm/rad{change}")
+    if len(result.refinement) == 1:
+        state = "single mesh, no refinement study"
+    else:
+        state = "mesh converged (< 1 % change)" if result.converged_mesh else "mesh NOT converged (>= 1 % change)"
+    lines.append(f"  {state}; beam model small-strain stiffness {result.linear_stiffness_beam_Nmm_per_rad:.1f} N*mm/rad")
+    lines.append("diff = |FE T| / |beam T| - 1 (positive: the continuum is stiffer)")
+    lines.append(f"{'angle':>8} {'beam T':>10} {'FE T':>10} {'diff':>8} {'beam σ':>8} {'FE σvM':>8} {'at r':>6} {'at':>7}  where")
+    lines.append(f"{'deg':>8} {'N*mm':>10} {'N*mm':>10} {'%':>8} {'MPa':>8} {'MPa':>8} {'mm':>6} {'deg':>7}")
+    for a in result.angles:
+        d = a.to_dict()
+        diff = d["torque_difference"]
+        flag = "" if diff is None or abs(diff) <= result.tolerance else "  <- beyond tolerance"
+        where = "" if d["peak_feature"] is None else f"  {d['peak_feature']}"
+        lines.append(f"{d['angle_deg']:8.2f} {d['beam_torque_Nmm']:10.2f} {_fmt(d['continuum_torque_Nmm'], 10, 2)} "
+                     f"{_fmt(None if diff is None else 100 * diff, 8, 2)} {d['beam_stress_MPa']:8.3f} "
+                     f"{_fmt(d['continuum_von_mises_MPa'], 8, 3)} {_fmt(d['continuum_peak_r_mm'], 6, 2)} "
+                     f"{_fmt(d['continuum_peak_deg'], 7, 1)}{where}{flag}")
+    lines.extend(f"note: {n}" for n in result.notes)
+    lines.append(f"VERDICT: {'AGREE' if result.agrees else 'DISAGREE'} (torque tolerance {100 * result.tolerance:g} %)")
+    return "\n".join(lines)
+
+
+def verification_plot_png(result, curve) -> bytes:
+    """PNG bytes: the beam torque curve with the continuum points, and the two peak stresses."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(7.0, 6.0), layout="constrained")
+    torque_axis, stress_axis = figure.subplots(2, 1, sharex=True)
+    degrees = np.degrees(curve.angle_rad)
+    torque_axis.plot(degrees, curve.torque_Nmm, "-", label="beam model")
+    stress_axis.plot(degrees, curve.max_stress_MPa, "-", label="beam model |N|/A + |M|c/I")
+    points = [a.to_dict() for a in result.angles if a.continuum_torque_Nmm is not None]
+    torque_axis.plot([p["angle_deg"] for p in points], [p["continuum_torque_Nmm"] for p in points], "o",
+                     label="plane-stress continuum")
+    stress_axis.plot([p["angle_deg"] for p in points], [p["continuum_von_mises_MPa"] for p in points], "o",
+                     label="continuum peak von Mises")
+    torque_axis.set_ylabel("spring torque [N*mm]")
+    stress_axis.set_ylabel("peak stress [MPa]")
+    stress_axis.set_xlabel("hub rotation [deg] (negative: clockwise)")
+    for ax in (torque_axis, stress_axis):
+        ax.grid(True, alpha=0.3)
+        ax.legend()
+    figure.suptitle(f"{result.study}: beam model against continuum")
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=110)
+    return buffer.getvalue()

@@ -169,6 +169,17 @@ def validate_joint(cte: CTECharacteristic, material: Material, requirements: Req
                             reachable_stiffness_Nmm_per_rad=reachable, notes=notes)
 
 
+def continuum_check(verification) -> Check:
+    """A validation row from a :class:`~ctedesign.continuum.verify.VerificationResult`: the largest
+    torque difference between beam model and plane-stress continuum against its tolerance."""
+    differences = [abs(a.torque_difference) for a in verification.angles if a.torque_difference is not None]
+    worst = 100 * max(differences) if len(differences) == len(verification.angles) else math.nan
+    angles = ", ".join(f"{math.degrees(a.angle_rad):+g}" for a in verification.angles)
+    limit = 100 * verification.tolerance
+    return Check(f"beam vs continuum torque ({angles} deg)", f"<= {limit:g}", worst,
+                 limit - worst, "%", verification.agrees)
+
+
 def _holding_capacity(joint: AntagonisticJoint, preload: float) -> float:
     """Largest torque (N*mm) the joint holds at ``preload`` within the characteristic's range:
     psi(sigma + r) - psi(sigma - r) at the largest link deflection r the range allows."""

@@ -226,3 +226,39 @@ def test_control_elbow_one_case_short_run(capsys, tmp_path):
 def test_control_elbow_bad_uncertainty_is_one_line(capsys):
     code, _, err = run(capsys, "control", "elbow", TPU, "--uncertainty", "mass=5%")
     assert code == 2 and len(error_lines(err)) == 1 and "cannot read 'mass=5%'" in err
+
+
+RADIAL = """
+[cte]
+beams = 3
+width_mm = 10.0
+thickness_mm = 1.5
+bore_radius_mm = 6.5
+inner_ring_radius_mm = 10.0
+outer_ring_inner_radius_mm = 41.0
+outer_ring_radius_mm = 46.0
+control_points = [[10.0, 0.3], [25.0, 0.3], [41.0, 0.3]]
+
+[material]
+name = "ABS"
+
+[analysis]
+max_angle_deg = 5.0
+"""
+
+
+def test_verify_compares_beam_and_continuum_and_exits_on_disagreement(capsys, tmp_path):
+    study = _write(tmp_path, RADIAL, "radial.toml")
+    out_json = tmp_path / "v.json"
+    code, out, err = run(capsys, "verify", study, "--angles", "5deg", "--mesh-size", "1.0", "--no-refine",
+                         "--tolerance", "30", "--json", str(out_json), "--plot", str(tmp_path / "v.png"))
+    assert code == 0, err
+    assert "VERDICT: AGREE" in out and "single mesh" in out
+    data = json.loads(out_json.read_text())
+    assert data["agrees"] and len(data["angles"]) == 1 and data["angles"][0]["angle_deg"] == pytest.approx(5.0)
+    assert (tmp_path / "v.png").read_bytes()[:4] == b"\x89PNG"
+    code, out, _ = run(capsys, "verify", study, "--angles", "5deg", "--mesh-size", "1.0", "--no-refine",
+                       "--tolerance", "1")
+    assert code == 1 and "VERDICT: DISAGREE" in out and "beyond tolerance" in out
+    code, _, err = run(capsys, "verify", study, "--mesh-size", "-1")
+    assert code == 2 and len(error_lines(err)) == 1 and "mesh-size" in err

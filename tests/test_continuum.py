@@ -61,3 +61,40 @@ def test_nonlinear_solution_reduces_to_the_linear_one_at_small_angle_and_departs
     assert large.torque_Nmm > 1.05 * linear_large.torque_Nmm
     negative = model.nonlinear([-math.radians(20)])[0]
     assert negative.torque_Nmm == pytest.approx(-large.torque_Nmm, rel=1e-4)  # symmetric bar (mesh nearly so)
+
+
+def test_table2_abs_spring_continuum_torque_within_5_percent_of_the_beam_model(abs_study):
+    from ctedesign.continuum.verify import FINE_SIZE_PER_THICKNESS, verify_study
+
+    # H/2 elements: the refinement study (ctedesign verify) shows < 0.3 % change beyond this size
+    result = verify_study(abs_study, [-math.radians(15), math.radians(15)],
+                          fine_mm=FINE_SIZE_PER_THICKNESS * abs_study.cte.thickness_mm, refine=False)
+    assert result.agrees
+    for comparison in result.angles:
+        assert abs(comparison.torque_difference) < 0.05
+        assert comparison.continuum_torque_Nmm * comparison.angle_rad > 0
+    assert result.linear_stiffness_continuum_Nmm_per_rad == pytest.approx(
+        result.linear_stiffness_beam_Nmm_per_rad, rel=0.05)
+
+
+def test_refinement_stops_once_the_stiffness_settles():
+    from ctedesign.continuum.verify import MESH_TOLERANCE, verify_study
+    from ctedesign.geometry import CTEDesign
+    from ctedesign.materials import builtin_material
+    from ctedesign.study import Study
+    from ctedesign.mechanics import AnalysisSettings
+
+    radial = CTEDesign(beams=3, width_mm=10.0, thickness_mm=1.5, control_points=((10.0, 0.3), (25.0, 0.3), (41.0, 0.3)),
+                       bore_radius_mm=6.5, inner_ring_radius_mm=10.0, outer_ring_inner_radius_mm=41.0,
+                       outer_ring_radius_mm=46.0)
+    study = Study("radial", radial, builtin_material("ABS"), AnalysisSettings(max_angle_rad=math.radians(5)))
+    result = verify_study(study, [math.radians(5)], fine_mm=1.5)
+    assert result.converged_mesh
+    changes = [step["relative_change"] for step in result.refinement[1:]]
+    assert changes[-1] < MESH_TOLERANCE and all(c >= MESH_TOLERANCE for c in changes[:-1])
+    sizes = [step["fine_size_mm"] for step in result.refinement]
+    assert sizes == [1.5 / 2**i for i in range(len(sizes))]
+    # the rings are elastic in the continuum: the roots give a little, the spring is softer than the
+    # beam model's rigid clamps (about 14 % for this short, thick beam)
+    assert -0.25 < result.angles[0].torque_difference < 0
+    assert result.angles[0].peak_feature.startswith("root, beam")

@@ -69,7 +69,7 @@ class PlaneStressModel:
 
     @property
     def dofs(self) -> int:
-        return self.basis.N
+        return int(self.basis.N)
 
     def _rim_dofs(self, radius_mm: float, tolerance_mm: float, label: str) -> np.ndarray:
         """Dofs on boundary facets within max(RIM_TOLERANCE * r, tolerance_mm) of the circle r:

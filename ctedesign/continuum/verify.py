@@ -36,6 +36,8 @@ COARSE_FACTOR = 4.0
 BAND_PER_THICKNESS = 1.0
 #: a stress peak within this many thicknesses of a ring radius counts as at a beam root
 ROOT_ZONE_PER_THICKNESS = 1.0
+#: a peak counts as at a bend where the centre-line radius is below this many thicknesses
+BEND_RADIUS_PER_THICKNESS = 1.0
 #: continuation step of the non-linear solve (rad)
 NONLINEAR_STEP_RAD = math.radians(5.0)
 #: rim facets are found within this multiple of the outline's chordal tolerance of the rim circle
@@ -54,14 +56,14 @@ class AngleComparison:
     beam_stress_MPa: float
     continuum_von_mises_MPa: float | None
     continuum_peak_mm: tuple[float, float] | None
-    peak_at_root: bool | None
+    peak_feature: str | None  # "root, ...", "bend (radius ...), ..." or "span, ..." with beam and s
 
     @property
     def torque_difference(self) -> float | None:
-        """(continuum - beam) / |beam|."""
+        """|continuum| / |beam| - 1: positive when the continuum is stiffer."""
         if self.continuum_torque_Nmm is None or self.beam_torque_Nmm == 0:
             return None
-        return (self.continuum_torque_Nmm - self.beam_torque_Nmm) / abs(self.beam_torque_Nmm)
+        return abs(self.continuum_torque_Nmm) / abs(self.beam_torque_Nmm) - 1
 
     def to_dict(self) -> dict:
         peak = self.continuum_peak_mm
@@ -71,7 +73,7 @@ class AngleComparison:
             "beam_stress_MPa": self.beam_stress_MPa, "continuum_von_mises_MPa": self.continuum_von_mises_MPa,
             "continuum_peak_r_mm": None if peak is None else math.hypot(*peak),
             "continuum_peak_deg": None if peak is None else math.degrees(math.atan2(peak[1], peak[0])),
-            "peak_at_beam_root": self.peak_at_root,
+            "peak_feature": self.peak_feature,
         }
 
 
@@ -152,18 +154,14 @@ def verify_study(study: Study, angles_rad, fine_mm: float | None = None, order: 
             fine /= 2
     states = model.nonlinear(angles, NONLINEAR_STEP_RAD)
     beam = _beam_values(study, angles)
-    root_zone = ROOT_ZONE_PER_THICKNESS * design.thickness_mm
     comparisons = []
     for angle, state, (beam_torque, beam_stress) in zip(angles, states, beam):
-        at_root = None
-        if state is not None and angle != 0:
-            r = math.hypot(*state.max_location_mm)
-            at_root = (abs(r - design.inner_ring_radius_mm) < root_zone
-                       or abs(r - design.outer_ring_inner_radius_mm) < root_zone)
+        solved = state is not None and angle != 0
         comparisons.append(AngleComparison(
             float(angle), beam_torque, None if state is None else state.torque_Nmm, beam_stress,
             None if state is None else state.max_von_mises_MPa,
-            None if state is None or angle == 0 else state.max_location_mm, at_root))
+            state.max_location_mm if solved else None,
+            _feature_at(design, state.max_location_mm) if solved else None))
     beam_k0 = _beam_values(study, np.array([-probe, probe]))
     notes = []
     if not converged and refine:
@@ -171,7 +169,11 @@ def verify_study(study: Study, angles_rad, fine_mm: float | None = None, order: 
                      f"finest mesh ({fine:.3g} mm); the torque comparison carries that uncertainty")
     if any(c.continuum_torque_Nmm is None for c in comparisons):
         notes.append("the non-linear continuum solve did not converge at some angles (left empty)")
-    if any(c.peak_at_root for c in comparisons) and study.export.root_fillet_mm == 0:
+    if any(c.peak_feature and c.peak_feature.startswith("bend") for c in comparisons):
+        notes.append(f"the continuum stress peaks where the centre line bends with a radius below H = "
+                     f"{design.thickness_mm:g} mm: a curved-beam and notch effect the beam formula |N|/A + |M|c/I "
+                     "does not see")
+    if any(c.peak_feature and c.peak_feature.startswith("root") for c in comparisons) and study.export.root_fillet_mm == 0:
         notes.append("the continuum stress peaks at a beam root, a sharp re-entrant corner: that value grows "
                      "with refinement (a singularity); set [export] root_fillet_mm to model a real fillet")
     return VerificationResult(
@@ -180,6 +182,26 @@ def verify_study(study: Study, angles_rad, fine_mm: float | None = None, order: 
         linear_stiffness_continuum_Nmm_per_rad=stiffness,
         linear_stiffness_beam_Nmm_per_rad=(beam_k0[1][0] - beam_k0[0][0]) / (2 * probe),
         tolerance=tolerance, notes=notes)
+
+
+def _feature_at(design, point_mm) -> str:
+    """Where a stress peak sits, named by the nearest centre-line point: "root" near a ring radius,
+    "bend" where the centre line turns with a radius below BEND_RADIUS_PER_THICKNESS * H,
+    otherwise "span"; with the beam and arc length, e.g. "bend, beam 2 at s = 21.3 mm"."""
+    zone = ROOT_ZONE_PER_THICKNESS * design.thickness_mm
+    r = math.hypot(*point_mm)
+    line = design.centerline
+    samples, arc = line.samples(REFINE_SAMPLES)
+    beam, index = min(((i, int(np.argmin(np.linalg.norm(design.beam_points(i, REFINE_SAMPLES) - point_mm, axis=1))))
+                       for i in range(design.beams)),
+                      key=lambda bi: np.linalg.norm(design.beam_points(bi[0], REFINE_SAMPLES)[bi[1]] - point_mm))
+    where = f"beam {beam} at s = {arc[index]:.1f} mm"
+    if abs(r - design.inner_ring_radius_mm) < zone or abs(r - design.outer_ring_inner_radius_mm) < zone:
+        return f"root, {where}"
+    curvature = abs(float(line.curvature(line.parameter_at_arc(arc[index]))))
+    if curvature * BEND_RADIUS_PER_THICKNESS * design.thickness_mm > 1:
+        return f"bend (radius {1 / curvature:.2f} mm), {where}"
+    return f"span, {where}"
 
 
 def _beam_values(study: Study, angles: np.ndarray) -> list[tuple[float, float]]:
