@@ -7,8 +7,10 @@ minimise and constraints that are feasible when >= 0:
 - ``stress``: 1 - peak stress / allowed stress - STRESS_CONSTRAINT_MARGIN (the allowed stress is
   the material limit, divided by the requirements' safety factor when the study has one), over the
   whole range;
-- for ``stiffness_range`` also ``stiffness_low`` and ``stiffness_high``: relative margins of the
-  reachable joint stiffness against the required range.
+- for ``stiffness_range`` also ``stiffness_low`` and ``stiffness_high`` (relative margins of the
+  reachable joint stiffness against the required range), ``torque_held`` (the external torque is
+  held at every needed setting) and ``motor_torque`` when a motor limit is required; the objective
+  is the stress margin at the needed settings.
 
 A candidate that is geometrically invalid or unprintable (the CTEDesign checks) or whose curve does
 not converge is infeasible with constraint ``validity`` = -1. ``local`` is SLSQP with
@@ -144,8 +146,16 @@ class DesignProblem:
             reach_lo, reach_hi = result.reachable_stiffness_Nmm_per_rad or (math.inf, -math.inf)
             constraints["stiffness_low"] = (lo - reach_lo) / lo if math.isfinite(reach_lo) else -1.0
             constraints["stiffness_high"] = (reach_hi - hi) / hi if math.isfinite(reach_hi) else -1.0
-            stress_rows = [c for c in result.checks if c.name.startswith("peak CTE stress")]
-            margin = stress_rows[0].margin if stress_rows and math.isfinite(stress_rows[0].margin) else -self.allowed_stress_MPa
+            rows = {c.name.split(" (")[0]: c for c in result.checks}
+            held = rows.get("external torque held at every needed setting")
+            if held is not None and self.requirements.external_torque_Nmm > 0:
+                constraints["torque_held"] = held.margin / self.requirements.external_torque_Nmm
+            motor = rows.get("motor torque")
+            if motor is not None:
+                constraints["motor_torque"] = (motor.margin / self.requirements.motor_torque_limit_Nmm
+                                               if math.isfinite(motor.margin) else -1.0)
+            stress = rows.get("peak CTE stress")
+            margin = stress.margin if stress is not None and math.isfinite(stress.margin) else -self.allowed_stress_MPa
             objective = -margin / self.allowed_stress_MPa
             metrics.update(reachable_stiffness_Nmm_per_rad=[reach_lo, reach_hi], stress_margin_MPa=margin)
         return Evaluation(values, objective, constraints, metrics)

@@ -107,3 +107,16 @@ def test_target_curve_objective_recovers_a_known_thickness():
     data["optimize"].update(objective="target_curve", target_torque_Nmm=points)
     result = optimize_study(study_from_dict(data))
     assert result.best.values["cte.thickness_mm"] == pytest.approx(4.0, rel=1e-3)
+
+
+def test_stiffness_range_objective_reaches_the_range_with_a_stress_margin():
+    data = tomllib.loads((STUDIES / "optimize_thickness_tpu.toml").read_text())
+    data["requirements"] = {"stiffness_range_Nmm_per_rad": [10000.0, 15000.0], "external_torque_Nmm": 500.0}
+    data["optimize"] = {"objective": "stiffness_range", "variables": {"cte.thickness_mm": [4.0, 4.8]}}
+    result = optimize_study(study_from_dict(data))
+    assert result.feasible
+    low, high = result.best.metrics["reachable_stiffness_Nmm_per_rad"]
+    assert low <= 10000.0 and high >= 15000.0
+    assert result.best.metrics["stress_margin_MPa"] > 0
+    assert result.best.objective <= result.initial.objective
+    assert set(result.best.constraints) == {"stress", "stiffness_low", "stiffness_high", "torque_held"}
