@@ -157,14 +157,21 @@ def twist_jacobian(geometry: WristGeometry, posture) -> np.ndarray:
     return np.column_stack(columns)
 
 
+def first_joint_gradient(geometry: WristGeometry, posture) -> np.ndarray:
+    """dq1_i/du (3 x 2, rad/rad) by central differences."""
+    posture = np.asarray(posture, float)
+    h = FIRST_DERIVATIVE_STEP_RAD
+    return np.column_stack([(first_joint_angles(geometry, posture + h * e)
+                             - first_joint_angles(geometry, posture - h * e)) / (2 * h) for e in np.eye(2)])
+
+
 def first_joint_derivatives(geometry: WristGeometry, posture):
     """q1_i(u) (rad), their gradients (3 x 2) and Hessians (3 x 2 x 2) by central differences."""
     posture = np.asarray(posture, float)
     q = first_joint_angles(geometry, posture)
-    h1, h2 = FIRST_DERIVATIVE_STEP_RAD, SECOND_DERIVATIVE_STEP_RAD
+    h2 = SECOND_DERIVATIVE_STEP_RAD
     eye = np.eye(2)
-    gradient = np.column_stack([(first_joint_angles(geometry, posture + h1 * e)
-                                 - first_joint_angles(geometry, posture - h1 * e)) / (2 * h1) for e in eye])
+    gradient = first_joint_gradient(geometry, posture)
     hessian = np.zeros((3, 2, 2))
     for i in range(2):
         hessian[:, i, i] = (first_joint_angles(geometry, posture + h2 * eye[i]) - 2 * q
@@ -228,9 +235,8 @@ class Wrist:
 
     def generalized_forces(self, posture, motor_angles, payload: Payload | None = None):
         """dU/du (N*mm) and the external generalised force E^T w_ext (N*mm) at posture u."""
-        q, gradient, _ = first_joint_derivatives(self.geometry, posture)
-        delta = q - self.geometry.neutral_first_joint_rad - motor_angles
-        torques = np.array([self.transmission.torque_Nmm(d) for d in delta])
+        gradient = first_joint_gradient(self.geometry, posture)
+        torques = np.array([self.transmission.torque_Nmm(d) for d in self.deflections(posture, motor_angles)])
         elastic = -gradient.T @ torques
         external = np.zeros(2)
         if payload is not None and payload.mass_t > 0:
