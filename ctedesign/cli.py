@@ -381,6 +381,39 @@ def control_elbow(study, case, uncertainties, experiment, plant_model, sample_ra
                    "(widen [analysis] or lower the references)", err=True)
 
 
+@control.command("wrist")
+@click.argument("study", type=click.Path(dir_okay=False))
+@click.option("--preload", "preloads", type=ANGLE, multiple=True,
+              help="delta_ref of a stiffness level; repeat (default: the study's four, e.g. 0rad 0.2rad ...).")
+@click.option("--sample-rate", type=click.FloatRange(min=0, min_open=True), metavar="HZ",
+              help="Override the P-loop rate.")
+@click.option("--quick", is_flag=True, help="Coarse run: 50 Hz, a 2 s circle, 0.5 s ramps.")
+@click.option("--json", "json_path", metavar="PATH|-", help="Write the runs (metrics and 50 Hz series) as JSON.")
+@click.option("--plot", "plot_prefix", metavar="PREFIX", help="Write PREFIX_circles.png and PREFIX_series.png.")
+def control_wrist(study, preloads, sample_rate, quick, json_path, plot_prefix):
+    """Wrist P control and the Sect. 8.5 experiment of seed 001: circles loaded and unloaded, eq 28."""
+    from .control.wrist import WristControlSettings, run_wrist_experiment
+    from .report import wrist_circles_plot_png, wrist_control_json, wrist_control_text, wrist_series_plot_png
+    from .wrist.study import load_wrist_study
+
+    loaded = load_wrist_study(study)
+    settings = loaded.control or WristControlSettings()
+    if quick:
+        settings = settings.quick()
+    if sample_rate is not None:
+        settings = dataclasses.replace(settings, sample_rate_Hz=sample_rate)
+    progress = _progress("{}/{} runs")
+    result = run_wrist_experiment(loaded, settings, preloads or None, progress)
+    if progress:
+        click.echo(err=True)
+    _emit_json(json_path, wrist_control_json(result))
+    if plot_prefix:
+        _write(f"{plot_prefix}_circles.png", wrist_circles_plot_png(result, loaded.geometry, f"{loaded.name}: Sect. 8.5"))
+        _write(f"{plot_prefix}_series.png", wrist_series_plot_png(result, f"{loaded.name}: stiffest preload"))
+    if json_path != "-":
+        click.echo(wrist_control_text(result))
+
+
 @cli.command()
 def materials():
     """List the built-in materials."""

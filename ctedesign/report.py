@@ -2,6 +2,7 @@
 bytes; writing files is left to the caller (see :mod:`ctedesign.fileio`)."""
 
 import csv
+import dataclasses
 import io
 import json
 import math
@@ -398,3 +399,130 @@ def _png(figure) -> bytes:
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png", dpi=110)
     return buffer.getvalue()
+
+
+# --------------------------------------------------------------------------------- wrist control
+
+def wrist_control_text(result) -> str:
+    """Per preload: circle deviation unloaded and loaded (deg), identified and model K_u (eq 28)."""
+    s = result.settings
+    lines = [
+        f"{result.study}: circle of {math.degrees(s.circle_radius_rad):g} deg in (alpha_y, alpha_z), "
+        f"{s.circle_period_s:g} s per turn; P loop at {s.sample_rate_Hz:g} Hz, K_P = {s.motor_gain_per_s:.3g} 1/s, "
+        f"speed limit {s.speed_limit_rad_per_s:g} rad/s; "
+        f"{'unloaded circles equalised' if s.equalize_unloaded else 'eq 22 with the study calibration'}",
+        f"{'preload':>7} {'unloaded':>15} {'loaded':>15} {'load defl':>9} {'K_u identified':>22} "
+        f"{'K_u model':>22} {'error':>6} {'motor':>6} {'peak tau':>8}",
+        f"{'rad':>7} {'RMS/peak deg':>15} {'RMS/peak deg':>15} {'RMS deg':>9} {'[yy yz; zy zz] N*mm/rad':>22} "
+        f"{'N*mm/rad':>22} {'%':>6} {'RMS deg':>6} {'N*mm':>8}",
+    ]
+
+    def matrix(k):
+        return f"[{k[0][0]:4.0f} {k[0][1]:4.0f}; {k[1][0]:4.0f} {k[1][1]:4.0f}]"
+
+    for row in result.table():
+        lines.append(
+            f"{row['preload_rad']:7.3f} {row['unloaded_rms_deviation_deg']:7.3f}/{row['unloaded_peak_deviation_deg']:<7.3f}"
+            f" {row['loaded_rms_deviation_deg']:7.3f}/{row['loaded_peak_deviation_deg']:<7.3f}"
+            f" {row['rms_load_deflection_deg']:9.3f} {matrix(row['identified_stiffness_Nmm_per_rad']):>22}"
+            f" {matrix(row['model_stiffness_Nmm_per_rad']):>22} {100 * row['relative_error']:6.2f}"
+            f" {row['rms_motor_error_deg']:6.3f} {row['peak_motor_torque_Nmm']:8.0f}"
+            + ("  (motor stalled at the torque limit)" if row["stalled_fraction"] > 0 else ""))
+    lines.append("deviation: |u - u_ref| on the measured circle; load defl: |u_loaded - u_unloaded|; error: "
+                 "||K_id - K_model||_F / ||K_model||_F, K_model the mean along the unloaded circle")
+    return "\n".join(lines)
+
+
+#: time series in the wrist JSON are thinned to at most this rate (Hz)
+WRIST_JSON_SERIES_RATE_HZ = 50.0
+
+
+def wrist_control_json(result) -> str:
+    runs = []
+    for run in result.runs:
+        stride = max(1, int(round(result.settings.sample_rate_Hz / WRIST_JSON_SERIES_RATE_HZ)))
+        runs.append({**run.metrics(), "series": {
+            "time_s": run.time_s[::stride].tolist(),
+            "posture_reference_deg": np.degrees(run.posture_reference_rad[::stride]).tolist(),
+            "posture_deg": np.degrees(run.posture_rad[::stride]).tolist(),
+            "motor_reference_deg": np.degrees(run.motor_reference_rad[::stride]).tolist(),
+            "motor_deg": np.degrees(run.motor_rad[::stride]).tolist(),
+            "joint_torque_Nmm": run.joint_torque_Nmm[::stride].tolist(),
+        }})
+    settings = {k: (list(v) if isinstance(v, tuple) else v)
+                for k, v in dataclasses.asdict(result.settings).items()}
+    document = {"study": result.study, "settings": settings, "preloads": result.table(), "runs": runs}
+    return json.dumps(document, indent=2, allow_nan=False) + "\n"
+
+
+def wrist_circles_plot_png(result, geometry, title: str = "") -> bytes:
+    """Fig. 16 style: (a) unloaded (dashed) and loaded (solid) circles per preload; (b) compliance
+    ellipses of the coupler rotation (neutral posture) from the identified (solid) and model (dashed) K_u."""
+    from matplotlib.figure import Figure
+
+    from .wrist.statics import compliance_ellipse
+
+    figure = Figure(figsize=(11.0, 5.2), layout="constrained")
+    circles, ellipses = figure.subplots(1, 2)
+    first = result.runs[0]
+    c = first.circle
+    circles.plot(*np.degrees(first.posture_reference_rad[c]).T, "k:", lw=1, label="reference")
+    angle = np.linspace(0, 2 * math.pi, 181)
+    for i, ident in enumerate(result.identifications):
+        color = f"C{i}"
+        for loaded, style in ((False, "--"), (True, "-")):
+            run = result.run(ident.preload_rad, loaded)
+            label = f"preload {ident.preload_rad:.2f} rad" if loaded else None
+            circles.plot(*np.degrees(run.posture_rad[run.circle]).T, style, color=color, lw=1.2, label=label)
+        for matrix, style in ((ident.identified_Nmm_per_rad, "-"), (ident.model_Nmm_per_rad, "--")):
+            ellipse = compliance_ellipse(geometry, (0.0, 0.0), 0.5 * (matrix + matrix.T))
+            axes, semi = np.array(ellipse["axes"]), np.array(ellipse["semi_axes_rad_per_Nmm"])
+            points = semi[0] * np.outer(np.cos(angle), axes[0]) + semi[1] * np.outer(np.sin(angle), axes[1])
+            ellipses.plot(points[:, 1] * 1e3, points[:, 2] * 1e3, style, color=color,
+                          label=f"{ident.preload_rad:.2f} rad, {'identified' if style == '-' else 'model'}")
+    circles.set_xlabel("alpha_y [deg]")
+    circles.set_ylabel("alpha_z [deg]")
+    circles.set_aspect("equal")
+    circles.set_title("coupler posture: unloaded dashed, loaded solid")
+    circles.legend(fontsize=7)
+    ellipses.set_aspect("equal")
+    ellipses.set_xlabel("rotation about y per N*mm [mrad/(N*mm)]")
+    ellipses.set_ylabel("rotation about z per N*mm [mrad/(N*mm)]")
+    ellipses.set_title("compliance ellipses (eq 28 vs model)")
+    ellipses.legend(fontsize=6)
+    for ax in (circles, ellipses):
+        ax.grid(True, alpha=0.3)
+    if title:
+        figure.suptitle(title)
+    return _png(figure)
+
+
+def wrist_series_plot_png(result, title: str = "") -> bytes:
+    """Motor references and angles, posture error and joint torques against time for the stiffest
+    preload, unloaded (dashed) and loaded (solid)."""
+    from matplotlib.figure import Figure
+
+    preload = result.identifications[-1].preload_rad
+    figure = Figure(figsize=(8.0, 8.0), layout="constrained")
+    axes = figure.subplots(3, 1, sharex=True)
+    for loaded, style in ((False, "--"), (True, "-")):
+        run = result.run(preload, loaded)
+        for leg in range(3):
+            if loaded:
+                axes[0].plot(run.time_s, np.degrees(run.motor_reference_rad[:, leg]), ":", color=f"C{leg}", lw=1)
+            axes[0].plot(run.time_s, np.degrees(run.motor_rad[:, leg]), style, color=f"C{leg}", lw=1,
+                         label=f"motor {'ABC'[leg]}" if loaded else None)
+            axes[2].plot(run.time_s, run.joint_torque_Nmm[:, leg], style, color=f"C{leg}", lw=1)
+        error = np.degrees(np.linalg.norm(run.posture_rad - run.posture_reference_rad, axis=1))
+        axes[1].plot(run.time_s, error, style, color="k", lw=1, label="loaded" if loaded else "unloaded")
+    axes[0].set_ylabel("Theta, Theta_ref [deg]")
+    axes[0].legend(fontsize=7)
+    axes[1].set_ylabel("|u - u_ref| [deg]")
+    axes[1].legend(fontsize=7)
+    axes[2].set_ylabel("joint torque [N*mm]")
+    axes[2].set_xlabel("time [s]")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        ax.axvline(result.settings.circle_start_s, color="grey", lw=0.8)
+    figure.suptitle(title or f"preload {preload:.2f} rad")
+    return _png(figure)

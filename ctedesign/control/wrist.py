@@ -33,6 +33,7 @@ compared with the model's K_u (:meth:`Wrist.stiffness`) averaged along the unloa
 paper's constant-stiffness assumption over a trial).
 """
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -125,6 +126,11 @@ class WristControlSettings:
                 raise StudyError(f"wrist_control.{name} = {gain:g} 1/s with a {self.sample_rate_Hz:g} Hz loop: "
                                  "K_P / rate must stay below 1 for a smooth sampled P loop")
 
+    def quick(self) -> "WristControlSettings":
+        """A coarse version for smoke runs and quick reports: 50 Hz, a 2 s circle, 0.5 s ramps."""
+        return dataclasses.replace(self, sample_rate_Hz=min(self.sample_rate_Hz, 50.0), circle_period_s=2.0,
+                                   circles=1, preload_ramp_s=0.5, approach_s=0.5)
+
     @property
     def circle_start_s(self) -> float:
         return self.preload_ramp_s + self.approach_s
@@ -205,8 +211,9 @@ def tabulated_transmission(design: TransmissionDesign) -> TabulatedTransmission:
 class QuasiStaticCoupler:
     """The coupler in elastic equilibrium for given motor angles, with or without the payload.
 
-    Newton's method on dU/du - E^T w_ext = 0 from the last solution, with a Jacobian
-    (K_u - d(E^T w_ext)/du) that is kept while it still shrinks the residual fast enough.
+    Quasi-Newton on dU/du - E^T w_ext = 0 from a linear prediction of the last solutions: the
+    Jacobian K_u - d(E^T w_ext)/du is computed when needed, updated by Broyden's rule after each
+    good step, and recomputed when a step shrinks the residual by less than JACOBIAN_REFRESH_RATIO.
     """
 
     def __init__(self, wrist: Wrist, payload: Payload | None):
@@ -237,6 +244,13 @@ class QuasiStaticCoupler:
         self._jacobian = np.linalg.inv(jacobian)
         self.jacobian_updates += 1
 
+    def _broyden_update(self, step, change):
+        """Good Broyden update of the inverse Jacobian from a step (rad) and its residual change (N*mm)."""
+        inverse = self._jacobian
+        projected = step @ inverse @ change
+        if abs(projected) > 1e-300:
+            self._jacobian = inverse + np.outer(step - inverse @ change, step @ inverse) / projected
+
     def solve(self, motors, guess) -> np.ndarray:
         """Equilibrium posture u (rad) for the motor angles ``motors`` (rad, zero at the neutral posture)."""
         posture = np.array(guess, float)
@@ -258,6 +272,8 @@ class QuasiStaticCoupler:
                 self._refresh_jacobian(posture, motors)
                 if trial_size >= size:
                     continue  # retry from the same posture with the fresh Jacobian
+            else:
+                self._broyden_update(trial - posture, trial_residual - residual)
             posture, residual = trial, trial_residual
         raise SolverError(f"the coupler found no elastic equilibrium near u = {np.degrees(guess).round(2).tolist()} deg "
                           f"(residual {float(np.max(np.abs(residual))):.3g} N*mm)")

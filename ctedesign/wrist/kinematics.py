@@ -102,8 +102,10 @@ def translation(x=0.0, y=0.0, z=0.0):
 
 
 def dh_transform(q, d, a, alpha):
-    """Rz(q) Tz(d) Rx(alpha) Tx(a) (mm, rad)."""
-    return rot_z(q) @ translation(z=d) @ rot_x(alpha) @ translation(x=a)
+    """Rz(q) Tz(d) Rx(alpha) Tx(a) (mm, rad), multiplied out."""
+    cq, sq, ca, sa = math.cos(q), math.sin(q), math.cos(alpha), math.sin(alpha)
+    return np.array([[cq, -sq * ca, sq * sa, a * cq], [sq, cq * ca, -cq * sa, a * sq], [0.0, sa, ca, d],
+                     [0.0, 0.0, 0.0, 1.0]])
 
 
 def leg_frames(geometry: WristGeometry, eta: float, q) -> list[np.ndarray]:

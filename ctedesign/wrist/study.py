@@ -7,13 +7,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import CtedesignError, StudyError
-from ..study import _angles, _is_number, _number, _read_toml, _reject_unknown, _table
+from ..study import _angle, _angles, _is_number, _number, _read_toml, _reject_unknown, _table, _whole
+from ..control.wrist import WristControlSettings
 from .control import Calibration
 from .kinematics import WristGeometry
 from .statics import Payload, Wrist
 from .transmission import TransmissionDesign
 
-WRIST_TABLES = ("study", "transmission", "kinematics", "calibration", "load", "analysis")
+WRIST_TABLES = ("study", "transmission", "kinematics", "calibration", "load", "analysis", "wrist_control")
 
 _TRANSMISSION_POINTS = ("motor_pulley_center_mm", "joint_pulley_center_mm", "lever_pivot_mm")
 _TRANSMISSION_LENGTHS = ("pulley_radius_mm", "oblique_arm_mm", "horizontal_arm_mm", "mobile_pulley_radius_mm",
@@ -26,6 +27,10 @@ _KINEMATICS_ANGLES = ("link_twist", "tilt_limit")
 _CALIBRATION_KEYS = ("posture_polynomial_y", "posture_polynomial_z", "ps_gain_per_rad", "ps_offset")
 _LOAD_KEYS = ("mass_kg", "arm_mm", "gravity_direction")
 _WRIST_ANALYSIS_ANGLES = ("max_deflection", "step")
+_CONTROL_NUMBERS = {"sample_rate_Hz": "Hz", "motor_gain_per_s": "1/s", "ps_gain_per_s": "1/s",
+                    "speed_limit_rad_per_s": "rad/s", "circle_period_s": "s", "preload_ramp_s": "s",
+                    "approach_s": "s"}
+_CONTROL_ANGLES = ("encoder_resolution", "circle_radius", "ps_amplitude")
 
 
 @dataclass(frozen=True)
@@ -39,6 +44,7 @@ class WristStudy:
     max_deflection_rad: float
     step_rad: float
     description: str = ""
+    control: WristControlSettings | None = None
 
     @property
     def transmission(self):
@@ -117,9 +123,27 @@ def wrist_study_from_dict(data: dict, default_name: str = "wrist") -> WristStudy
     step = analysis.get("step_rad", 0.05)
     if not (max_deflection > 0 and step > 0):
         raise StudyError("analysis.max_deflection and analysis.step must be positive")
+    control = _control(_table(data, "wrist_control")) if "wrist_control" in data else None
     return WristStudy(name=str(meta.get("name", default_name)), description=str(meta.get("description", "")),
                       wrist=Wrist(geometry, transmission), calibration=calibration, payload=payload,
-                      max_deflection_rad=max_deflection, step_rad=step)
+                      max_deflection_rad=max_deflection, step_rad=step, control=control)
+
+
+def _control(table: dict) -> WristControlSettings:
+    """``[wrist_control]``: the controller, motors and the Sect. 8.5 experiment."""
+    known = (tuple(_CONTROL_NUMBERS) + _angle_keys(_CONTROL_ANGLES) + _angle_keys(("preloads",))
+             + ("circles", "equalize_unloaded"))
+    _reject_unknown(table, known, "wrist_control.")
+    values = {k: _number(table, k, "wrist_control.", unit) for k, unit in _CONTROL_NUMBERS.items() if k in table}
+    values.update(_angles(table, _CONTROL_ANGLES, "wrist_control."))
+    preloads = _angle(table, "preloads", "wrist_control")
+    if preloads is not None:
+        values["preloads_rad"] = tuple(preloads) if isinstance(preloads, list) else (preloads,)
+    if "circles" in table:
+        values["circles"] = _whole(table, "circles", "wrist_control.")
+    if "equalize_unloaded" in table:
+        values["equalize_unloaded"] = table["equalize_unloaded"]
+    return WristControlSettings(**values)
 
 
 def _angle_keys(names) -> tuple[str, ...]:
