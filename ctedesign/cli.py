@@ -414,6 +414,37 @@ def control_wrist(study, preloads, sample_rate, quick, json_path, plot_prefix):
         click.echo(wrist_control_text(result))
 
 
+@cli.command("report")
+@click.argument("study", type=click.Path(dir_okay=False))
+@click.option("--out", "out_dir", required=True, metavar="DIR", help="Folder for report.md and its figures.")
+@click.option("--quick", is_flag=True, help="Coarser hysteresis and shorter control runs.")
+@click.option("--verify", is_flag=True, help="Add the plane-stress continuum check at the study's +-max angle (slow).")
+def report_command(study, out_dir, quick, verify):
+    """Run the whole chain for a study and write one Markdown report with its figures into DIR."""
+    from pathlib import Path
+
+    from .study_report import build_report
+
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise click.UsageError(f"--out: {out} exists and is not a folder")
+    if not out.resolve().parent.is_dir():
+        raise click.UsageError(f"--out: no such folder {out.resolve().parent}")
+    progress = _progress("report: {:<30}")
+    document = build_report(study, quick, verify, progress)
+    if progress:
+        click.echo(err=True)
+    try:
+        out.mkdir(exist_ok=True)
+    except OSError as error:
+        raise click.UsageError(f"cannot create {out}: {error.strerror or error}") from None
+    for name, png in document.figures.items():
+        _write(str(out / name), png)
+    _write(str(out / "report.md"), document.markdown)
+    click.echo(f"wrote {out / 'report.md'} and {len(document.figures)} figures "
+               f"({', '.join(document.figures)})")
+
+
 @cli.command()
 def materials():
     """List the built-in materials."""
