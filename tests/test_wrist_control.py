@@ -133,3 +133,20 @@ def test_control_wrist_command(capsys, tmp_path):
 def test_control_wrist_bad_input_is_one_line(capsys):
     code, _, err = run(capsys, "control", "wrist", WRIST, "--quick", "--preload", "0.7rad")
     assert code == 2 and len(err.strip().splitlines()) == 1 and "must lie in" in err
+
+
+def test_wrist_control_table_is_validated(wrist_study):
+    import tomllib
+
+    from ctedesign.wrist.study import wrist_study_from_dict
+
+    data = tomllib.loads((STUDIES / "wrist.toml").read_text())
+    data["wrist_control"]["circle_radius_deg"] = -5.0
+    with pytest.raises(StudyError, match="wrist_control.circle_radius_rad must be positive"):
+        wrist_study_from_dict(data)
+    data["wrist_control"]["circle_radius_deg"] = 15.0
+    data["wrist_control"]["gain"] = 3.0
+    with pytest.raises(StudyError, match="unknown key wrist_control.gain"):
+        wrist_study_from_dict(data)
+    assert wrist_study.control.preloads_rad == (0.0, 0.2, 0.35, 0.5)
+    assert wrist_study.control.encoder_resolution_rad == pytest.approx(math.radians(0.0879))

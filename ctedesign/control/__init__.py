@@ -6,6 +6,6 @@
   symbolically (sympy).
 - :mod:`.elbow`: the elbow plant (eqs 7-10, tabulated CTE torque), the controllers of cases a, b, c
   and the Sect. 6 experiments.
-
-A wrist module (seed 001 Sect. 6) belongs beside :mod:`.elbow`, reusing :mod:`.references`.
+- :mod:`.wrist`: the VS-Wrist P loop (seed 001 Sect. 6) with its motors and quasi-static coupler,
+  and the Sect. 8.5 circle experiment with the eq 28 stiffness identification.
 """

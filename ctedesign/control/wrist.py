@@ -43,7 +43,6 @@ from scipy.interpolate import CubicHermiteSpline, PPoly
 
 from ..errors import CtedesignError, SolverError, StudyError
 from ..wrist.control import motor_references, proportional_command
-from ..wrist.kinematics import LEG_NAMES
 from ..wrist.statics import (FIRST_DERIVATIVE_STEP_RAD, GRAVITY_MM_PER_S2, Payload, Wrist, first_joint_gradient,
                              saturation_preload)
 from ..wrist.transmission import TransmissionDesign
@@ -163,7 +162,6 @@ class TabulatedTransmission:
     where the stiffness has a kink); the interface :class:`Wrist` uses (N*mm, N*mm/rad, rad)."""
 
     def __init__(self, design: TransmissionDesign, step_rad: float = TABLE_STEP_RAD):
-        self.design = design
         travel = design.deflection_range_rad
         self.deflection_range_rad = travel
         self.motor_torque_limit_Nmm = design.motor_torque_limit_Nmm
@@ -220,7 +218,6 @@ class QuasiStaticCoupler:
         self.wrist = Wrist(wrist.geometry, tabulated_transmission(wrist.transmission))
         self.payload = payload if payload is not None and payload.mass_t > 0 else None
         self._jacobian = None
-        self.jacobian_updates = 0
 
     def residual(self, posture, motors) -> np.ndarray:
         """dU/du - E^T w_ext (N*mm)."""
@@ -242,7 +239,6 @@ class QuasiStaticCoupler:
                         - self.wrist.generalized_forces(posture - h * e, motors, self.payload)[1] for e in np.eye(2)]
             jacobian = jacobian - np.column_stack(external) / (2 * h)
         self._jacobian = np.linalg.inv(jacobian)
-        self.jacobian_updates += 1
 
     def _broyden_update(self, step, change):
         """Good Broyden update of the inverse Jacobian from a step (rad) and its residual change (N*mm)."""
