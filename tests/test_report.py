@@ -83,3 +83,13 @@ def test_out_must_be_a_folder(capsys, tmp_path):
     target.write_text("x")
     code, _, err = run(capsys, "report", TPU, "--out", str(target))
     assert code == 2 and "is not a folder" in err and target.read_text() == "x"
+
+
+@pytest.mark.slow
+def test_cte_report_with_the_continuum_check(capsys, tmp_path):
+    out = tmp_path / "abs"
+    code, text, err = run(capsys, "report", str(STUDIES / "elbow_abs.toml"), "--out", str(out), "--quick", "--verify")
+    assert code == 0, err
+    markdown = (out / "report.md").read_text()
+    assert "## Continuum check (plane stress)" in markdown and "**agrees**" in markdown
+    assert "VERDICT: AGREE" in markdown and "| continuum_agrees | True |" in markdown
