@@ -1,8 +1,12 @@
-"""Design optimisation of a CTE over thickness, width and interior control points (SciPy).
+"""Design optimisation (SciPy) of a CTE over thickness, width and interior control points, or of a
+wrist transmission over its ``transmission.<field>`` parameters (:mod:`ctedesign.wrist.optimize`).
 
-Variables are scaled to [0, 1] inside their bounds. Every evaluation simulates the torque curve of
-the candidate design over the study's analysis range (both directions) and returns an objective to
-minimise and constraints that are feasible when >= 0:
+The machinery is shared: a :class:`DesignProblem` scales the study's ``[optimize.variables]`` to
+[0, 1] inside their bounds and turns a candidate into an :class:`Evaluation` (objective to minimise,
+constraints feasible when >= 0, metrics); :func:`optimize_study` runs SLSQP or differential evolution
+on whichever problem the study describes (:func:`problem_for`) and returns one
+:class:`OptimizationResult`. :class:`CTEProblem` simulates the torque curve of the candidate CTE over
+the study's analysis range (both directions); its constraints:
 
 - ``stress``: 1 - peak stress / allowed stress - STRESS_CONSTRAINT_MARGIN (the allowed stress is
   the material limit, divided by the requirements' safety factor when the study has one), over the
@@ -11,7 +15,8 @@ minimise and constraints that are feasible when >= 0:
   reachable joint stiffness against the required range.
 
 A candidate that is geometrically invalid or unprintable (the CTEDesign checks) or whose curve does
-not converge is infeasible with constraint ``validity`` = -1. ``local`` is SLSQP with
+not converge (for the wrist: whose transmission cannot be built) is infeasible with constraint
+``validity`` = -1. ``local`` is SLSQP with
 finite-difference gradients; ``global`` is differential evolution (seeded, optional worker
 processes) on a penalised objective, polished by SLSQP from its best feasible point.
 """
@@ -72,9 +77,13 @@ class Evaluation:
 
 
 class DesignProblem:
-    """Picklable evaluation of candidate designs of one study (ship it to worker processes)."""
+    """Picklable evaluation of candidate designs of one study (ship it to worker processes).
 
-    def __init__(self, study: Study):
+    The study must offer ``optimize`` (OptimizeSettings), ``value(path)`` and ``with_values(dict)``;
+    subclasses implement :meth:`score` (an Evaluation of a candidate study) and :meth:`curve` (what
+    the before/after plot draws)."""
+
+    def __init__(self, study):
         if study.optimize is None:
             raise StudyError("the study has no [optimize] table")
         self.study = study
@@ -82,39 +91,70 @@ class DesignProblem:
         self.paths = list(self.settings.bounds)
         self.lower = np.array([self.settings.bounds[p][0] for p in self.paths])
         self.upper = np.array([self.settings.bounds[p][1] for p in self.paths])
+        start = np.array([study.value(p) for p in self.paths])
+        outside = [p for p, v, lo, hi in zip(self.paths, start, self.lower, self.upper) if not lo <= v <= hi]
+        if outside:
+            raise StudyError(f"optimize.variables: the study's own value of {outside[0]} lies outside its bounds")
+        self.start = self.scaled(dict(zip(self.paths, start)))
+
+    def values(self, scaled) -> dict:
+        """Design path -> physical value for a point of the scaled [0, 1] box."""
+        physical = self.lower + np.clip(scaled, 0.0, 1.0) * (self.upper - self.lower)
+        return {p: float(v) for p, v in zip(self.paths, physical)}
+
+    def scaled(self, values: dict) -> np.ndarray:
+        """The scaled point of design values (inverse of :meth:`values`)."""
+        return (np.array([values[p] for p in self.paths]) - self.lower) / (self.upper - self.lower)
+
+    def evaluate(self, scaled) -> Evaluation:
+        values = self.values(scaled)
+        try:
+            return self.score(values, self.study.with_values(values))
+        except CtedesignError as error:
+            return Evaluation(values, math.inf, {"validity": -1.0}, {}, error=str(error))
+
+    def score(self, values: dict, candidate) -> Evaluation:
+        raise NotImplementedError
+
+    def curve(self, study):
+        raise NotImplementedError
+
+
+def problem_for(study) -> DesignProblem:
+    """The optimisation problem of a study's ``[optimize]`` table: CTE or wrist."""
+    if study.optimize is None:
+        raise StudyError("the study has no [optimize] table")
+    if study.optimize.problem == "wrist":
+        from .wrist.optimize import WristProblem
+
+        return WristProblem(study)
+    return CTEProblem(study)
+
+
+class CTEProblem(DesignProblem):
+    """Candidate CTEs: torque curve, stress, fit and joint stiffness (module docstring)."""
+
+    def __init__(self, study: Study):
+        super().__init__(study)
         self.requirements = study.requirements or Requirements()
         if self.settings.objective == "stiffness_range" and self.requirements.stiffness_range_Nmm_per_rad is None:
             raise StudyError("optimize: objective stiffness_range needs requirements.stiffness_range_Nmm_per_rad")
         self.allowed_stress_MPa = study.material.stress_limit_MPa / self.requirements.stress_safety_factor
-        initial = torque_curve(study.cte, study.material, study.analysis)
+        initial = self.curve(study)
         self.direction = stiffening_direction(initial)
         deflection = self.settings.design_deflection_rad
         if deflection is None:
             deflection = study.analysis.min_angle_rad if self.direction < 0 else study.analysis.max_angle_rad
         self.design_deflection_rad = deflection
         self.torque_scale_Nmm = abs(initial.torque_Nmm[initial.at(deflection)]) or 1.0
-        start = np.array([study.value(p) for p in self.paths])
-        outside = [p for p, v, lo, hi in zip(self.paths, start, self.lower, self.upper) if not lo <= v <= hi]
-        if outside:
-            raise StudyError(f"optimize.variables: the study's own value of {outside[0]} lies outside its bounds")
-        self.start = (start - self.lower) / (self.upper - self.lower)
 
-    def values(self, scaled) -> dict:
-        physical = self.lower + np.clip(scaled, 0.0, 1.0) * (self.upper - self.lower)
-        return {p: float(v) for p, v in zip(self.paths, physical)}
+    def curve(self, study: Study) -> TorqueCurve:
+        return torque_curve(study.cte, study.material, study.analysis)
 
-    def evaluate(self, scaled) -> Evaluation:
-        values = self.values(scaled)
-        try:
-            candidate = self.study.with_values(values)
-            curve = torque_curve(candidate.cte, candidate.material, candidate.analysis)
-            if not curve.all_converged:
-                raise CtedesignError(curve.failures[0])
-            return self._score(values, candidate, curve)
-        except CtedesignError as error:
-            return Evaluation(values, math.inf, {"validity": -1.0}, {}, error=str(error))
-
-    def _score(self, values, candidate: Study, curve: TorqueCurve) -> Evaluation:
+    def score(self, values, candidate: Study) -> Evaluation:
+        curve = self.curve(candidate)
+        if not curve.all_converged:
+            raise CtedesignError(curve.failures[0])
         peak = curve.peak_stress_MPa()
         torque = float(curve.torque_Nmm[curve.at(self.design_deflection_rad)])
         fit = fit_curve(curve, 2, direction=self.direction)
@@ -156,7 +196,7 @@ class OptimizationResult:
     """What an optimisation found. ``best`` is the best feasible evaluation, or the least
     infeasible one when none was feasible (then ``blocking_constraint`` names the worst)."""
 
-    study: Study
+    study: object  # the optimised Study or WristStudy
     initial: Evaluation
     best: Evaluation
     history: list[Evaluation]
@@ -166,12 +206,13 @@ class OptimizationResult:
     feasible: bool
     active_constraints: list[str]
     blocking_constraint: str | None
-    initial_curve: TorqueCurve
-    best_curve: TorqueCurve | None
+    initial_curve: object  # DesignProblem.curve of the initial and the best design
+    best_curve: object | None
     evaluations: int = field(default=0)
 
     def to_dict(self) -> dict:
         return {
+            "problem": self.study.optimize.problem,
             "method": self.method, "objective": self.study.optimize.objective, "status": self.status,
             "message": self.message, "feasible": self.feasible, "evaluations": self.evaluations,
             "active_constraints": self.active_constraints, "blocking_constraint": self.blocking_constraint,
@@ -183,9 +224,10 @@ class OptimizationResult:
 ProgressCallback = Callable[[int], None]
 
 
-def optimize_study(study: Study, progress: ProgressCallback | None = None) -> OptimizationResult:
-    """Run the study's ``[optimize]`` problem; ``progress(evaluations)`` is called as it goes."""
-    problem = DesignProblem(study)
+def optimize_study(study, progress: ProgressCallback | None = None) -> OptimizationResult:
+    """Run the ``[optimize]`` problem of a CTE or wrist study; ``progress(evaluations)`` is called as
+    it goes."""
+    problem = problem_for(study)
     history: list[Evaluation] = []
     cache: dict[tuple, Evaluation] = {}
 
@@ -210,21 +252,19 @@ def optimize_study(study: Study, progress: ProgressCallback | None = None) -> Op
         status, message = _differential_evolution(problem, evaluate, record, settings)
         best_so_far = _best(history)
         if best_so_far.feasible:
-            start = (np.array([best_so_far.values[p] for p in problem.paths]) - problem.lower) / (problem.upper - problem.lower)
-            polish_status, polish_message = _slsqp(problem, evaluate, start, settings.max_iterations)
+            polish_status, polish_message = _slsqp(problem, evaluate, problem.scaled(best_so_far.values),
+                                                   settings.max_iterations)
             message += f"; SLSQP polish: {polish_message}"
     best = _best(history)
     feasible = best.feasible
     active = sorted(name for name, g in best.constraints.items() if abs(g) <= ACTIVE_TOLERANCE)
     blocking = None if feasible else min(best.constraints, key=best.constraints.get)
     best_study = study.with_values(best.values) if best.error is None else study
-    best_curve = torque_curve(best_study.cte, best_study.material, best_study.analysis) if best.error is None else None
     return OptimizationResult(
         study=best_study, initial=initial, best=best, history=history, method=settings.method,
         status=status, message=message, feasible=feasible, active_constraints=active,
-        blocking_constraint=blocking,
-        initial_curve=torque_curve(study.cte, study.material, study.analysis),
-        best_curve=best_curve, evaluations=len(history))
+        blocking_constraint=blocking, initial_curve=problem.curve(study),
+        best_curve=problem.curve(best_study) if best.error is None else None, evaluations=len(history))
 
 
 def _best(history: list[Evaluation]) -> Evaluation:

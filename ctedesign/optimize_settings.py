@@ -1,4 +1,7 @@
-"""The ``[optimize]`` table of a study: what to optimise, over which design paths, how."""
+"""The ``[optimize]`` table of a study: what to optimise, over which design paths, how.
+
+One table for both mechanisms: ``problem`` says which (``"cte"`` for CTE studies, ``"wrist"`` for
+wrist studies, set by the loader from the study's tables) and picks the objectives allowed."""
 
 import math
 from dataclasses import dataclass, field
@@ -12,20 +15,28 @@ OBJECTIVES = {
     "target_curve": "match target torque points [angle, torque], stress <= limit",
     "stiffness_range": "reach the [requirements] joint stiffness range with the largest stress margin",
 }
+#: wrist objective name -> what it means (ctedesign.wrist.optimize)
+WRIST_OBJECTIVES = {
+    "stiffness_range": "maximise the coupler stiffness range K_u(saturation preload) - K_u(0) in the neutral "
+                       "posture, spring extension <= its maximum, geometry valid, fits the frame",
+}
+#: problem -> its objectives
+PROBLEM_OBJECTIVES = {"cte": OBJECTIVES, "wrist": WRIST_OBJECTIVES}
 METHODS = ("local", "global")
 
 
 @dataclass(frozen=True)
 class OptimizeSettings:
     """Attributes:
-        objective: a key of OBJECTIVES.
-        bounds: design path -> (low, high) in the path's unit (mm or rad).
+        objective: a key of PROBLEM_OBJECTIVES[problem].
+        bounds: design path -> (low, high) in the path's unit (mm, rad or N/mm).
         design_deflection_rad: signed angle where max_torque measures the torque; default the
             stiffening end of the analysis range.
         target_*: targets of target_coefficients (a1 N*mm/rad, a2 N*mm/rad^2, a2/a1 1/rad).
         target_torque_Nmm: ((angle_rad, torque_Nmm), ...) for target_curve.
         method: "local" (SLSQP, finite-difference gradients) or "global" (differential evolution).
         seed, max_iterations, workers (global: processes, -1 = all cores), population (global).
+        problem: "cte" or "wrist", the mechanism the design paths belong to.
     """
 
     objective: str
@@ -40,10 +51,15 @@ class OptimizeSettings:
     max_iterations: int = 100
     workers: int = 1
     population: int = 15
+    problem: str = "cte"
 
     def __post_init__(self):
-        if self.objective not in OBJECTIVES:
-            raise StudyError(f"optimize.objective: unknown {self.objective!r} (known: {', '.join(OBJECTIVES)})")
+        if self.problem not in PROBLEM_OBJECTIVES:
+            raise StudyError(f"optimize: unknown problem {self.problem!r} (known: {', '.join(PROBLEM_OBJECTIVES)})")
+        objectives = PROBLEM_OBJECTIVES[self.problem]
+        if self.objective not in objectives:
+            raise StudyError(f"optimize.objective: unknown {self.objective!r} for a {self.problem} study "
+                             f"(known: {', '.join(objectives)})")
         if self.method not in METHODS:
             raise StudyError(f"optimize.method must be one of {', '.join(METHODS)}, got {self.method!r}")
         if self.objective == "target_coefficients" and all(

@@ -242,23 +242,16 @@ def _optimize(table: dict, study: Study) -> OptimizeSettings:
     objective = table.get("objective", "max_torque")
     if objective not in OBJECTIVES:
         raise StudyError(f"optimize.objective: unknown {objective!r} (known: {', '.join(OBJECTIVES)})")
-    variables = table.get("variables")
-    if not isinstance(variables, dict) or not variables:
-        raise StudyError("optimize.variables must be a table of design paths with [low, high] bounds, "
-                         'e.g. "cte.thickness_mm" = [0.8, 10.0]')
-    bounds = {}
-    for path in variables:
+
+    def check_path(path):
         table_name, key, i, _ = parse_path(path, study)
         if table_name != "cte" or key not in ("thickness_mm", "width_mm", "control_points"):
             raise StudyError(f"optimize.variables: {path!r} cannot be optimised (thickness_mm, width_mm "
                              "or an interior cte.control_points[i][j])")
         if key == "control_points" and not 0 < i < len(study.cte.control_points) - 1:
             raise StudyError(f"optimize.variables: {path!r} is an end point, fixed on its ring")
-        lo, hi = _pair(variables, path, "optimize.variables", "the path's unit")
-        if not lo < hi:
-            raise StudyError(f"optimize.variables.{path}: low must be below high, got [{lo}, {hi}]")
-        bounds[path] = (lo, hi)
-    values = {"objective": objective, "bounds": bounds}
+
+    values = {"objective": objective, "bounds": optimize_bounds(table.get("variables"), check_path)}
     values.update(_angles(table, ("design_deflection",), "optimize."))
     for key in ("target_a1_Nmm_per_rad", "target_a2_Nmm_per_rad2", "target_a2_over_a1_per_rad"):
         if key in table:
@@ -269,12 +262,36 @@ def _optimize(table: dict, study: Study) -> OptimizeSettings:
                 isinstance(p, list) and len(p) == 2 and all(_is_number(v) for v in p) for p in curve)):
             raise StudyError("optimize.target_torque_Nmm must be a list of [angle_deg, torque_Nmm] pairs")
         values["target_torque_Nmm"] = tuple((math.radians(a), float(t)) for a, t in curve)
+    values.update(optimize_solver_options(table))
+    return OptimizeSettings(**values)
+
+
+def optimize_solver_options(table: dict) -> dict:
+    """The solver keys of an ``[optimize]`` table (method, seed, max_iterations, workers,
+    population), shared by CTE and wrist studies."""
+    values = {}
     if "method" in table:
         values["method"] = table["method"]
     for key in ("seed", "max_iterations", "workers", "population"):
         if key in table:
             values[key] = _whole(table, key, "optimize.")
-    return OptimizeSettings(**values)
+    return values
+
+
+def optimize_bounds(variables, check_path) -> dict:
+    """``[optimize.variables]`` as path -> (low, high); ``check_path(path)`` raises for a path that
+    cannot be optimised."""
+    if not isinstance(variables, dict) or not variables:
+        raise StudyError("optimize.variables must be a table of design paths with [low, high] bounds, "
+                         'e.g. "cte.thickness_mm" = [0.8, 10.0]')
+    bounds = {}
+    for path in variables:
+        check_path(path)
+        lo, hi = _pair(variables, path, "optimize.variables", "the path's unit")
+        if not lo < hi:
+            raise StudyError(f"optimize.variables.{path}: low must be below high, got [{lo}, {hi}]")
+        bounds[path] = (lo, hi)
+    return bounds
 
 
 def _cte(table: dict, limits: PrintLimits) -> CTEDesign:
