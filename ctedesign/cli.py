@@ -1,6 +1,7 @@
 """Command-line interface. Thin: parse, call one library function, print or write."""
 
 import dataclasses
+import math
 import sys
 
 import click
@@ -185,12 +186,19 @@ def fit(study, thickness, material, max_angle, step, elements, degree, fit_range
 @click.pass_context
 def validate(ctx, study, thickness, material, max_angle, step, elements, model, with_verify, verify_tolerance,
              json_path):
-    """Pass/fail of the study's [requirements] for a joint of two such CTEs; exit 1 on any fail."""
+    """Pass/fail of the study's [requirements] (a joint of two such CTEs, or a wrist study's coupler);
+    exit 1 on any fail."""
     from .errors import StudyError
     from .fitting import fit_curve
     from .joint import CTECharacteristic
     from .validation import validate_joint, validation_table
+    from .wrist.study import is_wrist_study
 
+    if is_wrist_study(study):
+        _reject_cte_options(ctx, ("thickness", "material", "max_angle", "step", "elements", "model", "with_verify",
+                                  "verify_tolerance"))
+        _validate_wrist(ctx, study, json_path)
+        return
     loaded = _load(study, thickness, material, max_angle, step, elements)
     if loaded.requirements is None:
         raise StudyError(f"{study}: no [requirements] table to validate against")
@@ -214,6 +222,35 @@ def validate(ctx, study, thickness, material, max_angle, step, elements, model, 
         ctx.exit(EXIT_FAILED)
 
 
+def _reject_cte_options(ctx, names):
+    """A wrist study has no CTE to override: refuse CTE-only options the user gave."""
+    for name in names:
+        if ctx.get_parameter_source(name) == click.core.ParameterSource.COMMANDLINE:
+            option = next(p for p in ctx.command.params if p.name == name).opts[0]
+            raise click.UsageError(f"{option} applies to CTE studies only, not to a wrist study")
+
+
+def _validate_wrist(ctx, study, json_path):
+    from .errors import StudyError
+    from .validation import validation_table
+    from .wrist.study import load_wrist_study
+    from .wrist.validation import validate_wrist
+
+    loaded = load_wrist_study(study)
+    if loaded.requirements is None:
+        raise StudyError(f"{study}: no [requirements] table to validate against")
+    result = validate_wrist(loaded)
+    _emit_json(json_path, {"study": loaded.name, **result.to_dict()})
+    if json_path != "-":
+        requirements, transmission = loaded.requirements, loaded.transmission
+        click.echo(f"{loaded.name}: VS-Wrist coupler, springs {transmission.spring_rate_N_per_mm:g} N/mm, motor limit "
+                   f"{requirements.motor_torque_limit_Nmm or transmission.motor_torque_limit_Nmm:g} N*mm, "
+                   f"postures tilted up to {math.degrees(requirements.tilt_range_rad):g} deg")
+        click.echo(validation_table(result))
+    if not result.passed:
+        ctx.exit(EXIT_FAILED)
+
+
 @cli.command()
 @click.argument("study", type=click.Path(dir_okay=False))
 @click.option("--out", "out_path", metavar="PATH.toml", help="Optimised study (default NAME_optimized.toml here).")
@@ -224,15 +261,20 @@ def validate(ctx, study, thickness, material, max_angle, step, elements, model, 
 @click.option("--seed", type=int, help="Override optimize.seed.")
 @click.option("--max-iterations", type=click.IntRange(min=1), help="Override optimize.max_iterations.")
 def optimize(study, out_path, report_path, plot_path, method, workers, seed, max_iterations):
-    """Optimise the design over the study's [optimize] variables and objective."""
+    """Optimise the design (CTE, or a wrist study's transmission) over the study's [optimize] variables."""
     from pathlib import Path
 
+    from . import report
     from .errors import StudyError
     from .optimize import optimize_study
-    from .report import optimization_plot_png, optimization_text
     from .study import study_to_toml
+    from .wrist import report as wrist_report
+    from .wrist.study import is_wrist_study, load_wrist_study, wrist_study_to_toml
 
-    loaded = _load(study)
+    if is_wrist_study(study):
+        loaded, to_toml, plot_png = load_wrist_study(study), wrist_study_to_toml, wrist_report.optimization_plot_png
+    else:
+        loaded, to_toml, plot_png = _load(study), study_to_toml, report.optimization_plot_png
     if loaded.optimize is None:
         raise StudyError(f"{study}: no [optimize] table")
     changes = {k: v for k, v in (("method", method), ("workers", workers), ("seed", seed),
@@ -247,12 +289,12 @@ def optimize(study, out_path, report_path, plot_path, method, workers, seed, max
     header = (f"optimised by ctedesign optimize from {Path(study).name}: objective "
               f"{loaded.optimize.objective}, {result.method}, {result.status}; "
               f"{'feasible' if result.feasible else 'INFEASIBLE (closest design found)'}")
-    _write(out_path, study_to_toml(result.study, header))
+    _write(out_path, to_toml(result.study, header))
     _emit_json(report_path, {"study": loaded.name, "output": out_path, **result.to_dict()})
     if plot_path and result.best_curve is not None:
-        _write(plot_path, optimization_plot_png(result))
+        _write(plot_path, plot_png(result))
     if report_path != "-":
-        click.echo(optimization_text(result))
+        click.echo(report.optimization_text(result))
         click.echo(f"optimised study written to {out_path}")
     if not result.feasible:
         blocking = result.blocking_constraint

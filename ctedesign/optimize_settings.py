@@ -19,6 +19,7 @@ OBJECTIVES = {
 WRIST_OBJECTIVES = {
     "stiffness_range": "maximise the coupler stiffness range K_u(saturation preload) - K_u(0) in the neutral "
                        "posture, spring extension <= its maximum, geometry valid, fits the frame",
+    "stiffness_ratio": "maximise K_u(saturation preload) / K_u(0) in the neutral posture, same constraints",
 }
 #: problem -> its objectives
 PROBLEM_OBJECTIVES = {"cte": OBJECTIVES, "wrist": WRIST_OBJECTIVES}
@@ -37,6 +38,8 @@ class OptimizeSettings:
         method: "local" (SLSQP, finite-difference gradients) or "global" (differential evolution).
         seed, max_iterations, workers (global: processes, -1 = all cores), population (global).
         problem: "cte" or "wrist", the mechanism the design paths belong to.
+        deflection_margin_rad: wrist only: deflection the link keeps beyond the top preload before a
+            lever end stop (rad); None: ctedesign.wrist.optimize.DEFAULT_DEFLECTION_MARGIN_RAD.
     """
 
     objective: str
@@ -52,6 +55,7 @@ class OptimizeSettings:
     workers: int = 1
     population: int = 15
     problem: str = "cte"
+    deflection_margin_rad: float | None = None
 
     def __post_init__(self):
         if self.problem not in PROBLEM_OBJECTIVES:
@@ -73,5 +77,8 @@ class OptimizeSettings:
             raise StudyError(f"optimize.max_iterations must be >= 1, got {self.max_iterations}")
         if self.population < 4:
             raise StudyError(f"optimize.population must be >= 4, got {self.population}")
+        if self.deflection_margin_rad is not None and not (
+                self.problem == "wrist" and math.isfinite(self.deflection_margin_rad) and self.deflection_margin_rad > 0):
+            raise StudyError("optimize.deflection_margin_deg must be a positive angle (wrist studies only)")
         if self.design_deflection_rad is not None and not math.isfinite(self.design_deflection_rad):
             raise StudyError("optimize.design_deflection_deg must be a finite angle")

@@ -83,6 +83,7 @@ class ValidationResult:
     preload_range_deg: tuple[float, float]
     reachable_stiffness_Nmm_per_rad: tuple[float, float] | None
     notes: list[str] = field(default_factory=list)
+    subject: str = "joint"  # whose stiffness: "joint" (two CTEs) or "coupler" (the wrist)
 
     @property
     def passed(self) -> bool:
@@ -198,7 +199,7 @@ def validation_table(result: ValidationResult) -> str:
                     f"{c.unit:<9} {'PASS' if c.passed else 'FAIL'}")
     if result.reachable_stiffness_Nmm_per_rad:
         lo, hi = result.reachable_stiffness_Nmm_per_rad
-        rows.append(f"reachable joint stiffness {lo:.1f} .. {hi:.1f} N*mm/rad over allowed preloads in "
+        rows.append(f"reachable {result.subject} stiffness {lo:.1f} .. {hi:.1f} N*mm/rad over allowed preloads in "
                     f"{result.preload_range_deg[0]:g} .. {result.preload_range_deg[1]:g} deg ({result.model})")
     rows.extend(f"note: {n}" for n in result.notes)
     failed = sum(not c.passed for c in result.checks)

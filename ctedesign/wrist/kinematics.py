@@ -189,6 +189,14 @@ def coupler_transform(geometry: WristGeometry, posture) -> np.ndarray:
     return ps_chain(geometry, (beta1, beta2, beta2, beta1))
 
 
+def tilted_posture(tilt_rad: float, azimuth_rad: float) -> np.ndarray:
+    """u = (alpha_y, alpha_z) (rad) whose coupler x axis is tilted ``tilt_rad`` from the base x axis,
+    towards the direction cos(azimuth) y + sin(azimuth) z of the base frame."""
+    axis = np.array([math.cos(tilt_rad), math.sin(tilt_rad) * math.cos(azimuth_rad),
+                     math.sin(tilt_rad) * math.sin(azimuth_rad)])
+    return np.array([-math.asin(axis[2]), math.atan2(axis[1], axis[0])])
+
+
 def posture_of(transform) -> np.ndarray:
     """u = (alpha_y, alpha_z) of a coupler pose (rad)."""
     return pose_from_transform(transform)[1:3]

@@ -120,6 +120,34 @@ def ellipse_plot_png(reports: list[dict], title: str) -> bytes:
     return _png(fig)
 
 
+def optimization_plot_png(result) -> bytes:
+    """Before/after of a wrist optimisation (PNG bytes): joint torque and stiffness of one
+    transmission against delta, and the neutral coupler stiffness against the preload."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (torque, stiffness, coupler) = plt.subplots(3, 1, figsize=(6.4, 8.4))
+    for label, curve, style in (("before", result.initial_curve, "--"), ("after", result.best_curve, "-")):
+        torque.plot(curve["delta_rad"], curve["torque_Nmm"], style, label=label)
+        stiffness.plot(curve["delta_rad"], curve["stiffness_Nmm_per_rad"], style, label=label)
+        coupler.plot(curve["preload_rad"], curve["coupler_stiffness_Nmm_per_rad"], style, label=label)
+    for sign in (1, -1):
+        torque.axhline(sign * result.best_curve["motor_torque_limit_Nmm"], color="grey", lw=0.8, ls=":")
+    torque.set_ylabel("joint torque (N*mm)")
+    stiffness.set_ylabel("transmission stiffness (N*mm/rad)")
+    for ax in (torque, stiffness):
+        ax.set_xlabel("deflection delta (rad), to the saturation preload")
+    coupler.set_ylabel("coupler stiffness, smallest\neigenvalue of K_u (N*mm/rad)")
+    coupler.set_xlabel("preload delta_ref (rad), neutral posture, 0 to saturation")
+    for ax in (torque, stiffness, coupler):
+        ax.grid(True, alpha=0.3)
+        ax.legend()
+    fig.suptitle(f"{result.study.name}: {result.study.optimize.objective}")
+    return _png(fig)
+
+
 def _png(fig) -> bytes:
     import matplotlib.pyplot as plt
 

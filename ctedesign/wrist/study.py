@@ -1,19 +1,43 @@
 """Wrist study files (seed 001): ``[study]``, ``[transmission]`` and optionally ``[kinematics]``,
-``[calibration]``, ``[load]`` and ``[analysis]`` (see ``studies/wrist.toml``). Same rules as CTE
-studies: units in the key names, angles in ``_deg`` or ``_rad``, unknown tables or keys rejected."""
+``[calibration]``, ``[load]``, ``[analysis]``, ``[requirements]`` and ``[optimize]`` (see
+``studies/wrist.toml`` and ``studies/optimize_wrist.toml``). Same rules as CTE studies: units in the
+key names, angles in ``_deg`` or ``_rad``, unknown tables or keys rejected. A study file is a wrist
+study when it has a ``[transmission]`` table (:func:`is_wrist_study`).
+
+Design paths (``[optimize.variables]``) are ``transmission.<field>`` with a field of
+:class:`~ctedesign.wrist.transmission.TransmissionDesign` in its own unit (angles ``_rad``), or
+``transmission.<point>[i]`` for the x (0) or y (1) coordinate of a pulley centre or the lever pivot.
+"""
 
 import dataclasses
-from dataclasses import dataclass
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from ..errors import CtedesignError, StudyError
-from ..study import _angles, _is_number, _number, _read_toml, _reject_unknown, _table
+from ..optimize_settings import OptimizeSettings
+from ..study import (
+    _angle,
+    _angles,
+    _is_number,
+    _number,
+    _pair,
+    _read_toml,
+    _reject_unknown,
+    _table,
+    optimize_bounds,
+    optimize_solver_options,
+)
 from .control import Calibration
 from .kinematics import WristGeometry
 from .statics import Payload, Wrist
 from .transmission import TransmissionDesign
+from .validation import WristRequirements
 
-WRIST_TABLES = ("study", "transmission", "kinematics", "calibration", "load", "analysis")
+WRIST_TABLES = ("study", "transmission", "kinematics", "calibration", "load", "analysis", "requirements",
+                "optimize")
 
 _TRANSMISSION_POINTS = ("motor_pulley_center_mm", "joint_pulley_center_mm", "lever_pivot_mm")
 _TRANSMISSION_LENGTHS = ("pulley_radius_mm", "oblique_arm_mm", "horizontal_arm_mm", "mobile_pulley_radius_mm",
@@ -26,6 +50,14 @@ _KINEMATICS_ANGLES = ("link_twist", "tilt_limit")
 _CALIBRATION_KEYS = ("posture_polynomial_y", "posture_polynomial_z", "ps_gain_per_rad", "ps_offset")
 _LOAD_KEYS = ("mass_kg", "arm_mm", "gravity_direction")
 _WRIST_ANALYSIS_ANGLES = ("max_deflection", "step")
+_REQUIREMENT_KEYS = ("stiffness_range_Nmm_per_rad", "tilt_range_deg", "tilt_range_rad", "payload_mass_kg",
+                     "payload_arm_mm", "payload_deflection_max_deg", "payload_deflection_max_rad",
+                     "motor_torque_limit_Nmm")
+_OPTIMIZE_KEYS = ("objective", "method", "variables", "seed", "max_iterations", "workers", "population",
+                  "deflection_margin_deg", "deflection_margin_rad")
+#: transmission fields that are limits or givens, not design choices
+FIXED_TRANSMISSION_FIELDS = ("spring_max_extension_mm", "motor_torque_limit_Nmm", "frame_diameter_mm")
+_PATH = re.compile(r"^transmission\.([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?$")
 
 
 @dataclass(frozen=True)
@@ -39,6 +71,9 @@ class WristStudy:
     max_deflection_rad: float
     step_rad: float
     description: str = ""
+    requirements: WristRequirements | None = None
+    optimize: OptimizeSettings | None = None
+    source_text: str = field(default="", repr=False, compare=False)
 
     @property
     def transmission(self):
@@ -52,14 +87,59 @@ class WristStudy:
         transmission = dataclasses.replace(self.wrist.transmission, **changes)
         return dataclasses.replace(self, wrist=dataclasses.replace(self.wrist, transmission=transmission))
 
+    def value(self, path: str) -> float:
+        """The value at a design path ``transmission.<field>`` or ``transmission.<point>[i]``."""
+        name, index = parse_wrist_path(path)
+        value = getattr(self.transmission, name)
+        return float(value if index is None else value[index])
+
+    def with_values(self, values: dict) -> "WristStudy":
+        """A copy with several design paths changed at once; the transmission is validated once."""
+        changes = {}
+        for path, value in values.items():
+            name, index = parse_wrist_path(path)
+            if index is None:
+                changes[name] = float(value)
+            else:
+                point = list(changes.get(name, getattr(self.transmission, name)))
+                point[index] = float(value)
+                changes[name] = tuple(point)
+        return self.replace_transmission(**changes)
+
+
+def parse_wrist_path(path: str) -> tuple[str, int | None]:
+    """Split ``transmission.<field>`` or ``transmission.<point>[i]`` (i = 0 for x, 1 for y) into the
+    TransmissionDesign field and the index, checking that it names something that exists."""
+    match = _PATH.match(path.strip())
+    names = [f.name for f in fields(TransmissionDesign)]
+    if not match:
+        raise StudyError(f"unknown design path {path!r} (write e.g. transmission.spring_rate_N_per_mm or "
+                         "transmission.lever_pivot_mm[0])")
+    name, index = match.group(1), match.group(2)
+    if name not in names:
+        raise StudyError(f"unknown design path {path!r}: transmission has {', '.join(names)}")
+    if name in _TRANSMISSION_POINTS:
+        if index is None or int(index) not in (0, 1):
+            raise StudyError(f"design path {path!r} needs an index: transmission.{name}[0] for x or [1] for y (mm)")
+        return name, int(index)
+    if index is not None:
+        raise StudyError(f"design path {path!r} takes no index")
+    return name, None
+
+
+def is_wrist_study(path: str | Path) -> bool:
+    """Whether the study file describes a wrist (it has a ``[transmission]`` table)."""
+    _, data = _read_toml(Path(path))
+    return "transmission" in data
+
 
 def load_wrist_study(path: str | Path) -> WristStudy:
     """Read and validate a wrist study file (tables: study, transmission, kinematics, calibration,
     load, analysis); every error names the file and the offending key."""
     path = Path(path)
-    _, data = _read_toml(path)
+    text, data = _read_toml(path)
     try:
-        return wrist_study_from_dict(data, default_name=path.stem)
+        return dataclasses.replace(wrist_study_from_dict(data, default_name=path.stem), source_text=text)
     except CtedesignError as error:
         raise type(error)(f"{path}: {error}") from None
 
@@ -117,9 +197,69 @@ def wrist_study_from_dict(data: dict, default_name: str = "wrist") -> WristStudy
     step = analysis.get("step_rad", 0.05)
     if not (max_deflection > 0 and step > 0):
         raise StudyError("analysis.max_deflection and analysis.step must be positive")
+    requirements = _requirements(_table(data, "requirements")) if "requirements" in data else None
+    optimize = _optimize(_table(data, "optimize")) if "optimize" in data else None
     return WristStudy(name=str(meta.get("name", default_name)), description=str(meta.get("description", "")),
                       wrist=Wrist(geometry, transmission), calibration=calibration, payload=payload,
-                      max_deflection_rad=max_deflection, step_rad=step)
+                      max_deflection_rad=max_deflection, step_rad=step, requirements=requirements,
+                      optimize=optimize)
+
+
+def _requirements(table: dict) -> WristRequirements:
+    _reject_unknown(table, _REQUIREMENT_KEYS, "requirements.")
+    values = {}
+    if "stiffness_range_Nmm_per_rad" in table:
+        values["stiffness_range_Nmm_per_rad"] = _pair(table, "stiffness_range_Nmm_per_rad", "requirements",
+                                                      "N*mm/rad")
+    for name in ("tilt_range", "payload_deflection_max"):
+        value = _angle(table, name, "requirements")
+        if isinstance(value, list):
+            raise StudyError(f"requirements.{name}_deg must be one number")
+        if value is not None:
+            values[f"{name}_rad"] = value
+    for key, unit in (("payload_mass_kg", "kg"), ("payload_arm_mm", "mm"), ("motor_torque_limit_Nmm", "N*mm")):
+        if key in table:
+            values[key] = _number(table, key, "requirements.", unit)
+    return WristRequirements(**values)
+
+
+def _optimize(table: dict) -> OptimizeSettings:
+    _reject_unknown(table, _OPTIMIZE_KEYS, "optimize.")
+
+    def check_path(path):
+        name, _ = parse_wrist_path(path)
+        if name in FIXED_TRANSMISSION_FIELDS:
+            raise StudyError(f"optimize.variables: {path!r} cannot be optimised (a limit, not a design choice; "
+                             f"fixed: {', '.join(FIXED_TRANSMISSION_FIELDS)})")
+
+    return OptimizeSettings(objective=table.get("objective", "stiffness_range"), problem="wrist",
+                            bounds=optimize_bounds(table.get("variables"), check_path),
+                            **_angles(table, ("deflection_margin",), "optimize."), **optimize_solver_options(table))
+
+
+def wrist_study_to_toml(study: WristStudy, comment: str = "") -> str:
+    """The study's source text with the ``[transmission]`` values that differ from it replaced by
+    ``study.transmission`` (comments kept; angles written in the unit the file uses)."""
+    import tomlkit
+
+    document = tomlkit.parse(study.source_text) if study.source_text else tomlkit.document()
+    original = wrist_study_from_dict(tomllib.loads(study.source_text)).transmission if study.source_text else None
+    if "transmission" not in document:
+        document["transmission"] = tomlkit.table()
+    table = document["transmission"]
+    for f in fields(TransmissionDesign):
+        value = getattr(study.transmission, f.name)
+        if original is not None and getattr(original, f.name) == value:
+            continue
+        key = f.name
+        if f.name.endswith("_rad") and f"{f.name[:-4]}_deg" in table:
+            key, value = f"{f.name[:-4]}_deg", math.degrees(value)
+        new = tomlkit.item(list(value) if isinstance(value, tuple) else value)
+        if key in table and table[key].trivia.comment:
+            new.comment(table[key].trivia.comment.lstrip("# "))
+        table[key] = new
+    text = tomlkit.dumps(document)
+    return "".join(f"# {line}\n" for line in comment.splitlines()) + text if comment else text
 
 
 def _angle_keys(names) -> tuple[str, ...]:

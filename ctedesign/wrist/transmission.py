@@ -36,6 +36,7 @@ Corrections to Appendix B as printed (all checked by the tests):
   the torque the transmission applies to the joint, and the motor receives -tau_joint.
 """
 
+import dataclasses
 import math
 from dataclasses import dataclass, fields
 from functools import cached_property
@@ -50,6 +51,8 @@ GAMMA_TOLERANCE_RAD = 1e-13
 #: tendon wraps on the motor and joint pulleys must stay above this (rad), else the clamp reaches
 #: the tangent point and the tendon unwinds
 MIN_WRAP_RAD = math.radians(10.0)
+#: stands for "no limit" in :meth:`TransmissionDesign.without_limits` (mm or N*mm)
+UNLIMITED = 1e12
 
 
 @dataclass(frozen=True)
@@ -288,6 +291,21 @@ class TransmissionDesign:
     def energy_Nmm(self, delta: float) -> float:
         """Elastic energy of both springs at ``delta`` (N*mm)."""
         return self.joint_state(delta)["energy_Nmm"]
+
+    def spring_extension_mm(self, delta: float) -> float:
+        """Extension L - L_0 of the more stretched spring at deflection ``delta`` (mm), without the
+        spring_max_extension_mm check of :meth:`branch_state`."""
+        gamma = max(self.lever_angle(delta), self.lever_angle(-delta))
+        return float(self.spring_length_mm(gamma) - self.spring_free_length_mm)
+
+    def without_limits(self, motor: bool = False) -> "TransmissionDesign":
+        """A copy that never refuses a state for the spring's maximum extension (and, with
+        ``motor``, for the motor torque limit), so that a check can measure by how much a state
+        breaks them instead of failing on them."""
+        changes = {"spring_max_extension_mm": UNLIMITED}
+        if motor:
+            changes["motor_torque_limit_Nmm"] = UNLIMITED
+        return dataclasses.replace(self, **changes)
 
     @property
     def deflection_range_rad(self) -> float:
