@@ -49,6 +49,9 @@ SECOND_DERIVATIVE_STEP_RAD = 1e-4
 #: equilibrium residual tolerance on dU/du - E^T w_ext, relative to the sum of the joint
 #: torques and the payload moment (N*mm)
 EQUILIBRIUM_TOLERANCE = 1e-10
+#: when no Newton step lowers the residual any more, it has reached the round-off floor of the
+#: central-difference gradients (~1e-16 / FIRST_DERIVATIVE_STEP_RAD relative); accepted below this
+EQUILIBRIUM_STALL_TOLERANCE = 1e-8
 MAX_NEWTON_ITERATIONS = 30
 #: the three first joints are actuated, joints 2-4 of each leg are not
 ACTUATED = np.array([0, 4, 8])
@@ -252,7 +255,8 @@ class Wrist:
         """Posture u (rad) where the springs balance the payload with the motors held at ``motor_angles``.
 
         Newton's method on dU/du - E^T w_ext = 0 with the Jacobian K_u - d(E^T w_ext)/du (the load
-        part by central differences), halving the step while the residual does not shrink.
+        part by central differences), halving the step while the residual does not shrink; a residual
+        that no step can lower is accepted at EQUILIBRIUM_STALL_TOLERANCE (round-off floor).
         """
         def residual(u):
             elastic, external = self.generalized_forces(u, motor_angles, payload)
@@ -285,6 +289,8 @@ class Wrist:
                     break
                 step = step / 2
             else:
+                if np.max(np.abs(current)) <= EQUILIBRIUM_STALL_TOLERANCE * scale:
+                    return posture
                 break
             posture, current = trial, trial_residual
         raise SolverError(f"no static equilibrium found near u = {np.degrees(start).round(2).tolist()} deg "

@@ -114,8 +114,9 @@ def validate_wrist(study) -> ValidationResult:
         return brentq(lambda p: stiffness(posture, p) - target, 0.0, saturation, xtol=PRELOAD_TOLERANCE_RAD)
 
     neutral_low, neutral_high = stiffness(np.zeros(2), 0.0), stiffness(np.zeros(2), saturation)
-    zero_preload, torques, extensions, deflections, notes = [], [], [], [], []
-    for posture in checked_postures(requirements.tilt_range_rad):
+    zero_preload, torques, extensions, deflections, unreached, notes = [], [], [], [], [], []
+    postures = checked_postures(requirements.tilt_range_rad)
+    for posture in postures:
         at_zero = stiffness(posture, 0.0)
         zero_preload.append(at_zero)
         high_preload = needed_preload(posture, hi, at_zero)
@@ -123,13 +124,16 @@ def validate_wrist(study) -> ValidationResult:
         torques.append(max(abs(t) for t in state["motor_torques_Nmm"]))
         extensions.append(max(transmission.spring_extension_mm(d) for d in state["deflections_rad"]))
         if high_preload is None:
-            notes.append(f"posture ({_degrees(posture)}) deg: the high stiffness {hi:g} N*mm/rad is not reached "
-                         f"within the preload command range 0..{saturation:.4f} rad")
+            unreached.append(posture)
         if requirements.payload_deflection_max_rad is not None and payload.mass_t > 0:
             low_preload = needed_preload(posture, lo, at_zero)
             loaded = stiffness_report(free, posture, saturation if low_preload is None else low_preload, payload)
             deflections.append(loaded["load_deflection_rad"])
-    reached_everywhere = not notes
+    reached_everywhere = not unreached
+    if unreached:
+        notes.append(f"the high stiffness {hi:g} N*mm/rad is not reached within the preload command range "
+                     f"0..{saturation:.4f} rad at {len(unreached)} of {len(postures)} postures, e.g. "
+                     f"({_degrees(unreached[0])}) deg")
     tilt = math.degrees(requirements.tilt_range_rad)
     checks = [
         Check("lowest coupler stiffness, neutral, zero preload", f"<= {lo:g}", neutral_low, lo - neutral_low,
@@ -143,8 +147,10 @@ def validate_wrist(study) -> ValidationResult:
                             "N*mm/rad", worst <= lo))
     where = f"tilt <= {tilt:g} deg" if requirements.tilt_range_rad > 0 else "neutral"
     torque = max(torques)
-    checks.append(Check(f"motor torque at high stiffness, {where}", f"<= {limit:g}", torque, limit - torque,
-                        "N*mm", reached_everywhere and torque <= limit))
+    # where the high end is not reached the torque shown is the one at saturation, and no margin
+    checks.append(Check(f"motor torque at high stiffness, {where}", f"<= {limit:g}", torque,
+                        limit - torque if reached_everywhere else math.nan, "N*mm",
+                        reached_everywhere and torque <= limit))
     if requirements.payload_deflection_max_rad is not None:
         allowed = math.degrees(requirements.payload_deflection_max_rad)
         worst = math.degrees(max(deflections)) if deflections else 0.0
