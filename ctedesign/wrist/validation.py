@@ -169,4 +169,4 @@ def validate_wrist(study) -> ValidationResult:
 
 
 def _degrees(posture) -> str:
-    return ", ".join(f"{math.degrees(v):.2f}" for v in posture)
+    return ", ".join(f"{round(math.degrees(v), 2) + 0.0:.2f}" for v in posture)
