@@ -166,7 +166,8 @@ def load_study(path: str | Path) -> Study:
 def study_from_dict(data: dict, default_name: str = "study") -> Study:
     """Build a :class:`Study` from the parsed TOML tables."""
     if "transmission" in data and "cte" not in data:
-        raise StudyError("this is a wrist study ([transmission], no [cte]): use the `ctedesign wrist` commands")
+        raise StudyError("this is a wrist study ([transmission], no [cte]): use the `ctedesign wrist` commands, "
+                         "`validate` or `optimize`")
     _reject_unknown(data, KNOWN_TABLES, "")
     meta = _table(data, "study", required=False)
     _reject_unknown(meta, ("name", "description"), "study.")

@@ -142,3 +142,13 @@ def test_bad_wrist_optimize_tables_are_one_line_errors(capsys, tmp_path, change,
     code, _, err = run(capsys, "optimize", str(path), "--out", str(tmp_path / "never.toml"))
     assert code == 2 and message in err and len(err.strip().splitlines()) == 1, err
     assert not (tmp_path / "never.toml").exists()
+
+
+def test_point_and_angle_paths_are_written_back_in_the_files_units():
+    study = load_wrist_study(OPTIMIZE_WRIST)
+    changed = study.with_values({"transmission.lever_pivot_mm[0]": 18.5, "transmission.arm_angle_rad": 1.25})
+    assert changed.transmission.lever_pivot_mm == (18.5, -37.0)
+    assert changed.value("transmission.lever_pivot_mm[0]") == 18.5
+    text = wrist_study_to_toml(changed)
+    assert "lever_pivot_mm = [18.5, -37.0]" in text and "arm_angle_rad" not in text
+    assert wrist_study_from_dict(tomllib.loads(text)).transmission.arm_angle_rad == pytest.approx(1.25, rel=1e-15)

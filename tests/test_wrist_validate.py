@@ -9,7 +9,7 @@ import pytest
 import tomlkit
 
 from ctedesign.wrist.statics import stiffness_report
-from ctedesign.wrist.study import wrist_study_from_dict
+from ctedesign.wrist.study import load_wrist_study
 from ctedesign.wrist.validation import checked_postures, validate_wrist
 
 from .conftest import STUDIES
@@ -41,7 +41,7 @@ def test_shipped_wrist_study_passes_through_the_cli(capsys):
 
 
 def test_motor_torque_row_is_the_torque_at_the_preload_reaching_the_high_stiffness(tmp_path):
-    study = wrist_study_from_dict(tomlkit.parse(_read(_study_file(tmp_path, tilt_range_deg=0.0))).unwrap())
+    study = load_wrist_study(_study_file(tmp_path, tilt_range_deg=0.0))
     result = validate_wrist(study)
     torque = next(c for c in result.checks if c.name.startswith("motor torque")).achieved
     # independent: bisect the neutral stiffness for 1200 N*mm/rad on the stiffness command's reports
@@ -112,8 +112,3 @@ def test_missing_stiffness_range_and_cte_options_are_rejected(capsys, tmp_path):
     path.write_text(tomlkit.dumps(document))
     code, _, err = run(capsys, "validate", str(path))
     assert code == 2 and "no [requirements] table" in err
-
-
-def _read(path):
-    with open(path) as handle:
-        return handle.read()

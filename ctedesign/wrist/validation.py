@@ -28,7 +28,7 @@ from scipy.optimize import brentq
 from ..errors import StudyError
 from ..validation import Check, ValidationResult
 from .kinematics import tilted_posture
-from .statics import Payload, Wrist, saturation_preload, stiffness_report
+from .statics import Wrist, saturation_preload, stiffness_report
 
 #: postures checked on the circle of the required tilt (evenly spaced azimuths)
 TILT_DIRECTIONS = 12
