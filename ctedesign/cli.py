@@ -240,6 +240,98 @@ def optimize(study, out_path, report_path, plot_path, method, workers, seed, max
 
 
 @cli.command()
+@click.argument("study", type=click.Path(dir_okay=False))
+@click.option("--out", "out_dir", required=True, metavar="DIR", help="Directory of the results (DIR/sweep.sqlite).")
+@click.option("--jobs", type=click.IntRange(min=1), help="Worker processes (default: all cores; 1 runs here). "
+              "With --scheduler local: the cluster's workers.")
+@click.option("--scheduler", metavar="ADDRESS|local", help="Run on the dask.distributed scheduler at ADDRESS; "
+              "'local' starts a LocalCluster on 127.0.0.1.")
+@click.option("--resume", is_flag=True, help="Continue the sweep in DIR; an error if there is none. "
+              "(A sweep of the same study in DIR is continued anyway.)")
+def sweep(study, out_dir, jobs, scheduler, resume):
+    """Simulate, fit and check every point of the study's [sweep]; rows go to DIR/sweep.sqlite."""
+    from .errors import StudyError
+    from .sweep import DATABASE_NAME, run_sweep
+
+    loaded = _load(study)
+    if loaded.sweep is None:
+        raise StudyError(f"{study}: no [sweep] table")
+    with _SweepProgress(sys.stderr.isatty()) as progress:
+        result = run_sweep(loaded, out_dir, jobs=jobs, scheduler=scheduler, resume=resume, progress=progress)
+    counts = result.counts
+    click.echo(f"{result.study_name}: {result.total} points ({result.computed} computed now on {result.backend} "
+               f"at {result.rate_points_per_s:.2f} points/s, {result.skipped} already stored): ok {counts['ok']}, "
+               f"invalid {counts['invalid']}, failed {counts['failed']}; passed {counts['passed']}")
+    click.echo(f"results in {result.directory / DATABASE_NAME} (ctedesign sweep-report {result.directory})")
+
+
+class _SweepProgress:
+    """Progress bar with rate and ETA on stderr when it is a terminal; silent otherwise."""
+
+    def __init__(self, enabled: bool):
+        self.enabled = enabled
+        self.bar = None
+        self.first = None
+
+    def __enter__(self):
+        return self if self.enabled else None
+
+    def __call__(self, done: int, total: int):
+        import time
+
+        if self.bar is None:
+            self.first, self.start = done, time.perf_counter()
+            label = f"sweep ({done} of {total} already stored)" if done else "sweep"
+            self.bar = click.progressbar(length=max(total - done, 1), label=label, file=sys.stderr,
+                                         show_eta=True, show_pos=True, item_show_func=lambda text: text)
+            self.bar.__enter__()
+            return
+        elapsed = time.perf_counter() - self.start
+        rate = (done - self.first) / elapsed if elapsed > 0 else 0.0
+        self.bar.update(1, f"{rate:.1f} points/s")
+
+    def __exit__(self, *exc):
+        if self.bar is not None:
+            self.bar.__exit__(*exc)
+        return False
+
+
+@cli.command("sweep-report")
+@click.argument("directory", type=click.Path(file_okay=False))
+@click.option("--csv", "csv_path", metavar="PATH", help="Every row as CSV.")
+@click.option("--parquet", "parquet_path", metavar="PATH", help="Every row as Parquet (needs pyarrow).")
+@click.option("--plot", "plot_path", metavar="PATH.png",
+              help="k_max vs k_min by stress margin, torque of the best, Pareto front of span vs stress.")
+@click.option("--sort", "sort_column", default="stiffness_span_Nmm_per_rad", show_default=True, metavar="COLUMN",
+              help="Rank the computed points by this column (passing ones first).")
+@click.option("--ascending", is_flag=True, help="Smallest first (default: largest first).")
+@click.option("--top", type=click.IntRange(min=1), default=10, show_default=True, help="Best designs shown and plotted.")
+def sweep_report(directory, csv_path, parquet_path, plot_path, sort_column, ascending, top):
+    """Table of a sweep's best designs by a column; CSV, Parquet and plots of all its rows."""
+    from .mechanics import torque_curve
+    from .report import sweep_csv, sweep_parquet, sweep_plot_png, sweep_text
+    from .sweep import best_rows, load_results, point_study
+
+    results = load_results(directory)
+    best = best_rows(results, sort_column, top, ascending)
+    if csv_path:
+        _write(csv_path, sweep_csv(results))
+    if parquet_path:
+        try:
+            import pyarrow  # noqa: F401
+        except ImportError:
+            raise click.UsageError("--parquet needs pyarrow: pip install 'ctedesign[parquet]'") from None
+        _write(parquet_path, sweep_parquet(results))
+    if plot_path:
+        curves = []
+        for row in best[:5]:
+            candidate = point_study(results, row)
+            curves.append(torque_curve(candidate.cte, candidate.material, candidate.analysis))
+        _write(plot_path, sweep_plot_png(results, best[:5], curves))
+    click.echo(sweep_text(results, best, sort_column, ascending))
+
+
+@cli.command()
 def materials():
     """List the built-in materials."""
     click.echo(f"{'name':<6} {'E MPa':>8} {'nu':>5} {'limit MPa':>10} {'density kg/m3':>14} {'damping N*s/mm':>15}")

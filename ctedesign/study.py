@@ -1,7 +1,7 @@
 """Study files: TOML descriptions of a design, its material and what to compute.
 
 A study has the tables ``[study]`` (name, description), ``[cte]``, ``[material]``, ``[analysis]``
-and ``[print]``. Keys carry their unit in the name (``thickness_mm``, ``max_angle_deg``); angles may be
+and ``[print]``, optionally ``[requirements]``, ``[optimize]`` and ``[sweep]``. Keys carry their unit in the name (``thickness_mm``, ``max_angle_deg``); angles may be
 given in ``_deg`` or ``_rad``. Unknown tables or keys are rejected so that a typo never passes
 silently.
 """
@@ -18,9 +18,10 @@ from .geometry.cte import CTEDesign, PrintLimits
 from .materials import Material, builtin_material
 from .mechanics.cte_statics import AnalysisSettings
 from .optimize_settings import OBJECTIVES, OptimizeSettings
+from .sweep_settings import SweepParameter, SweepSettings
 from .validation import Requirements
 
-KNOWN_TABLES = ("study", "cte", "material", "analysis", "print", "requirements", "optimize")
+KNOWN_TABLES = ("study", "cte", "material", "analysis", "print", "requirements", "optimize", "sweep")
 
 _CTE_KEYS = ("beams", "width_mm", "thickness_mm", "control_points", "bore_radius_mm",
              "inner_ring_radius_mm", "outer_ring_inner_radius_mm", "outer_ring_radius_mm")
@@ -35,6 +36,8 @@ _REQUIREMENT_KEYS = ("stiffness_range_Nmm_per_rad", "external_torque_Nmm", "moto
 _OPTIMIZE_KEYS = ("objective", "method", "variables", "design_deflection_deg", "design_deflection_rad",
                   "target_a1_Nmm_per_rad", "target_a2_Nmm_per_rad2", "target_a2_over_a1_per_rad",
                   "target_torque_Nmm", "seed", "max_iterations", "workers", "population")
+_SWEEP_KEYS = ("method", "samples", "seed", "parameters")
+_SWEEP_PARAMETER_KEYS = ("values", "range", "count", "bounds")
 #: a design path such as ``cte.thickness_mm`` or ``cte.control_points[2][0]``
 _PATH = re.compile(r"^(cte|material)\.([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\]\[(\d+)\])?$")
 
@@ -50,6 +53,7 @@ class Study:
     description: str = ""
     requirements: Requirements | None = None
     optimize: OptimizeSettings | None = None
+    sweep: SweepSettings | None = None
     source_text: str = field(default="", repr=False, compare=False)
 
     def replace_cte(self, **changes) -> "Study":
@@ -71,7 +75,8 @@ class Study:
         """A copy with several design paths changed at once, validated once."""
         cte_changes, material = {}, self.material
         points = [list(p) for p in self.cte.control_points]
-        for path, value in values.items():
+        # a material name replaces the whole material: apply it before any field of it
+        for path, value in sorted(values.items(), key=lambda item: item[0].strip() != "material.name"):
             table, key, i, j = parse_path(path, self)
             if table == "material":
                 material = (builtin_material(value) if key == "name"
@@ -145,6 +150,8 @@ def study_from_dict(data: dict, default_name: str = "study") -> Study:
     )
     if "optimize" in data:
         study = dataclasses.replace(study, optimize=_optimize(_table(data, "optimize"), study))
+    if "sweep" in data:
+        study = dataclasses.replace(study, sweep=_sweep(_table(data, "sweep"), study))
     return study
 
 
@@ -237,6 +244,72 @@ def _optimize(table: dict, study: Study) -> OptimizeSettings:
                 raise StudyError(f"optimize.{key} must be a whole number, got {table[key]!r}")
             values[key] = table[key]
     return OptimizeSettings(**values)
+
+
+def _sweep(table: dict, study: Study) -> SweepSettings:
+    _reject_unknown(table, _SWEEP_KEYS, "sweep.")
+    parameters = table.get("parameters")
+    if not isinstance(parameters, dict) or not parameters:
+        raise StudyError('sweep.parameters must be a table of design paths, e.g. "cte.thickness_mm" = '
+                         '{ range = [3.0, 6.0], count = 4 } or = [3.0, 4.5] or = { bounds = [3.0, 6.0] }')
+    method = table.get("method", "grid")
+    for key in ("samples", "seed"):
+        if key in table and (isinstance(table[key], bool) or not isinstance(table[key], int)):
+            raise StudyError(f"sweep.{key} must be a whole number, got {table[key]!r}")
+    return SweepSettings(parameters=tuple(_sweep_parameter(path.strip(), spec, study)
+                                          for path, spec in parameters.items()),
+                         method=method, samples=table.get("samples"), seed=table.get("seed", 0))
+
+
+def _sweep_parameter(path: str, spec, study: Study) -> SweepParameter:
+    """One ``[sweep.parameters]`` entry: a list, ``{ values }``, ``{ range, count }`` or ``{ bounds }``."""
+    prefix = f"sweep.parameters.{path}"
+    _, key, _, _ = parse_path(path, study)
+    if isinstance(spec, list):
+        spec = {"values": spec}
+    if not isinstance(spec, dict):
+        raise StudyError(f"{prefix} must be a list of values or a table with values, range and count, or bounds")
+    _reject_unknown(spec, _SWEEP_PARAMETER_KEYS, f"{prefix}.")
+    given = [k for k in ("values", "range", "bounds") if k in spec]
+    if len(given) != 1:
+        raise StudyError(f"{prefix}: give one of values, range (with count) or bounds")
+    if "count" in spec and given != ["range"]:
+        raise StudyError(f"{prefix}.count goes with range")
+    categorical = key in ("name", "beams")
+    if categorical and given != ["values"]:
+        raise StudyError(f"{prefix}: {'names' if key == 'name' else 'whole numbers'} cannot be ranged or sampled; "
+                         "give a list of values")
+    if "bounds" in spec:
+        return SweepParameter(path, bounds=_pair(spec, "bounds", prefix, "the path's unit"))
+    if "range" in spec:
+        low, high = _pair(spec, "range", prefix, "the path's unit")
+        count = spec.get("count")
+        if isinstance(count, bool) or not isinstance(count, int) or count < 2:
+            raise StudyError(f"{prefix}.count must be a whole number >= 2 with range, got {count!r}")
+        if not low < high:
+            raise StudyError(f"{prefix}: empty range [{low}, {high}] (low must be below high)")
+        step = (high - low) / (count - 1)
+        # 12 significant digits: 3.5, not 3.5000000000000004, in the results and their column
+        return SweepParameter(path, values=tuple(float(f"{low + i * step:.12g}") for i in range(count)))
+    values = spec["values"]
+    if not isinstance(values, list) or not values:
+        raise StudyError(f"{prefix}: empty list of values")
+    if key == "name":
+        if not all(isinstance(v, str) for v in values):
+            raise StudyError(f"{prefix} must list built-in material names, got {values!r}")
+        for name in values:
+            try:
+                builtin_material(name)
+            except StudyError as error:
+                raise StudyError(f"{prefix}: {str(error).removeprefix('material.name: ')}") from None
+        return SweepParameter(path, values=tuple(values))
+    if key == "beams":
+        if not all(isinstance(v, int) and not isinstance(v, bool) for v in values):
+            raise StudyError(f"{prefix} must list whole numbers, got {values!r}")
+        return SweepParameter(path, values=tuple(values))
+    if not all(_is_number(v) and math.isfinite(v) for v in values):
+        raise StudyError(f"{prefix} must list numbers in the path's unit, got {values!r}")
+    return SweepParameter(path, values=tuple(float(v) for v in values))
 
 
 def _cte(table: dict, limits: PrintLimits) -> CTEDesign:

@@ -1,0 +1,602 @@
+"""Parameter sweeps of a study: every point simulated, fitted and checked, results in SQLite.
+
+The points come from the study's ``[sweep]`` table (:mod:`ctedesign.sweep_settings`), numbered
+0, 1, ... in a fixed order (the point id). Each point is evaluated by :func:`evaluate_point`, a pure
+function of (study, point) that never raises for a bad design: an invalid geometry or a solver
+failure becomes a row with its status and reason. Points run in this process (``jobs=1``), in
+local worker processes, or on a dask.distributed cluster; whichever runs them, the main process
+alone writes each row to ``DIR/sweep.sqlite`` as soon as it arrives, one committed transaction per
+row (WAL journal), so a sweep killed at any moment keeps every finished row intact.
+
+Resume is exact: the store records a hash of the study definition (the parsed TOML without its
+``[study]`` name and description, so comments do not matter) and of the generated points; a rerun
+with the same study skips the ids already stored, and a changed study is refused. Nothing is held
+per point but the set of finished ids, so memory stays flat in the number of points.
+"""
+
+import concurrent.futures
+import contextlib
+import dataclasses
+import fcntl
+import functools
+import hashlib
+import itertools
+import json
+import math
+import multiprocessing
+import os
+import sqlite3
+import time
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Iterator
+
+import numpy as np
+
+from . import __version__
+from .errors import CtedesignError, DesignError, SolverError, StudyError
+from .study import Study, study_from_dict
+from .sweep_settings import SweepSettings
+
+DATABASE_NAME = "sweep.sqlite"
+LOCK_NAME = "sweep.lock"
+#: bump when the table layout changes; an older store is refused rather than misread
+STORE_FORMAT = 1
+#: tasks kept in flight per worker, so that workers never wait for the next point
+TASKS_IN_FLIGHT_PER_WORKER = 4
+
+#: status of a point: computed, geometrically invalid/unprintable, or failed (solver, fit, ...)
+STATUSES = ("ok", "invalid", "failed")
+
+#: result columns of each row after the point id and the swept paths: (name, SQL type, meaning)
+RESULT_COLUMNS = (
+    ("status", "TEXT NOT NULL", "ok, invalid (geometry/printability) or failed (solver, fit)"),
+    ("error", "TEXT", "why the point is invalid or failed"),
+    ("torque_clockwise_end_Nmm", "REAL", "spring torque at analysis.min_angle"),
+    ("torque_counterclockwise_end_Nmm", "REAL", "spring torque at analysis.max_angle"),
+    ("stiffness_clockwise_end_Nmm_per_rad", "REAL", "tangent stiffness at analysis.min_angle"),
+    ("stiffness_counterclockwise_end_Nmm_per_rad", "REAL", "tangent stiffness at analysis.max_angle"),
+    ("stiffness_min_Nmm_per_rad", "REAL", "smallest tangent stiffness over the range (k_min)"),
+    ("stiffness_max_Nmm_per_rad", "REAL", "largest tangent stiffness over the range (k_max)"),
+    ("stiffness_span_Nmm_per_rad", "REAL", "k_max - k_min"),
+    ("working_direction", "TEXT", "stiffening direction the fit measures e in"),
+    ("a1_Nmm_per_rad", "REAL", "quadratic fit psi = a2 e^2 + a1 e"),
+    ("a2_Nmm_per_rad2", "REAL", "quadratic fit psi = a2 e^2 + a1 e"),
+    ("fit_residual_rms_Nmm", "REAL", "RMS residual of the fit"),
+    ("peak_stress_MPa", "REAL", "largest peak stress over the range"),
+    ("allowed_stress_MPa", "REAL", "stress limit / requirements.stress_safety_factor"),
+    ("stress_margin_MPa", "REAL", "allowed - peak stress over the whole range (> 0: room to spare)"),
+    ("joint_stress_margin_MPa", "REAL", "allowed - peak stress at the joint's needed settings ([requirements] only)"),
+    ("joint_stiffness_low_Nmm_per_rad", "REAL", "reachable joint stiffness, low end ([requirements] only)"),
+    ("joint_stiffness_high_Nmm_per_rad", "REAL", "reachable joint stiffness, high end ([requirements] only)"),
+    ("failed_checks", "TEXT", "requirements not met, '; '-separated ([requirements] only)"),
+    ("passed", "INTEGER", "1: every requirement met (no [requirements]: peak stress <= allowed)"),
+    ("elapsed_s", "REAL", "wall time of this point in its worker"),
+)
+RESULT_NAMES = tuple(name for name, _, _ in RESULT_COLUMNS)
+#: columns that depend on the machine, not on the design: left out when comparing runs
+TIMING_COLUMNS = ("elapsed_s",)
+
+ProgressCallback = Callable[[int, int], None]
+
+
+# --- points ---------------------------------------------------------------------------------------
+
+def iter_points(settings: SweepSettings) -> Iterator[tuple[int, dict]]:
+    """(point id, {path: value}) of every point, in id order; generated lazily for grids."""
+    grid = settings.grid
+    combinations = itertools.product(*(p.values for p in grid))
+    if not settings.sampled:
+        for point_id, combination in enumerate(combinations):
+            yield point_id, dict(zip((p.path for p in grid), combination))
+        return
+    samples = _samples(settings)
+    point_id = 0
+    for combination in combinations:
+        for row in samples:
+            values = dict(zip((p.path for p in grid), combination))
+            values.update({p.path: float(v) for p, v in zip(settings.sampled, row)})
+            yield point_id, {p.path: values[p.path] for p in settings.parameters}
+            point_id += 1
+
+
+def _samples(settings: SweepSettings) -> np.ndarray:
+    """(samples, sampled parameters) array in physical units, seeded."""
+    from scipy.stats import qmc
+
+    dimension = len(settings.sampled)
+    if settings.method == "sobol":
+        unit = qmc.Sobol(dimension, scramble=True, rng=settings.seed).random_base2(int(math.log2(settings.samples)))
+    else:
+        unit = qmc.LatinHypercube(dimension, rng=settings.seed).random(settings.samples)
+    low, high = np.array([p.bounds for p in settings.sampled]).T
+    return qmc.scale(unit, low, high)
+
+
+def study_definition(study: Study) -> dict:
+    """What the results depend on: the study's parsed TOML without the ``[study]`` table."""
+    if not study.source_text:
+        raise StudyError("a sweep needs a study loaded from a file (its text is stored with the results)")
+    if _study_from_text(study.source_text, study.name) != study:
+        raise StudyError("the study differs from its file (overridden after loading?); a sweep runs a study "
+                         "file as written, so that its results can be resumed and reproduced")
+    definition = tomllib.loads(study.source_text)
+    definition.pop("study", None)
+    return definition
+
+
+def _digest(data) -> str:
+    return hashlib.sha256(json.dumps(data, sort_keys=True, allow_nan=False).encode()).hexdigest()
+
+
+def points_digest(settings: SweepSettings) -> str:
+    """SHA-256 over the generated points (catches a sampler that changed between versions)."""
+    digest = hashlib.sha256()
+    for point in iter_points(settings):
+        digest.update(json.dumps(point, sort_keys=True).encode())
+    return digest.hexdigest()
+
+
+# --- one point ------------------------------------------------------------------------------------
+
+def evaluate_point(study: Study, point_id: int, values: dict) -> dict:
+    """The result row of one point: simulate, fit, check; never raises for a bad design."""
+    from .fitting import fit_curve
+    from .joint import CTECharacteristic
+    from .mechanics.cte_statics import torque_curve
+    from .validation import validate_joint
+
+    start = time.perf_counter()
+    row = {"point_id": point_id, **values, **dict.fromkeys(RESULT_NAMES)}
+    try:
+        candidate = study.with_values(values)
+        curve = torque_curve(candidate.cte, candidate.material, candidate.analysis)
+        if not curve.all_converged:
+            raise SolverError(curve.failures[0])
+        stiffness = curve.stiffness_Nmm_per_rad
+        fit = fit_curve(curve)
+        requirements = candidate.requirements
+        allowed = candidate.material.stress_limit_MPa / (requirements.stress_safety_factor if requirements else 1.0)
+        peak = curve.peak_stress_MPa()
+        row.update(
+            torque_clockwise_end_Nmm=curve.torque_Nmm[0], torque_counterclockwise_end_Nmm=curve.torque_Nmm[-1],
+            stiffness_clockwise_end_Nmm_per_rad=stiffness[0], stiffness_counterclockwise_end_Nmm_per_rad=stiffness[-1],
+            stiffness_min_Nmm_per_rad=np.min(stiffness), stiffness_max_Nmm_per_rad=np.max(stiffness),
+            stiffness_span_Nmm_per_rad=np.max(stiffness) - np.min(stiffness),
+            working_direction="clockwise" if fit.direction < 0 else "counterclockwise",
+            a1_Nmm_per_rad=fit.a1_Nmm_per_rad, a2_Nmm_per_rad2=fit.a2_Nmm_per_rad2,
+            fit_residual_rms_Nmm=fit.residual_rms_Nmm, peak_stress_MPa=peak, allowed_stress_MPa=allowed,
+            stress_margin_MPa=allowed - peak, passed=peak <= allowed)
+        if requirements is not None:
+            result = validate_joint(CTECharacteristic.from_curve(curve), candidate.material, requirements)
+            reachable = result.reachable_stiffness_Nmm_per_rad or (None, None)
+            stress_checks = [c.margin for c in result.checks if c.name.startswith("peak CTE stress")]
+            row.update(joint_stiffness_low_Nmm_per_rad=reachable[0], joint_stiffness_high_Nmm_per_rad=reachable[1],
+                       joint_stress_margin_MPa=stress_checks[0] if stress_checks else None,
+                       failed_checks="; ".join(c.name for c in result.checks if not c.passed),
+                       passed=result.passed)
+        row["status"] = "ok"
+    except (DesignError, StudyError) as error:
+        row.update(status="invalid", error=str(error))
+    except SolverError as error:
+        row.update(status="failed", error=str(error))
+    except Exception as error:  # a bug or an unforeseen case must not stop 20,000 other points
+        row.update(status="failed", error=f"unexpected {type(error).__name__}: {error}")
+    row["elapsed_s"] = time.perf_counter() - start
+    return {key: _plain(value) for key, value in row.items()}
+
+
+def _plain(value):
+    """SQLite-ready: numpy scalars to Python, NaN to NULL, booleans to 0/1."""
+    if isinstance(value, (bool, np.bool_)):
+        return int(value)
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    return value
+
+
+class _StudyEvaluator:
+    """Picklable ``(point_id, values) -> row`` for one study. It pickles as the study's text (about
+    2 kB instead of the design's cached geometry), parsed once per worker process."""
+
+    def __init__(self, study: Study):
+        self.study = study
+
+    def __call__(self, point_id: int, values: dict) -> dict:
+        return evaluate_point(self.study, point_id, values)
+
+    def __reduce__(self):
+        return _evaluator_from_text, (self.study.source_text, self.study.name)
+
+
+@functools.lru_cache(maxsize=4)
+def _evaluator_from_text(text: str, name: str) -> _StudyEvaluator:
+    return _StudyEvaluator(_study_from_text(text, name))
+
+
+def _study_from_text(text: str, name: str) -> Study:
+    return dataclasses.replace(study_from_dict(tomllib.loads(text), name), source_text=text)
+
+
+# --- the store ------------------------------------------------------------------------------------
+
+def _quote(name: str) -> str:
+    return '"' + name.replace('"', '""') + '"'
+
+
+class SweepStore:
+    """``DIR/sweep.sqlite``: a ``meta`` key/value table and one ``points`` row per finished point."""
+
+    def __init__(self, directory: str | Path):
+        self.directory = Path(directory)
+        self.path = self.directory / DATABASE_NAME
+        self.connection = sqlite3.connect(self.path, isolation_level=None)
+        self.connection.execute("PRAGMA journal_mode=WAL")
+        # with WAL, NORMAL keeps every committed row through a killed process (not a power cut)
+        self.connection.execute("PRAGMA synchronous=NORMAL")
+        self.connection.execute("PRAGMA busy_timeout=10000")
+
+    def close(self):
+        self.connection.close()
+
+    def meta(self) -> dict:
+        """The stored meta values, {} for a new store."""
+        tables = {r[0] for r in self.connection.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+        if "meta" not in tables:
+            return {}
+        return {key: json.loads(value) for key, value in self.connection.execute("SELECT key, value FROM meta")}
+
+    def create(self, meta: dict, parameter_columns: list[tuple[str, str]]):
+        """Create both tables and the meta values in one transaction."""
+        columns = ["point_id INTEGER PRIMARY KEY"] + [f"{_quote(n)} {t}" for n, t in parameter_columns] + [
+            f"{name} {kind}" for name, kind, _ in RESULT_COLUMNS]
+        with self._transaction():
+            self.connection.execute("CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
+            self.connection.execute(f"CREATE TABLE points ({', '.join(columns)})")
+            self.connection.executemany("INSERT INTO meta VALUES (?, ?)",
+                                        [(k, json.dumps(v)) for k, v in meta.items()])
+
+    @contextlib.contextmanager
+    def _transaction(self):
+        self.connection.execute("BEGIN IMMEDIATE")
+        try:
+            yield
+        except BaseException:
+            self.connection.execute("ROLLBACK")
+            raise
+        self.connection.execute("COMMIT")
+
+    def finished_ids(self) -> set[int]:
+        return {r[0] for r in self.connection.execute("SELECT point_id FROM points")}
+
+    def insert(self, row: dict):
+        """Store one row in its own committed transaction; a point id stored twice is an error."""
+        names = list(row)
+        self.connection.execute(f"INSERT INTO points ({', '.join(map(_quote, names))}) "
+                                f"VALUES ({', '.join('?' * len(names))})", [row[n] for n in names])
+
+    def columns(self) -> list[str]:
+        return [r[1] for r in self.connection.execute("PRAGMA table_info(points)")]
+
+    def rows(self) -> Iterator[dict]:
+        """Every stored row as {column: value}, by point id."""
+        cursor = self.connection.execute("SELECT * FROM points ORDER BY point_id")
+        names = [d[0] for d in cursor.description]
+        for values in cursor:
+            yield dict(zip(names, values))
+
+    def status_counts(self) -> dict:
+        counts = dict.fromkeys(STATUSES, 0)
+        counts.update(self.connection.execute("SELECT status, COUNT(*) FROM points GROUP BY status").fetchall())
+        counts["passed"] = self.connection.execute("SELECT COUNT(*) FROM points WHERE passed = 1").fetchone()[0]
+        return counts
+
+
+@contextlib.contextmanager
+def _exclusive(directory: Path):
+    """Hold ``DIR/sweep.lock`` so that two sweeps never write one store (released on any exit)."""
+    with open(directory / LOCK_NAME, "w") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise StudyError(f"{directory}: another sweep is writing to this directory") from None
+        yield
+
+
+def _flatten(data, prefix="") -> dict:
+    if isinstance(data, dict):
+        out = {}
+        for key, value in data.items():
+            out.update(_flatten(value, f"{prefix}{key}."))
+        return out
+    return {prefix.rstrip("."): data}
+
+
+def _open_store(directory: Path, study: Study, points_hash: str, resume: bool) -> SweepStore:
+    """Open the store for this study: create it, or check that it holds this very sweep."""
+    existed = (directory / DATABASE_NAME).exists()
+    if resume and not existed:
+        raise StudyError(f"{directory}: no sweep to resume (no {DATABASE_NAME})")
+    definition = study_definition(study)
+    store = SweepStore(directory)
+    meta = store.meta()
+    if not meta:
+        settings = study.sweep
+        parameter_columns = [(p.path, {"material.name": "TEXT", "cte.beams": "INTEGER"}.get(p.path, "REAL"))
+                             for p in settings.parameters]
+        store.create({
+            "store_format": STORE_FORMAT, "ctedesign_version": __version__, "study_name": study.name,
+            "study_text": study.source_text, "definition": definition,
+            "definition_sha256": _digest(definition), "points_sha256": points_hash,
+            "point_count": settings.point_count, "parameters": [p.path for p in settings.parameters],
+            "created_unix_s": time.time()}, parameter_columns)
+        return store
+    try:
+        if meta.get("store_format") != STORE_FORMAT:
+            raise StudyError(f"{store.path}: store format {meta.get('store_format')} is not {STORE_FORMAT} "
+                             "(written by another ctedesign version); sweep into a new --out directory")
+        if meta["definition_sha256"] != _digest(definition):
+            old, new = _flatten(meta["definition"]), _flatten(definition)
+            changed = sorted(k for k in old.keys() | new.keys() if old.get(k) != new.get(k))
+            raise StudyError(f"{directory} holds a sweep of a different study ({', '.join(changed[:4])}"
+                             f"{', ...' if len(changed) > 4 else ''} changed since); refusing to mix results: "
+                             f"use another --out directory or delete {store.path}")
+        if meta["points_sha256"] != points_hash:
+            raise StudyError(f"{directory}: the same study generates different points here (another SciPy "
+                             "sampler?); refusing to mix results: use another --out directory")
+    except BaseException:
+        store.close()
+        raise
+    return store
+
+
+# --- running --------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class SweepRun:
+    """What one run of a sweep did. Counts of the whole store after the run."""
+
+    directory: Path
+    study_name: str
+    total: int
+    skipped: int
+    computed: int
+    counts: dict
+    wall_time_s: float
+    backend: str
+
+    @property
+    def complete(self) -> bool:
+        return sum(self.counts[s] for s in STATUSES) == self.total
+
+    @property
+    def rate_points_per_s(self) -> float:
+        return self.computed / self.wall_time_s if self.wall_time_s > 0 else math.nan
+
+
+def default_jobs() -> int:
+    """Cores this process may use."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+def run_sweep(study: Study, directory: str | Path, jobs: int | None = None, scheduler: str | None = None,
+              resume: bool = False, progress: ProgressCallback | None = None) -> SweepRun:
+    """Run (or continue) the study's sweep into ``directory``.
+
+    Args:
+        jobs: worker processes (default: all cores); 1 runs in this process. With ``scheduler``
+            "local", the LocalCluster's workers.
+        scheduler: None for local processes, "local" for a dask LocalCluster on 127.0.0.1, else
+            the address of a dask.distributed scheduler.
+        resume: require an existing store (a store of the same study is always continued).
+        progress: ``progress(done, total)`` after every stored point (done counts earlier runs).
+    """
+    if study.sweep is None:
+        raise StudyError("the study has no [sweep] table")
+    if jobs is not None and jobs < 1:
+        raise StudyError(f"jobs must be >= 1, got {jobs}")
+    directory = Path(directory)
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise StudyError(f"cannot create {directory}: {error.strerror or error}") from None
+    settings = study.sweep
+    total = settings.point_count
+    start = time.perf_counter()
+    with _exclusive(directory):
+        store = _open_store(directory, study, points_digest(settings), resume)
+        try:
+            finished = store.finished_ids()
+            skipped = len(finished)
+            pending = ((i, v) for i, v in iter_points(settings) if i not in finished)
+            if progress:
+                progress(skipped, total)
+            done = skipped
+            evaluator = _StudyEvaluator(study)
+            if scheduler is None and (jobs or default_jobs()) == 1:
+                backend, rows = "this process", (evaluator(i, v) for i, v in pending)
+            elif scheduler is None:
+                backend, rows = f"{jobs or default_jobs()} local processes", _local_rows(evaluator, pending, jobs)
+            else:
+                key_prefix = f"ctedesign-{_digest(study_definition(study))[:16]}"
+                backend, rows = f"dask {scheduler}", _dask_rows(evaluator, pending, scheduler, jobs, key_prefix)
+            for row in rows:
+                store.insert(row)
+                done += 1
+                if progress:
+                    progress(done, total)
+            counts = store.status_counts()
+        finally:
+            store.close()
+    return SweepRun(directory=directory, study_name=study.name, total=total, skipped=skipped,
+                    computed=done - skipped, counts=counts, wall_time_s=time.perf_counter() - start,
+                    backend=backend)
+
+
+def _local_rows(evaluator: _StudyEvaluator, pending, jobs: int | None) -> Iterator[dict]:
+    """Rows as they complete in a pool of spawned processes, a bounded number in flight."""
+    workers = jobs or default_jobs()
+    context = multiprocessing.get_context("spawn")
+    pool = concurrent.futures.ProcessPoolExecutor(workers, mp_context=context, initializer=_set_worker_evaluator,
+                                                  initargs=(evaluator,))
+    in_flight = set()
+
+    def completed():
+        nonlocal in_flight
+        finished, in_flight = concurrent.futures.wait(in_flight, return_when=concurrent.futures.FIRST_COMPLETED)
+        return [_worker_result(future) for future in finished]
+
+    try:
+        for point_id, values in pending:
+            in_flight.add(pool.submit(_evaluate_in_worker, point_id, values))
+            if len(in_flight) >= TASKS_IN_FLIGHT_PER_WORKER * workers:
+                yield from completed()
+        while in_flight:
+            yield from completed()
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _worker_result(future) -> dict:
+    try:
+        return future.result()
+    except concurrent.futures.process.BrokenProcessPool as error:
+        raise SolverError(f"a sweep worker process died ({error}); the finished points are stored: "
+                          "run the sweep again to continue") from None
+
+
+_worker_evaluator: _StudyEvaluator | None = None
+
+
+def _set_worker_evaluator(evaluator: _StudyEvaluator):
+    global _worker_evaluator
+    _worker_evaluator = evaluator
+
+
+def _evaluate_in_worker(point_id: int, values: dict) -> dict:
+    return _worker_evaluator(point_id, values)
+
+
+@contextlib.contextmanager
+def dask_client(scheduler: str, workers: int | None = None):
+    """A dask.distributed Client: on a new LocalCluster (127.0.0.1 only, no dashboard) for
+    "local", else connected to the scheduler at that address."""
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    if scheduler != "local":
+        try:
+            client = Client(scheduler, timeout="20s")
+        except (OSError, TimeoutError, ValueError) as error:
+            raise StudyError(f"--scheduler {scheduler}: cannot connect ({error})") from None
+        with client:
+            yield client
+        return
+    with LocalCluster(n_workers=workers or default_jobs(), threads_per_worker=1, processes=True,
+                      host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR) as cluster, \
+            Client(cluster) as client:
+        yield client
+
+
+def _dask_rows(evaluator: _StudyEvaluator, pending, scheduler: str, jobs: int | None,
+               key_prefix: str) -> Iterator[dict]:
+    """Rows as they complete on a dask cluster. The scheduler reruns the tasks of a worker that
+    dies; a point that kills its workers again and again (KilledWorker) stops the run, with the
+    finished points stored. The evaluator travels with each task (a few kB), so no data lives
+    only on a worker that may die."""
+    from distributed import as_completed
+
+    with dask_client(scheduler, jobs) as client:
+        workers = max(1, sum(client.nthreads().values()))
+
+        def submit(point_id, values):
+            return client.submit(evaluator, point_id, values, key=f"{key_prefix}-{point_id}", pure=False)
+
+        futures = as_completed([submit(*p) for p in itertools.islice(pending, TASKS_IN_FLIGHT_PER_WORKER * workers)])
+        for future in futures:
+            try:
+                row = future.result()
+            except Exception as error:
+                raise SolverError(f"dask could not compute {future.key}: {type(error).__name__}: {error}; "
+                                  "the finished points are stored: run the sweep again to continue") from None
+            future.release()
+            yield row
+            for point in itertools.islice(pending, 1):
+                futures.add(submit(*point))
+
+
+# --- reading results ------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class SweepResults:
+    """The rows of a finished (or partial) sweep, by point id, with its study."""
+
+    directory: Path
+    study: Study
+    parameters: tuple[str, ...]
+    columns: tuple[str, ...]
+    rows: tuple[dict, ...]
+    point_count: int
+
+    def column(self, name: str) -> np.ndarray:
+        """Values of a numeric column as floats (NaN where NULL)."""
+        return np.array([np.nan if r[name] is None else r[name] for r in self.rows], dtype=float)
+
+
+def load_results(directory: str | Path) -> SweepResults:
+    """Read ``DIR/sweep.sqlite`` (for reports; holds all rows in memory)."""
+    directory = Path(directory)
+    if not (directory / DATABASE_NAME).is_file():
+        raise StudyError(f"{directory}: no sweep results ({DATABASE_NAME} not found)")
+    store = SweepStore(directory)
+    try:
+        meta = store.meta()
+        if meta.get("store_format") != STORE_FORMAT:
+            raise StudyError(f"{store.path}: not a ctedesign sweep store of format {STORE_FORMAT}")
+        study = _study_from_text(meta["study_text"], meta["study_name"])
+        return SweepResults(directory=directory, study=study, parameters=tuple(meta["parameters"]),
+                            columns=tuple(store.columns()), rows=tuple(store.rows()),
+                            point_count=meta["point_count"])
+    except CtedesignError as error:
+        raise type(error)(f"{store.path}: {error}") from None
+    finally:
+        store.close()
+
+
+def best_rows(results: SweepResults, column: str, top: int, ascending: bool = False) -> list[dict]:
+    """The ``top`` computed points that pass first, then by ``column`` (largest first unless
+    ``ascending``); points without a value in that column come last."""
+    if column not in results.columns:
+        raise StudyError(f"unknown column {column!r} (known: {', '.join(results.columns)})")
+    ok = [r for r in results.rows if r["status"] == "ok"]
+    sign = 1.0 if ascending else -1.0
+
+    def key(row):
+        value = row[column]
+        if isinstance(value, str) or value is None:
+            return (-(row["passed"] or 0), value is None, str(value))
+        return (-(row["passed"] or 0), False, sign * value)
+
+    return sorted(ok, key=key)[:top]
+
+
+def pareto_front(maximise: np.ndarray, minimise: np.ndarray) -> np.ndarray:
+    """Indices of the points not dominated in (largest ``maximise``, smallest ``minimise``),
+    ordered by ``minimise``; NaN points are ignored."""
+    finite = np.flatnonzero(np.isfinite(maximise) & np.isfinite(minimise))
+    order = finite[np.lexsort((-maximise[finite], minimise[finite]))]
+    front, best = [], -np.inf
+    for index in order:
+        if maximise[index] > best:
+            front.append(index)
+            best = maximise[index]
+    return np.array(front, dtype=int)
+
+
+def point_study(results: SweepResults, row: dict) -> Study:
+    """The study of one stored point (to simulate its curve again)."""
+    return results.study.with_values({p: row[p] for p in results.parameters})
