@@ -480,13 +480,23 @@ def _evaluate_in_worker(point_id: int, values: dict) -> dict:
     return _worker_evaluator(point_id, values)
 
 
-@contextlib.contextmanager
-def dask_client(scheduler: str, workers: int | None = None):
-    """A dask.distributed Client: on a new LocalCluster (127.0.0.1 only, no dashboard) for
-    "local", else connected to the scheduler at that address."""
+def local_cluster(workers: int | None = None):
+    """A dask LocalCluster of single-threaded worker processes bound to 127.0.0.1 only, without
+    dashboard (its HTTP health routes on a free port, not 8787); a context manager."""
     import logging
 
-    from distributed import Client, LocalCluster
+    from distributed import LocalCluster
+
+    return LocalCluster(n_workers=workers or default_jobs(), threads_per_worker=1, processes=True,
+                        host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR,
+                        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
+
+
+@contextlib.contextmanager
+def dask_client(scheduler: str, workers: int | None = None):
+    """A dask.distributed Client: on a new :func:`local_cluster` for "local", else connected to
+    the scheduler at that address."""
+    from distributed import Client
 
     if scheduler != "local":
         try:
@@ -496,9 +506,7 @@ def dask_client(scheduler: str, workers: int | None = None):
         with client:
             yield client
         return
-    with LocalCluster(n_workers=workers or default_jobs(), threads_per_worker=1, processes=True,
-                      host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR) as cluster, \
-            Client(cluster) as client:
+    with local_cluster(workers) as cluster, Client(cluster) as client:
         yield client
 
 
