@@ -289,6 +289,9 @@ class BeamModel:
         settings.staticSolver.newton.absoluteTolerance = NEWTON_ABSOLUTE_TOLERANCE_PER_EA * section.axial_stiffness_N
         settings.linearSolver.solverType = exu.LinearSolverType.EigenSparse
         settings.staticSolver.newton.useModifiedNewton = True  # Jacobian kept while Newton contracts
+        # no solution/coordinatesSolution.txt in the working directory (rewritten by every solve,
+        # by every sweep worker at once)
+        settings.solution.file.write = False
         self._settings = settings
 
     def _set_hub_angle(self, angle_rad: float):
