@@ -10,6 +10,7 @@ Each row judges one quantity: the stress, motor-torque and travel rows over the 
 hold the load; the external-torque row fails when any needed setting cannot hold it at all.
 """
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -107,6 +108,7 @@ def validate_joint(cte: CTECharacteristic, material: Material, requirements: Req
     load = requirements.external_torque_Nmm
     grid = np.linspace(*cte.range_rad, PRELOAD_GRID_POINTS)
 
+    @functools.cache  # the needed settings are mostly grid preloads that `allowed` has solved already
     def states(preload):
         return [joint.loaded(preload, sign * load) for sign in ((1, -1) if load else (1,))]
 
