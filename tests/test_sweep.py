@@ -229,3 +229,10 @@ def test_library_reports_progress_and_refuses_an_overridden_study(tmp_path):
     with pytest.raises(StudyError, match="differs from its file"):
         run_sweep(study.replace_analysis(elements=12), tmp_path / "other", jobs=1)
     assert len(load_results(tmp_path / "out").rows) == 12
+
+
+def test_points_write_nothing_into_the_working_directory(tmp_path, monkeypatch):
+    study = load(tmp_path / "..", GRID_12, name="cwd.toml")
+    monkeypatch.chdir(tmp_path)
+    assert evaluate_point(study, 0, {"cte.thickness_mm": 4.0, "cte.control_points[2][0]": 21.0})["status"] == "ok"
+    assert list(tmp_path.iterdir()) == []  # Exudyn's solution/coordinatesSolution.txt used to appear here
