@@ -26,6 +26,7 @@ import math
 import multiprocessing
 import os
 import sqlite3
+import threading
 import time
 import tomllib
 from dataclasses import dataclass
@@ -45,6 +46,10 @@ LOCK_NAME = "sweep.lock"
 STORE_FORMAT = 1
 #: tasks kept in flight per worker, so that workers never wait for the next point
 TASKS_IN_FLIGHT_PER_WORKER = 4
+#: how often a local worker checks that the sweep that started it is still alive (s)
+PARENT_POLL_S = 0.5
+#: how long to try to reach a dask scheduler given by address (s)
+SCHEDULER_CONNECT_TIMEOUT_S = 10
 
 #: status of a point: computed, geometrically invalid/unprintable, or failed (solver, fit, ...)
 STATUSES = ("ok", "invalid", "failed")
@@ -423,11 +428,12 @@ def run_sweep(study: Study, directory: str | Path, jobs: int | None = None, sche
             else:
                 key_prefix = f"ctedesign-{_digest(study_definition(study))[:16]}"
                 backend, rows = f"dask {scheduler}", _dask_rows(evaluator, pending, scheduler, jobs, key_prefix)
-            for row in rows:
-                store.insert(row)
-                done += 1
-                if progress:
-                    progress(done, total)
+            with contextlib.closing(rows):  # stops the workers on any error or interrupt
+                for row in rows:
+                    store.insert(row)
+                    done += 1
+                    if progress:
+                        progress(done, total)
             counts = store.status_counts()
         finally:
             store.close()
@@ -472,8 +478,18 @@ _worker_evaluator: _StudyEvaluator | None = None
 
 
 def _set_worker_evaluator(evaluator: _StudyEvaluator):
+    """Initialise a pool worker: keep the evaluator, and exit when the sweep's process is gone
+    (a killed sweep must not leave its workers behind, waiting forever for work)."""
     global _worker_evaluator
     _worker_evaluator = evaluator
+    parent = os.getppid()
+
+    def exit_with_parent():
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL_S)
+        os._exit(1)
+
+    threading.Thread(target=exit_with_parent, daemon=True, name="exit-with-parent").start()
 
 
 def _evaluate_in_worker(point_id: int, values: dict) -> dict:
@@ -500,7 +516,7 @@ def dask_client(scheduler: str, workers: int | None = None):
 
     if scheduler != "local":
         try:
-            client = Client(scheduler, timeout="20s")
+            client = Client(scheduler, timeout=SCHEDULER_CONNECT_TIMEOUT_S)
         except (OSError, TimeoutError, ValueError) as error:
             raise StudyError(f"--scheduler {scheduler}: cannot connect ({error})") from None
         with client:
