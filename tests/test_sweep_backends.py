@@ -17,6 +17,8 @@ from .sweep_studies import GRID_12, GRID_64, load, stored_rows, write_study
 
 #: seconds a subprocess sweep may take to store its first rows (imports included)
 STARTUP_TIMEOUT_S = 60.0
+#: seconds the workers of a killed sweep may take to notice and exit (they poll every 0.5 s)
+WORKER_EXIT_TIMEOUT_S = 5.0
 
 
 @pytest.fixture(scope="module")
@@ -75,24 +77,43 @@ def _stored_count(path) -> int:
         return 0
 
 
+def _children(pid: int) -> list[int]:
+    with open(f"/proc/{pid}/task/{pid}/children") as handle:
+        return [int(c) for c in handle.read().split()]
+
+
+def _running(pid: int) -> bool:
+    """True while ``pid`` exists and is not a zombie."""
+    try:
+        with open(f"/proc/{pid}/stat") as handle:
+            return handle.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
 def test_sigkill_part_way_then_resume_stores_every_point_exactly_once(capsys, folder, reference_64):
     study = write_study(folder, GRID_64, name="grid64.toml")
     out = folder / "killed"
     sweep = subprocess.Popen([sys.executable, "-m", "ctedesign.cli", "sweep", str(study), "--out", str(out),
-                              "--jobs", "1"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                              "--jobs", "2"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + STARTUP_TIMEOUT_S
     while _stored_count(out / DATABASE_NAME) < 10 and time.monotonic() < deadline and sweep.poll() is None:
         time.sleep(0.005)
+    workers = _children(sweep.pid)
     os.kill(sweep.pid, signal.SIGKILL)
     assert sweep.wait(timeout=10) == -signal.SIGKILL
     with sqlite3.connect(out / DATABASE_NAME) as connection:
         assert connection.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
-        survived = [r[0] for r in connection.execute("SELECT point_id FROM points")]
+        survived = [r[0] for r in connection.execute("SELECT point_id FROM points ORDER BY point_id")]
     assert 10 <= len(survived) < 64, "the sweep was not killed part-way"
-    assert stored_rows(out) == reference_64[:len(survived)]  # --jobs 1 stores in id order
+    assert stored_rows(out) == [reference_64[i] for i in survived]  # whole rows, equal to --jobs 1
+    deadline = time.monotonic() + WORKER_EXIT_TIMEOUT_S
+    while any(map(_running, workers)) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert len(workers) >= 2 and not any(map(_running, workers)), "the killed sweep left workers behind"
 
     with pytest.raises(SystemExit) as done:
-        main(["sweep", str(study), "--out", str(out), "--resume", "--jobs", "2"])
+        main(["sweep", str(study), "--out", str(out), "--resume", "--jobs", "1"])
     stdout, err = capsys.readouterr()
     assert done.value.code == 0, err
     assert f"({64 - len(survived)} computed now" in stdout and f"{len(survived)} already stored" in stdout
