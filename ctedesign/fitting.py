@@ -136,19 +136,16 @@ def fit_monotone_polynomial(deflection_rad, torque_Nmm, degree: int, stiffness_f
     basis = (e[:, None] / scale_e) ** powers
     floor_scaled = floor * scale_e / scale_psi
     check = np.linspace(lo, hi, CHECK_GRID_POINTS) / scale_e
-    grid = np.linspace(lo, hi, 2 if degree <= 2 else MONOTONE_GRID_POINTS) / scale_e
-    for _ in range(MAX_CUTTING_PLANE_ROUNDS):
-        b, problem = _solve_floored_least_squares(basis, psi / scale_psi, _slope_basis(grid, powers), floor_scaled)
-        slope = _slope_basis(check, powers) @ b
-        worst = int(np.argmin(slope))
-        if slope[worst] >= floor_scaled * (1 - FLOOR_TOLERANCE):
-            break
-        grid = np.append(grid, check[worst])  # cutting plane: enforce the floor where it dipped
-    else:
-        raise SolverError(f"torque fit cannot keep psi' above the floor {floor:g} N*mm/rad on its range")
+    # a convex problem whose unconstrained minimiser is feasible has it as its solution: plain least
+    # squares then, and cvxpy (about 5 ms of set-up per fit, most of a sweep point's fit) only when
+    # the floor binds
+    b = np.linalg.lstsq(basis, psi / scale_psi, rcond=None)[0]
+    active = bool(np.min(_slope_basis(check, powers) @ b) < floor_scaled)
+    if active:
+        grid = np.linspace(lo, hi, 2 if degree <= 2 else MONOTONE_GRID_POINTS) / scale_e
+        b, active = _cutting_planes(basis, psi / scale_psi, powers, grid, check, floor_scaled, floor)
     coefficients = b * scale_psi / scale_e**powers
     residual = basis @ b * scale_psi - psi
-    active = bool(np.any(problem.constraints[0].dual_value > 1e-9))
     return PolynomialFit(
         coefficients=tuple(float(c) for c in coefficients),
         range_rad=(lo, hi),
@@ -158,6 +155,19 @@ def fit_monotone_polynomial(deflection_rad, torque_Nmm, degree: int, stiffness_f
         floor_active=active,
         direction=direction,
     )
+
+
+def _cutting_planes(basis, target, powers, grid, check, floor_scaled, floor):
+    """Least squares with the slope floor on ``grid``, the grid grown where the slope dips below
+    the floor on the finer ``check`` grid; (scaled coefficients, floor active)."""
+    for _ in range(MAX_CUTTING_PLANE_ROUNDS):
+        b, problem = _solve_floored_least_squares(basis, target, _slope_basis(grid, powers), floor_scaled)
+        slope = _slope_basis(check, powers) @ b
+        worst = int(np.argmin(slope))
+        if slope[worst] >= floor_scaled * (1 - FLOOR_TOLERANCE):
+            return b, bool(np.any(problem.constraints[0].dual_value > 1e-9))
+        grid = np.append(grid, check[worst])  # cutting plane: enforce the floor where it dipped
+    raise SolverError(f"torque fit cannot keep psi' above the floor {floor:g} N*mm/rad on its range")
 
 
 def _slope_basis(points, powers):
