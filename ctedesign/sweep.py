@@ -320,11 +320,8 @@ def _flatten(data, prefix="") -> dict:
     return {prefix.rstrip("."): data}
 
 
-def _open_store(directory: Path, study: Study, points_hash: str, resume: bool) -> SweepStore:
+def _open_store(directory: Path, study: Study, points_hash: str) -> SweepStore:
     """Open the store for this study: create it, or check that it holds this very sweep."""
-    existed = (directory / DATABASE_NAME).exists()
-    if resume and not existed:
-        raise StudyError(f"{directory}: no sweep to resume (no {DATABASE_NAME})")
     definition = study_definition(study)
     store = SweepStore(directory)
     meta = store.meta()
@@ -404,6 +401,8 @@ def run_sweep(study: Study, directory: str | Path, jobs: int | None = None, sche
     if jobs is not None and jobs < 1:
         raise StudyError(f"jobs must be >= 1, got {jobs}")
     directory = Path(directory)
+    if resume and not (directory / DATABASE_NAME).is_file():
+        raise StudyError(f"{directory}: no sweep to resume (no {DATABASE_NAME})")
     try:
         directory.mkdir(parents=True, exist_ok=True)
     except OSError as error:
@@ -412,7 +411,7 @@ def run_sweep(study: Study, directory: str | Path, jobs: int | None = None, sche
     total = settings.point_count
     start = time.perf_counter()
     with _exclusive(directory):
-        store = _open_store(directory, study, points_digest(settings), resume)
+        store = _open_store(directory, study, points_digest(settings))
         try:
             finished = store.finished_ids()
             skipped = len(finished)

@@ -202,7 +202,7 @@ def test_rerun_resumes_and_a_changed_study_is_refused(capsys, tmp_path):
     study = write_study(tmp_path, GRID_12)
     out = tmp_path / "out"
     code, _, err = run(capsys, "sweep", study, "--out", out, "--resume")
-    assert code == 2 and len(error_lines(err)) == 1 and "no sweep to resume" in err
+    assert code == 2 and len(error_lines(err)) == 1 and "no sweep to resume" in err and not out.exists()
     assert run(capsys, "sweep", study, "--out", out, "--jobs", "1")[0] == 0
     before = stored_rows(out, keep_timing=True)
     study.write_text(study.read_text().replace("[sweep]", "# a comment does not change the study\n[sweep]"))
