@@ -218,6 +218,8 @@ def _fmt(value, width: int, decimals: int) -> str:
 SWEEP_TABLE_COLUMNS = (("stiffness_min_Nmm_per_rad", "k_min N*mm/rad"), ("stiffness_max_Nmm_per_rad", "k_max N*mm/rad"),
                        ("a1_Nmm_per_rad", "a1 N*mm/rad"), ("a2_Nmm_per_rad2", "a2 N*mm/rad2"),
                        ("peak_stress_MPa", "peak MPa"), ("stress_margin_MPa", "margin MPa"))
+#: with [requirements], "passed" judges the joint at its needed settings, so its stress margin is
+#: shown too: the spring's own margin over the whole simulated range may be negative
 
 
 def sweep_text(results, best: list[dict], column: str, ascending: bool) -> str:
@@ -235,7 +237,9 @@ def sweep_text(results, best: list[dict], column: str, ascending: bool) -> str:
     if not best:
         lines.append("no computed point to rank")
         return "\n".join(lines)
-    shown = [(c, h) for c, h in SWEEP_TABLE_COLUMNS if c != column] + [(column, column)]
+    table_columns = SWEEP_TABLE_COLUMNS + ((("joint_stress_margin_MPa", "joint margin MPa"),)
+                                           if results.study.requirements else ())
+    shown = [(c, h) for c, h in table_columns if c != column] + [(column, column)]
     headers = ["point"] + list(results.parameters) + [h for _, h in shown] + ["passed"]
     widths = [max(len(h), 9) for h in headers]
     lines.append(f"best {len(best)} by {column} ({'smallest' if ascending else 'largest'} first, passing designs first):")
