@@ -236,3 +236,10 @@ def test_points_write_nothing_into_the_working_directory(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert evaluate_point(study, 0, {"cte.thickness_mm": 4.0, "cte.control_points[2][0]": 21.0})["status"] == "ok"
     assert list(tmp_path.iterdir()) == []  # Exudyn's solution/coordinatesSolution.txt used to appear here
+
+
+def test_a_material_name_is_applied_before_fields_of_that_material():
+    study = load_study(STUDIES / "elbow_tpu.toml")
+    changed = study.with_values({"material.E_MPa": 90.0, "material.name": "PLA"})
+    assert changed.material.name == "PLA" and changed.material.E_MPa == 90.0
+    assert changed.material.stress_limit_MPa == 25.0
