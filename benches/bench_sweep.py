@@ -6,7 +6,9 @@ Throughput: the Table 2 TPU spring at the default mesh (40 elements, 1 deg steps
 grid of valid designs (thickness x radius of p2), swept in this process (--jobs 1), in 2 local
 processes and on a 2-worker dask LocalCluster, with and without the [requirements] joint checks.
 Points/s counts wall time from the call to the last stored row, start-up of the workers included;
-"steady" counts from the first stored row to the last (start-up excluded).
+"steady" counts from the first stored row to the last (start-up excluded). "CPU ms/point" is the
+CPU time of this process and its local workers per point, start-up included: 2000 / it is the
+rate 2 idle cores would reach, whatever else shares the machine while it runs.
 
 --memory: peak resident memory of sweeps of 2,000 and 20,000 Latin hypercube points (coarse mesh,
 10 elements and 5 deg steps, so that 20,000 points take minutes, not hours), each in a fresh
@@ -45,7 +47,7 @@ def grid_table(points: int) -> str:
 
 
 def throughput(points: int):
-    print(f"{'backend':<28} {'requirements':>12} {'points':>7} {'wall s':>8} {'points/s':>9} {'steady':>9} {'ok':>5}")
+    print(f"{'backend':<28} {'requirements':>12} {'points':>7} {'wall s':>8} {'points/s':>9} {'steady':>9} {'CPU ms/point':>12} {'ok':>5}")
     with tempfile.TemporaryDirectory() as folder, local_cluster(2) as cluster:
         for label, base in (("no", WITHOUT_REQUIREMENTS), ("yes", BASE)):
             path = Path(folder) / f"bench_{label}.toml"
@@ -56,12 +58,22 @@ def throughput(points: int):
                                      ("dask LocalCluster, 2 workers", {"scheduler": cluster.scheduler_address})):
                 out = Path(folder) / f"{label}-{options}"
                 stored_at = []
+                cpu_before = _cpu_s()
                 result = run_sweep(study, out, progress=lambda done, total: stored_at.append(time.perf_counter()),
                                    **options)
                 # steady rate: from the first stored row to the last, worker start-up excluded
                 steady = (len(stored_at) - 2) / (stored_at[-1] - stored_at[1])
+                # CPU per point of this process and its finished local workers (dask workers outlive
+                # the run and are not counted); includes the workers' imports
+                cpu = "-" if "scheduler" in options else f"{1e3 * (_cpu_s() - cpu_before) / result.computed:.1f}"
                 print(f"{backend:<28} {label:>12} {result.computed:>7} {result.wall_time_s:8.2f} "
-                      f"{result.rate_points_per_s:9.2f} {steady:9.2f} {result.counts['ok']:>5}")
+                      f"{result.rate_points_per_s:9.2f} {steady:9.2f} {cpu:>12} {result.counts['ok']:>5}")
+
+
+def _cpu_s() -> float:
+    """User + system CPU seconds of this process and of its waited-for children."""
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
 
 
 MEMORY_TABLE = """

@@ -13,7 +13,6 @@ CTE torque is ``psi(e) = -T(-e)``, so that psi and e have the same sign and psi'
 
 from dataclasses import dataclass
 
-import cvxpy as cp
 import numpy as np
 
 from .errors import DesignError, SolverError
@@ -176,6 +175,8 @@ def _slope_basis(points, powers):
 
 
 def _solve_floored_least_squares(basis, target, slope_rows, floor):
+    import cvxpy as cp  # here, not at the top: 0.7 s of import that most fits and commands never need
+
     b = cp.Variable(basis.shape[1])
     problem = cp.Problem(cp.Minimize(cp.sum_squares(basis @ b - target)), [slope_rows @ b >= floor])
     try:
