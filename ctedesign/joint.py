@@ -106,7 +106,9 @@ class AntagonisticJoint:
             return None
 
         def residual(d):
-            return float(self.cte.torque(preload_rad + d) - self.cte.torque(preload_rad - d)) - external_torque_Nmm
+            # one spline call for both CTEs (about 10 us each, most of a validation's time)
+            beta, alpha = self.cte.torque(np.array((preload_rad + d, preload_rad - d)))
+            return float(beta - alpha) - external_torque_Nmm
 
         if external_torque_Nmm == 0:
             d = 0.0
@@ -115,16 +117,19 @@ class AntagonisticJoint:
                 return None
             d = brentq(residual, -reach, reach, xtol=1e-12)
         e_alpha, e_beta = preload_rad - d, preload_rad + d
+        both = np.array((e_alpha, e_beta))
+        torque_alpha, torque_beta = self.cte.torque(both)
+        stiffness_alpha, stiffness_beta = self.cte.stiffness(both)
         return LoadedState(
             preload_rad=float(preload_rad),
             external_torque_Nmm=float(external_torque_Nmm),
             link_deflection_rad=float(d),
             deflection_alpha_rad=float(e_alpha),
             deflection_beta_rad=float(e_beta),
-            torque_alpha_Nmm=float(self.cte.torque(e_alpha)),
-            torque_beta_Nmm=float(self.cte.torque(e_beta)),
-            stiffness_Nmm_per_rad=float(self.cte.stiffness(e_alpha) + self.cte.stiffness(e_beta)),
-            max_stress_MPa=float(max(self.cte.stress(e_alpha), self.cte.stress(e_beta))),
+            torque_alpha_Nmm=float(torque_alpha),
+            torque_beta_Nmm=float(torque_beta),
+            stiffness_Nmm_per_rad=float(stiffness_alpha + stiffness_beta),
+            max_stress_MPa=float(max(self.cte.stress(both))),
         )
 
     def preload_for_stiffness(self, stiffness_Nmm_per_rad: float) -> float | None:
