@@ -1,9 +1,9 @@
 """Study files: TOML descriptions of a design, its material and what to compute.
 
 A study has the tables ``[study]`` (name, description), ``[cte]``, ``[material]``, ``[analysis]``
-and ``[print]``, optionally ``[requirements]``, ``[optimize]`` and ``[sweep]``. Keys carry their unit in the name (``thickness_mm``, ``max_angle_deg``); angles may be
-given in ``_deg`` or ``_rad``. Unknown tables or keys are rejected so that a typo never passes
-silently.
+and ``[print]``, optionally ``[requirements]``, ``[optimize]`` and ``[sweep]``. Keys carry their
+unit in the name (``thickness_mm``, ``max_angle_deg``); angles may be given in ``_deg`` or ``_rad``.
+Unknown tables or keys are rejected so that a typo never passes silently.
 """
 
 import dataclasses
