@@ -46,6 +46,9 @@ LOCK_NAME = "sweep.lock"
 STORE_FORMAT = 1
 #: tasks kept in flight per worker, so that workers never wait for the next point
 TASKS_IN_FLIGHT_PER_WORKER = 4
+#: points per dask task: a 20 ms point is too short a task for the scheduler (each costs about a
+#: millisecond of its time); 8 make a task of about 0.2 s
+DASK_POINTS_PER_TASK = 8
 #: how often a local worker checks that the sweep that started it is still alive (s)
 PARENT_POLL_S = 0.5
 #: how long to try to reach a dask scheduler given by address (s)
@@ -527,29 +530,36 @@ def dask_client(scheduler: str, workers: int | None = None):
 
 def _dask_rows(evaluator: _StudyEvaluator, pending, scheduler: str, jobs: int | None,
                key_prefix: str) -> Iterator[dict]:
-    """Rows as they complete on a dask cluster. The scheduler reruns the tasks of a worker that
-    dies; a point that kills its workers again and again (KilledWorker) stops the run, with the
-    finished points stored. The evaluator travels with each task (a few kB), so no data lives
-    only on a worker that may die."""
+    """Rows as they complete on a dask cluster, DASK_POINTS_PER_TASK points per task. The
+    scheduler reruns the tasks of a worker that dies; a task that kills its workers again and
+    again (KilledWorker) stops the run, with the finished points stored. The evaluator travels
+    with each task (a few kB), so no data lives only on a worker that may die."""
     from distributed import as_completed
 
+    batches = iter(lambda: list(itertools.islice(pending, DASK_POINTS_PER_TASK)), [])
     with dask_client(scheduler, jobs) as client:
         workers = max(1, sum(client.nthreads().values()))
 
-        def submit(point_id, values):
-            return client.submit(evaluator, point_id, values, key=f"{key_prefix}-{point_id}", pure=False)
+        def submit(batch):
+            ids = [point_id for point_id, _ in batch]
+            return client.submit(_evaluate_batch, evaluator, batch, pure=False,
+                                 key=f"{key_prefix}-{ids[0]}-{_digest(ids)[:8]}")
 
-        futures = as_completed([submit(*p) for p in itertools.islice(pending, TASKS_IN_FLIGHT_PER_WORKER * workers)])
+        futures = as_completed([submit(b) for b in itertools.islice(batches, TASKS_IN_FLIGHT_PER_WORKER * workers)])
         for future in futures:
             try:
-                row = future.result()
+                rows = future.result()
             except Exception as error:
                 raise SolverError(f"dask could not compute {future.key}: {type(error).__name__}: {error}; "
                                   "the finished points are stored: run the sweep again to continue") from None
             future.release()
-            yield row
-            for point in itertools.islice(pending, 1):
-                futures.add(submit(*point))
+            yield from rows
+            for batch in itertools.islice(batches, 1):
+                futures.add(submit(batch))
+
+
+def _evaluate_batch(evaluator: _StudyEvaluator, batch: list) -> list[dict]:
+    return [evaluator(point_id, values) for point_id, values in batch]
 
 
 # --- reading results ------------------------------------------------------------------------------
