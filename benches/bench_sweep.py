@@ -7,8 +7,9 @@ grid of valid designs (thickness x radius of p2), swept in this process (--jobs 
 processes and on a 2-worker dask LocalCluster, with and without the [requirements] joint checks.
 Points/s counts wall time from the call to the last stored row, start-up of the workers included;
 "steady" counts from the first stored row to the last (start-up excluded). "CPU ms/point" is the
-CPU time of this process and its local workers per point, start-up included: 2000 / it is the
-rate 2 idle cores would reach, whatever else shares the machine while it runs.
+CPU time per point of this process (with the dask scheduler and client), its local workers and the
+cluster's workers, local workers' start-up included: 2000 / it is the rate 2 idle cores would
+reach, whatever else shares the machine while the bench runs.
 
 --memory: peak resident memory of sweeps of 2,000 and 20,000 Latin hypercube points (coarse mesh,
 10 elements and 5 deg steps, so that 20,000 points take minutes, not hours), each in a fresh
@@ -48,7 +49,9 @@ def grid_table(points: int) -> str:
 
 def throughput(points: int):
     print(f"{'backend':<28} {'requirements':>12} {'points':>7} {'wall s':>8} {'points/s':>9} {'steady':>9} {'CPU ms/point':>12} {'ok':>5}")
-    with tempfile.TemporaryDirectory() as folder, local_cluster(2) as cluster:
+    from distributed import Client
+
+    with tempfile.TemporaryDirectory() as folder, local_cluster(2) as cluster, Client(cluster) as client:
         for label, base in (("no", WITHOUT_REQUIREMENTS), ("yes", BASE)):
             path = Path(folder) / f"bench_{label}.toml"
             path.write_text(base + grid_table(points))
@@ -58,14 +61,12 @@ def throughput(points: int):
                                      ("dask LocalCluster, 2 workers", {"scheduler": cluster.scheduler_address})):
                 out = Path(folder) / f"{label}-{options}"
                 stored_at = []
-                cpu_before = _cpu_s()
+                cpu_before = _cpu_s() + _cluster_cpu_s(client)
                 result = run_sweep(study, out, progress=lambda done, total: stored_at.append(time.perf_counter()),
                                    **options)
                 # steady rate: from the first stored row to the last, worker start-up excluded
                 steady = (len(stored_at) - 2) / (stored_at[-1] - stored_at[1])
-                # CPU per point of this process and its finished local workers (dask workers outlive
-                # the run and are not counted); includes the workers' imports
-                cpu = "-" if "scheduler" in options else f"{1e3 * (_cpu_s() - cpu_before) / result.computed:.1f}"
+                cpu = f"{1e3 * (_cpu_s() + _cluster_cpu_s(client) - cpu_before) / result.computed:.1f}"
                 print(f"{backend:<28} {label:>12} {result.computed:>7} {result.wall_time_s:8.2f} "
                       f"{result.rate_points_per_s:9.2f} {steady:9.2f} {cpu:>12} {result.counts['ok']:>5}")
 
@@ -74,6 +75,11 @@ def _cpu_s() -> float:
     """User + system CPU seconds of this process and of its waited-for children."""
     own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
     return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
+def _cluster_cpu_s(client) -> float:
+    """CPU seconds of the cluster's worker processes (the scheduler runs in this process)."""
+    return sum(client.run(_cpu_s).values())
 
 
 MEMORY_TABLE = """
