@@ -449,7 +449,7 @@ def _local_rows(evaluator: _StudyEvaluator, pending, jobs: int | None) -> Iterat
     workers = jobs or default_jobs()
     context = multiprocessing.get_context("spawn")
     pool = concurrent.futures.ProcessPoolExecutor(workers, mp_context=context, initializer=_set_worker_evaluator,
-                                                  initargs=(evaluator,))
+                                                  initargs=(evaluator, os.getpid()))
     in_flight = set()
 
     def completed():
@@ -479,12 +479,13 @@ def _worker_result(future) -> dict:
 _worker_evaluator: _StudyEvaluator | None = None
 
 
-def _set_worker_evaluator(evaluator: _StudyEvaluator):
-    """Initialise a pool worker: keep the evaluator, and exit when the sweep's process is gone
-    (a killed sweep must not leave its workers behind, waiting forever for work)."""
+def _set_worker_evaluator(evaluator: _StudyEvaluator, parent: int):
+    """Initialise a pool worker: keep the evaluator, and exit when the sweep's process ``parent`` is
+    gone (a killed sweep must not leave its workers behind, waiting forever for work). The parent's
+    pid comes from the parent itself: a worker that starts after the kill has already been
+    reparented, so its own getppid() would name the wrong process."""
     global _worker_evaluator
     _worker_evaluator = evaluator
-    parent = os.getppid()
 
     def exit_with_parent():
         while os.getppid() == parent:

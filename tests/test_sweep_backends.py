@@ -82,6 +82,14 @@ def _children(pid: int) -> list[int]:
         return [int(c) for c in handle.read().split()]
 
 
+def _command_line(pid: int) -> str:
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as handle:
+            return handle.read().replace(b"\0", b" ").decode(errors="replace").strip()
+    except FileNotFoundError:
+        return f"{pid} (gone)"
+
+
 def _running(pid: int) -> bool:
     """True while ``pid`` exists and is not a zombie."""
     try:
@@ -110,7 +118,8 @@ def test_sigkill_part_way_then_resume_stores_every_point_exactly_once(capsys, fo
     deadline = time.monotonic() + WORKER_EXIT_TIMEOUT_S
     while any(map(_running, workers)) and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert len(workers) >= 2 and not any(map(_running, workers)), "the killed sweep left workers behind"
+    left = [_command_line(pid) for pid in workers if _running(pid)]
+    assert len(workers) >= 2 and not left, f"the killed sweep left processes behind: {left}"
 
     with pytest.raises(SystemExit) as done:
         main(["sweep", str(study), "--out", str(out), "--resume", "--jobs", "1"])
