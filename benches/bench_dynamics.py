@@ -8,10 +8,10 @@ simulated-curve plant (RK4 at 0.5 ms).
 
 import argparse
 import dataclasses
-import statistics
 import time
 from pathlib import Path
 
+from timing import median_time  # benches/ is on sys.path when run as a script
 from ctedesign.control.elbow import ElbowController, TabulatedCTE, simulate
 from ctedesign.control.elbow_experiments import ElbowControlSettings, device_plant, nominal_model
 from ctedesign.control.elbow_model import lie_terms
@@ -22,15 +22,6 @@ from ctedesign.fitting import fit_curve
 from ctedesign.study import load_study
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
-
-
-def median_time(function, repeat):
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        result = function()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times), result
 
 
 def main():

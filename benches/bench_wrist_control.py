@@ -8,23 +8,14 @@ the sampled references (eq 22 with the equal-unloaded-circle shift), an unloaded
 
 import argparse
 import dataclasses
-import statistics
 import time
 from pathlib import Path
 
+from timing import median_time  # benches/ is on sys.path when run as a script
 from ctedesign.control.wrist import circle_reference, run_wrist_experiment, simulate_circle, tabulated_transmission
 from ctedesign.wrist.study import load_wrist_study
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
-
-
-def median_time(function, repeat):
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        result = function()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times), result
 
 
 def main():

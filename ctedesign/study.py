@@ -161,10 +161,16 @@ def parse_path(path: str, study: "Study") -> tuple[str, str, int | None, int | N
 
 def load_study(path: str | Path) -> Study:
     """Read and validate a study file; every error names the file and the offending key."""
+    return load_file(path, study_from_dict)
+
+
+def load_file(path: str | Path, build):
+    """``build(tables, default_name=stem)`` of a TOML file, keeping its text in ``source_text``;
+    every error is prefixed with the file's path."""
     path = Path(path)
     text, data = _read_toml(path)
     try:
-        return dataclasses.replace(study_from_dict(data, default_name=path.stem), source_text=text)
+        return dataclasses.replace(build(data, default_name=path.stem), source_text=text)
     except CtedesignError as error:
         raise type(error)(f"{path}: {error}") from None
 

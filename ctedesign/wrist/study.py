@@ -16,7 +16,7 @@ import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
-from ..errors import CtedesignError, StudyError
+from ..errors import StudyError
 from ..optimize_settings import OptimizeSettings
 from ..study import (
     _angle,
@@ -25,6 +25,7 @@ from ..study import (
     _number,
     _pair,
     _read_toml,
+    load_file,
     _reject_unknown,
     _table,
     _whole,
@@ -143,12 +144,7 @@ def is_wrist_study(path: str | Path) -> bool:
 def load_wrist_study(path: str | Path) -> WristStudy:
     """Read and validate a wrist study file (tables: study, transmission, kinematics, calibration,
     load, analysis); every error names the file and the offending key."""
-    path = Path(path)
-    text, data = _read_toml(path)
-    try:
-        return dataclasses.replace(wrist_study_from_dict(data, default_name=path.stem), source_text=text)
-    except CtedesignError as error:
-        raise type(error)(f"{path}: {error}") from None
+    return load_file(path, wrist_study_from_dict)
 
 
 def wrist_study_from_dict(data: dict, default_name: str = "wrist") -> WristStudy:
