@@ -352,14 +352,25 @@ class BeamModel:
     def reset(self) -> BeamState:
         """Return to the reference configuration and solve it (a stress-free reference gives zero
         torque; the solve makes that a checked result, not an assumption)."""
-        self._converged = [(0.0, np.zeros(self._mbs.systemData.ODE2Size()))]
+        self.restart()
         if not self._try_solve(0.0):
             raise SolverError("the unloaded reference configuration has no static equilibrium")
         self._converged = self._converged[-1:]
         return self.state()
 
+    def restart(self):
+        """Continue the next solve from the unloaded reference, without solving it again."""
+        self._converged = [(0.0, np.zeros(self._mbs.systemData.ODE2Size()))]
+        self._set_hub_angle(0.0)
+        self.angle_rad = 0.0
+
     def solve(self, angle_rad: float, step_rad: float) -> BeamState:
-        """Equilibrium at ``angle_rad``, reached from the current state in sub-steps of at most
+        """Equilibrium at ``angle_rad`` (see :meth:`advance`) and its section forces."""
+        self.advance(angle_rad, step_rad)
+        return self.state()
+
+    def advance(self, angle_rad: float, step_rad: float):
+        """Reach equilibrium at ``angle_rad`` from the current state in sub-steps of at most
         ``step_rad``, halved when Newton fails. Raises :class:`SolverError` when the sub-step falls
         below ``MIN_STEP_FRACTION * step_rad``; the model then stays at its last converged angle."""
         sub_step = step_rad
@@ -377,35 +388,61 @@ class BeamModel:
                         f"on the way to {math.degrees(angle_rad):.2f} deg (Newton failed with the "
                         f"angle step cut to {math.degrees(sub_step * 2):.3g} deg)"
                     )
-        return self.state()
+
+    def snapshot(self) -> tuple[np.ndarray, np.ndarray]:
+        """Raw result of the current equilibrium: node coordinates (n, 3: x, y displacement mm,
+        rotation rad) and the hub clamp's constraint forces (fx N, fy N, moment N*mm)."""
+        mbs = self._mbs
+        coordinates = mbs.systemData.GetODE2Coordinates().reshape(-1, 3)
+        reaction = np.array([mbs.GetObjectOutput(c, exu.OutputVariableType.Force) for c in self._constraints[:3]])
+        return coordinates, reaction
 
     def state(self) -> BeamState:
         """Section forces, stress and energy of the current equilibrium (see module docstring)."""
-        mbs, section = self._mbs, self.section
-        coordinates = mbs.systemData.GetODE2Coordinates().reshape(-1, 3)
-        positions = self.reference_mm + coordinates[:, :2]
-        rotation = coordinates[:, 2]
-        fx, fy, moment = (mbs.GetObjectOutput(c, exu.OutputVariableType.Force)
-                          for c in self._constraints[:3])
-        force = np.array([fx, fy])
-        hub = positions[0]
-        torque = hub_torque_Nmm(hub, fx, fy, moment)
-        lever = positions - hub
-        node_moment = -moment + lever[:, 0] * fy - lever[:, 1] * fx
-        cos, sin = np.cos(rotation), np.sin(rotation)
-        t = self.reference_tangent
-        tangent = np.column_stack((cos * t[:, 0] - sin * t[:, 1], sin * t[:, 0] + cos * t[:, 1]))
-        node_axial = -(tangent @ force)
-        node_stress = section.stress_MPa(node_axial, node_moment)
+        coordinates, reaction = self.snapshot()
+        recovered = self.recover(coordinates[None], reaction[None])
         return BeamState(
             angle_rad=self.angle_rad,
-            torque_Nmm=float(torque),
-            node_moment_Nmm=node_moment,
-            node_axial_force_N=node_axial,
-            node_stress_MPa=node_stress,
-            strain_energy_Nmm=self._strain_energy(positions, rotation, node_moment, force),
-            node_positions_mm=positions,
+            torque_Nmm=float(recovered["torque_Nmm"][0]),
+            node_moment_Nmm=recovered["node_moment_Nmm"][0],
+            node_axial_force_N=recovered["node_axial_force_N"][0],
+            node_stress_MPa=recovered["node_stress_MPa"][0],
+            strain_energy_Nmm=float(recovered["strain_energy_Nmm"][0]),
+            node_positions_mm=self.reference_mm + coordinates[:, :2],
         )
+
+    def recover(self, coordinates: np.ndarray, reaction: np.ndarray) -> dict[str, np.ndarray]:
+        """Section forces of k equilibria at once from their snapshots, coordinates (k, n, 3) and
+        reactions (k, 3): hub torque (k,), nodal moment, axial force and peak stress (k, n), and the
+        strain energy (k,) of the discrete model (one Gauss point per element at its midpoint,
+        where the moment is the mean of the nodal ones and the section axes follow the element
+        chord turned by the mean node rotation)."""
+        section = self.section
+        positions = self.reference_mm + coordinates[..., :2]
+        rotation = coordinates[..., 2]
+        fx, fy, moment = (reaction[:, i, None] for i in range(3))
+        hub = positions[:, :1, :]
+        lever = positions - hub
+        node_moment = -moment + lever[..., 0] * fy - lever[..., 1] * fx
+        t = self.reference_tangent
+        cos, sin = np.cos(rotation), np.sin(rotation)
+        node_axial = -((cos * t[:, 0] - sin * t[:, 1]) * fx + (sin * t[:, 0] + cos * t[:, 1]) * fy)
+        chord = np.diff(self.reference_mm, axis=0) / self.element_length_mm[:, None]
+        mean_rotation = 0.5 * (rotation[:, 1:] + rotation[:, :-1])
+        cos, sin = np.cos(mean_rotation), np.sin(mean_rotation)
+        axis_x, axis_y = cos * chord[:, 0] - sin * chord[:, 1], sin * chord[:, 0] + cos * chord[:, 1]
+        axial = -(axis_x * fx + axis_y * fy)
+        shear = -(-axis_y * fx + axis_x * fy)
+        element_moment = 0.5 * (node_moment[:, 1:] + node_moment[:, :-1])
+        density = (element_moment**2 / section.bending_stiffness_Nmm2 + axial**2 / section.axial_stiffness_N
+                   + shear**2 / section.shear_stiffness_N)
+        return {
+            "torque_Nmm": hub_torque_Nmm(hub[:, 0, :].T, fx[:, 0], fy[:, 0], moment[:, 0]),
+            "node_moment_Nmm": node_moment,
+            "node_axial_force_N": node_axial,
+            "node_stress_MPa": section.stress_MPa(node_axial, node_moment),
+            "strain_energy_Nmm": 0.5 * np.sum(density * self.element_length_mm, axis=1),
+        }
 
     @property
     def mbs(self):
@@ -416,23 +453,6 @@ class BeamModel:
     def hub_constraints(self) -> list[int]:
         """Object numbers of the hub's x, y and phi coordinate constraints."""
         return self._constraints[:3]
-
-    def _strain_energy(self, positions, rotation, node_moment, force) -> float:
-        """Energy of the discrete model: one Gauss point per element at its midpoint, where the
-        moment is the mean of the nodal ones and the section axes follow the element chord
-        turned by the mean node rotation."""
-        section = self.section
-        chord = np.diff(self.reference_mm, axis=0) / self.element_length_mm[:, None]
-        mean_rotation = 0.5 * (rotation[1:] + rotation[:-1])
-        cos, sin = np.cos(mean_rotation), np.sin(mean_rotation)
-        axis = np.column_stack((cos * chord[:, 0] - sin * chord[:, 1], sin * chord[:, 0] + cos * chord[:, 1]))
-        normal = np.column_stack((-axis[:, 1], axis[:, 0]))
-        axial = -(axis @ force)
-        shear = -(normal @ force)
-        moment = 0.5 * (node_moment[1:] + node_moment[:-1])
-        density = (moment**2 / section.bending_stiffness_Nmm2 + axial**2 / section.axial_stiffness_N
-                   + shear**2 / section.shear_stiffness_N)
-        return float(0.5 * np.sum(density * self.element_length_mm))
 
     def element_section_forces(self) -> np.ndarray:
         """Exudyn's own Gauss-point results per element: columns axial N (N), shear V (N),
@@ -468,38 +488,44 @@ def torque_curve(design: CTEDesign, material: Material, settings: AnalysisSettin
     model = BeamModel(design, section, settings.elements, settings.bend_refinement_mm)
     angles = settings.angles()
     count = len(angles)
-    torque = np.full(count, np.nan)
-    stress = np.full(count, np.nan)
-    stress_arc = np.full(count, np.nan)
-    energy = np.full(count, np.nan)
-    converged = np.zeros(count, dtype=bool)
+    snapshots: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     failures: list[str] = []
     done = 0
     for limit in (settings.max_angle_rad, settings.min_angle_rad):
-        reference = model.reset()
+        if limit == settings.max_angle_rad:
+            model.reset()  # solves the reference: its (zero) torque is a result, not an assumption
+        else:
+            model.restart()
         branch = settings.branch(limit)
         if limit == settings.min_angle_rad:
             branch = branch[1:]  # 0 belongs to the positive branch
         failed = False
         for angle in branch:
-            index = int(np.argmin(np.abs(angles - angle)))
             if not failed:
                 try:
-                    state = reference if angle == 0 else model.solve(float(angle), settings.step_rad)
+                    model.advance(float(angle), settings.step_rad)
                 except SolverError as error:
                     failed = True
                     failures.append(str(error))
                 else:
-                    peak = int(np.argmax(state.node_stress_MPa))
-                    torque[index] = state.torque_Nmm
-                    stress[index] = state.node_stress_MPa[peak]
-                    if state.node_stress_MPa[peak] > UNSTRESSED_FRACTION * material.stress_limit_MPa:
-                        stress_arc[index] = model.node_arc_mm[peak]
-                    energy[index] = state.strain_energy_Nmm
-                    converged[index] = True
+                    snapshots[int(np.argmin(np.abs(angles - angle)))] = model.snapshot()
             done += 1
             if progress:
                 progress(done, count)
+    converged = np.zeros(count, dtype=bool)
+    torque, stress, stress_arc, energy = (np.full(count, np.nan) for _ in range(4))
+    if snapshots:
+        solved = np.array(sorted(snapshots))
+        recovered = model.recover(np.array([snapshots[i][0] for i in solved]),
+                                  np.array([snapshots[i][1] for i in solved]))
+        peak = np.argmax(recovered["node_stress_MPa"], axis=1)
+        peak_stress = recovered["node_stress_MPa"][np.arange(len(solved)), peak]
+        converged[solved] = True
+        torque[solved] = recovered["torque_Nmm"]
+        stress[solved] = peak_stress
+        energy[solved] = recovered["strain_energy_Nmm"]
+        stressed = peak_stress > UNSTRESSED_FRACTION * material.stress_limit_MPa
+        stress_arc[solved[stressed]] = model.node_arc_mm[peak[stressed]]
     return TorqueCurve(
         angle_rad=angles,
         torque_per_beam_Nmm=torque,
