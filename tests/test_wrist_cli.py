@@ -81,3 +81,12 @@ def test_wrist_study_loader_rejects_unknown_keys_and_cte_loader_redirects(tmp_pa
         load_study(STUDIES / "wrist.toml")
     study = load_wrist_study(STUDIES / "wrist.toml")
     assert study.payload.mass_t == pytest.approx(6.4e-4) and study.payload.arm_mm == 78.2
+
+
+def test_a_cte_study_given_to_a_wrist_command_says_so(capsys):
+    from ctedesign.cli import main
+
+    with pytest.raises(SystemExit) as done:
+        main(["wrist", "stiffness", str(STUDIES / "elbow_tpu.toml")])
+    _, err = capsys.readouterr()
+    assert done.value.code == 2 and err.count("\n") == 1 and "this is a CTE study" in err

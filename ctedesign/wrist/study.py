@@ -149,6 +149,9 @@ def load_wrist_study(path: str | Path) -> WristStudy:
 
 def wrist_study_from_dict(data: dict, default_name: str = "wrist") -> WristStudy:
     """Build a :class:`WristStudy` from the parsed TOML tables."""
+    if "cte" in data and "transmission" not in data:
+        raise StudyError("this is a CTE study ([cte], no [transmission]): the `wrist` and `control wrist` "
+                         "commands need a wrist study such as studies/wrist.toml")
     _reject_unknown(data, WRIST_TABLES, "")
     if "transmission" not in data:
         raise StudyError("missing table [transmission] (a wrist study describes its elastic transmission)")
