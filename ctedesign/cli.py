@@ -97,6 +97,11 @@ def _progress(template: str):
     return report
 
 
+def _range_ends(loaded) -> list[float]:
+    """The non-zero ends of a study's analysis range (rad): the angles a check compares by default."""
+    return [a for a in (loaded.analysis.min_angle_rad, loaded.analysis.max_angle_rad) if a != 0]
+
+
 def _emit_json(path, document):
     """Write a JSON document (a dict, or text already formatted) to ``path``, or stdout for '-'."""
     import json
@@ -210,8 +215,7 @@ def validate(ctx, study, thickness, material, max_angle, step, elements, model, 
         from .continuum.verify import verify_study
         from .validation import continuum_check
 
-        verification = verify_study(loaded, [loaded.analysis.min_angle_rad, loaded.analysis.max_angle_rad],
-                                    tolerance=verify_tolerance / 100.0)
+        verification = verify_study(loaded, _range_ends(loaded), tolerance=verify_tolerance / 100.0)
         result.checks.append(continuum_check(verification))
         result.notes.extend(verification.notes)
     _emit_json(json_path, {"study": loaded.name, **result.to_dict()})
@@ -519,7 +523,7 @@ def verify(ctx, study, thickness, material, max_angle, step, elements, angles, m
 
     loaded = _load(study, thickness, material, max_angle, step, elements)
     if angles is None:
-        angle_list = [loaded.analysis.min_angle_rad, loaded.analysis.max_angle_rad]
+        angle_list = _range_ends(loaded)
     else:
         angle_list = [parse_angle(a, field="--angles") for a in angles.split(",")]
     progress = (lambda text: click.echo(text, err=True)) if sys.stderr.isatty() else None

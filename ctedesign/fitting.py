@@ -80,9 +80,19 @@ class PolynomialFit:
 
 
 def stiffening_direction(curve: TorqueCurve) -> int:
-    """-1 when the spring is stiffer clockwise (negative angles), +1 otherwise."""
+    """-1 when the spring is stiffer clockwise (negative angles), +1 otherwise, comparing the
+    stiffness at the largest rotation that both directions reached with a finite stiffness."""
     stiffness = curve.stiffness_Nmm_per_rad
-    return -1 if stiffness[0] >= stiffness[-1] else 1
+    finite = np.isfinite(stiffness)
+    clockwise = finite & (curve.angle_rad < 0)
+    counterclockwise = finite & (curve.angle_rad > 0)
+    if not (np.any(clockwise) and np.any(counterclockwise)):
+        raise DesignError("the torque curve needs converged points in both directions to tell its stiffening "
+                          "direction (give the direction explicitly)")
+    reach = min(-curve.angle_rad[clockwise].min(), curve.angle_rad[counterclockwise].max())
+    angles = curve.angle_rad[finite]
+    values = stiffness[finite]
+    return -1 if np.interp(-reach, angles, values) >= np.interp(reach, angles, values) else 1
 
 
 def working_curve(curve: TorqueCurve, direction: int | None = None) -> tuple[np.ndarray, np.ndarray]:

@@ -13,7 +13,7 @@ interpolated from the simulated curve or from a polynomial fit.
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import CubicSpline
+from scipy.interpolate import CubicSpline, PchipInterpolator
 from scipy.optimize import brentq
 
 from .errors import DesignError
@@ -45,7 +45,8 @@ class CTECharacteristic:
         if len(e) < 4:
             raise DesignError("the torque curve has fewer than 4 converged points: cannot interpolate it")
         spline = CubicSpline(e, psi)
-        stress = CubicSpline(stress_e[order], curve.max_stress_MPa[ok][order])
+        # the peak stress has kinks (at 0, where its location jumps): monotone, no overshoot
+        stress = PchipInterpolator(stress_e[order], curve.max_stress_MPa[ok][order])
         return cls(torque=spline, stiffness=spline.derivative(), stress=stress,
                    range_rad=(float(e[0]), float(e[-1])), source="simulated curve")
 
@@ -55,6 +56,8 @@ class CTECharacteristic:
         simulated = cls.from_curve(curve, fit.direction)
         lo = max(fit.range_rad[0], simulated.range_rad[0])
         hi = min(fit.range_rad[1], simulated.range_rad[1])
+        if not lo < hi:
+            raise DesignError("the fit's range does not overlap the simulated curve's range")
         return cls(torque=fit.torque_Nmm, stiffness=fit.stiffness_Nmm_per_rad, stress=simulated.stress,
                    range_rad=(lo, hi), source=f"degree-{fit.degree} fit")
 

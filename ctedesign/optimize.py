@@ -187,13 +187,16 @@ class CTEProblem(DesignProblem):
             constraints["stiffness_low"] = (lo - reach_lo) / lo if math.isfinite(reach_lo) else -1.0
             constraints["stiffness_high"] = (reach_hi - hi) / hi if math.isfinite(reach_hi) else -1.0
             rows = {c.name.split(" (")[0]: c for c in result.checks}
+            # the same keys for every candidate (SLSQP fixes them at the start); a row that
+            # validate_joint leaves out (no needed setting in reach) counts as violated
             held = rows.get("external torque held at every needed setting")
-            if held is not None and self.requirements.external_torque_Nmm > 0:
-                constraints["torque_held"] = held.margin / self.requirements.external_torque_Nmm
+            if self.requirements.external_torque_Nmm > 0:
+                constraints["torque_held"] = (held.margin / self.requirements.external_torque_Nmm
+                                              if held is not None and math.isfinite(held.margin) else -1.0)
             motor = rows.get("motor torque")
-            if motor is not None:
+            if self.requirements.motor_torque_limit_Nmm is not None:
                 constraints["motor_torque"] = (motor.margin / self.requirements.motor_torque_limit_Nmm
-                                               if math.isfinite(motor.margin) else -1.0)
+                                               if motor is not None and math.isfinite(motor.margin) else -1.0)
             stress = rows.get("peak CTE stress")
             margin = stress.margin if stress is not None and math.isfinite(stress.margin) else -self.allowed_stress_MPa
             objective = -margin / self.allowed_stress_MPa
@@ -262,8 +265,8 @@ def optimize_study(study, progress: ProgressCallback | None = None) -> Optimizat
         status, message = _differential_evolution(problem, evaluate, record, settings)
         best_so_far = _best(history)
         if best_so_far.feasible:
-            polish_status, polish_message = _slsqp(problem, evaluate, problem.scaled(best_so_far.values),
-                                                   settings.max_iterations)
+            _, polish_message = _slsqp(problem, evaluate, problem.scaled(best_so_far.values),
+                                       settings.max_iterations)
             message += f"; SLSQP polish: {polish_message}"
     best = _best(history)
     feasible = best.feasible
@@ -321,7 +324,7 @@ class _Penalised:
 
 
 def _differential_evolution(problem: DesignProblem, evaluate, record, settings) -> tuple[str, str]:
-    workers = settings.workers if settings.workers > 0 else multiprocessing.cpu_count()
+    workers = multiprocessing.cpu_count() if settings.workers == -1 else settings.workers
     pool = multiprocessing.get_context("spawn").Pool(workers) if workers > 1 else None
 
     def mapper(_, population):

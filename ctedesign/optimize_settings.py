@@ -73,6 +73,17 @@ class OptimizeSettings:
                              "target_a2_Nmm_per_rad2 or target_a2_over_a1_per_rad")
         if self.objective == "target_curve" and len(self.target_torque_Nmm) < 2:
             raise StudyError("optimize: objective target_curve needs target_torque_Nmm with at least 2 points")
+        for name in ("target_a1_Nmm_per_rad", "target_a2_Nmm_per_rad2", "target_a2_over_a1_per_rad"):
+            target = getattr(self, name)
+            if target is not None and not (math.isfinite(target) and target != 0):
+                raise StudyError(f"optimize.{name} must be a finite non-zero number (the error is relative), "
+                                 f"got {target}")
+        if self.target_torque_Nmm and not max(abs(t) for _, t in self.target_torque_Nmm) > 0:
+            raise StudyError("optimize.target_torque_Nmm: at least one target torque must be non-zero")
+        if not 0 <= self.seed < 2**32:
+            raise StudyError(f"optimize.seed must be a whole number from 0 to 2^32 - 1, got {self.seed}")
+        if not (self.workers == -1 or self.workers >= 1):
+            raise StudyError(f"optimize.workers must be -1 (all cores) or a positive number, got {self.workers}")
         if self.max_iterations < 1:
             raise StudyError(f"optimize.max_iterations must be >= 1, got {self.max_iterations}")
         if self.population < 4:

@@ -268,9 +268,10 @@ def _optimize(table: dict, study: Study) -> OptimizeSettings:
 
     values = {"objective": objective, "bounds": optimize_bounds(table.get("variables"), check_path)}
     values.update(_angles(table, ("design_deflection",), "optimize."))
-    for key in ("target_a1_Nmm_per_rad", "target_a2_Nmm_per_rad2", "target_a2_over_a1_per_rad"):
+    for key, unit in (("target_a1_Nmm_per_rad", "N*mm/rad"), ("target_a2_Nmm_per_rad2", "N*mm/rad^2"),
+                      ("target_a2_over_a1_per_rad", "1/rad")):
         if key in table:
-            values[key] = _number(table, key, "optimize.", key.split("_", 3)[-1])
+            values[key] = _number(table, key, "optimize.", unit)
     if "target_torque_Nmm" in table:
         curve = table["target_torque_Nmm"]
         if not (isinstance(curve, list) and len(curve) >= 2 and all(
@@ -278,6 +279,12 @@ def _optimize(table: dict, study: Study) -> OptimizeSettings:
             raise StudyError("optimize.target_torque_Nmm must be a list of [angle_deg, torque_Nmm] pairs")
         values["target_torque_Nmm"] = tuple((math.radians(a), float(t)) for a, t in curve)
     values.update(optimize_solver_options(table))
+    low, high = study.analysis.min_angle_rad, study.analysis.max_angle_rad
+    angles = [values.get("design_deflection_rad")] + [a for a, _ in values.get("target_torque_Nmm", ())]
+    outside = [a for a in angles if a is not None and not low - 1e-12 <= a <= high + 1e-12]
+    if outside:
+        raise StudyError(f"optimize: the angle {math.degrees(outside[0]):g} deg lies outside the analysis range "
+                         f"{math.degrees(low):g} .. {math.degrees(high):g} deg (widen [analysis])")
     return OptimizeSettings(**values)
 
 

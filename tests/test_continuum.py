@@ -98,3 +98,11 @@ def test_refinement_stops_once_the_stiffness_settles():
     # beam model's rigid clamps (about 14 % for this short, thick beam)
     assert -0.25 < result.angles[0].torque_difference < 0
     assert result.angles[0].peak_feature.startswith("root, beam")
+
+
+def test_verify_refuses_the_zero_angle(abs_study):
+    from ctedesign.continuum.verify import verify_study
+    from ctedesign.errors import DesignError
+
+    with pytest.raises(DesignError, match="non-zero angles"):
+        verify_study(abs_study, [0.0, math.radians(15)])

@@ -63,3 +63,18 @@ def test_bad_fit_requests_are_rejected():
         fit_quadratic(e, e, range_rad=(0.2, 0.1))
     with pytest.raises(DesignError, match="floor must be positive"):
         fit_quadratic(e, e, stiffness_floor_Nmm_per_rad=-1)
+
+
+def test_stiffening_direction_survives_a_failed_end_point(tpu_study):
+    import dataclasses
+
+    from ctedesign.fitting import stiffening_direction
+
+    curve = torque_curve(tpu_study.cte, tpu_study.material, tpu_study.analysis)
+    assert stiffening_direction(curve) == -1
+    converged = curve.converged.copy()
+    converged[0] = False  # the -15 deg point failed
+    torque = curve.torque_per_beam_Nmm.copy()
+    torque[0] = np.nan
+    broken = dataclasses.replace(curve, converged=converged, torque_per_beam_Nmm=torque)
+    assert stiffening_direction(broken) == -1

@@ -120,3 +120,32 @@ def test_stiffness_range_objective_reaches_the_range_with_a_stress_margin():
     assert result.best.metrics["stress_margin_MPa"] > 0
     assert result.best.objective <= result.initial.objective
     assert set(result.best.constraints) == {"stress", "stiffness_low", "stiffness_high", "torque_held"}
+
+
+def test_every_candidate_reports_the_same_constraints():
+    """SLSQP fixes the constraint names at the start: a design that reaches no needed setting must
+    still report torque_held (violated), not drop it."""
+    from ctedesign.optimize import problem_for
+
+    data = tomllib.loads((STUDIES / "optimize_thickness_tpu.toml").read_text())
+    data["requirements"] = {"stiffness_range_Nmm_per_rad": [10000.0, 15000.0], "external_torque_Nmm": 500.0,
+                            "motor_torque_limit_Nmm": 2000.0}
+    data["optimize"] = {"objective": "stiffness_range", "variables": {"cte.thickness_mm": [3.0, 4.8]}}
+    problem = problem_for(study_from_dict(data))
+    start, thin = problem.evaluate(problem.start), problem.evaluate([0.0])  # H = 3 mm: far too soft
+    assert set(start.constraints) == set(thin.constraints) == {
+        "stress", "stiffness_low", "stiffness_high", "torque_held", "motor_torque"}
+    assert thin.constraints["stiffness_high"] < 0 and not thin.feasible
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"objective": "target_coefficients", "target_a2_Nmm_per_rad2": 0.0}, "non-zero"),
+    ({"seed": -1}, "optimize.seed"),
+    ({"workers": 0}, "optimize.workers"),
+    ({"design_deflection_deg": -30.0}, "outside the analysis range"),
+])
+def test_optimize_settings_that_cannot_work_are_rejected(change, message):
+    data = tomllib.loads((STUDIES / "optimize_thickness_tpu.toml").read_text())
+    data["optimize"].update(change)
+    with pytest.raises(StudyError, match=message):
+        study_from_dict(data)

@@ -130,6 +130,8 @@ def verify_study(study: Study, angles_rad, fine_mm: float | None = None, order: 
     angles = np.asarray(angles_rad, dtype=float)
     if angles.size == 0 or not np.all(np.isfinite(angles)):
         raise DesignError("verify needs at least one finite angle")
+    if np.any(angles == 0):
+        raise DesignError("verify compares torques: at 0 deg both are zero, give non-zero angles")
     if not tolerance > 0:
         raise DesignError(f"verify tolerance must be positive, got {tolerance}")
     design = study.cte

@@ -315,7 +315,9 @@ class BeamModel:
         self.ground_node = ground
         settings = exu.SimulationSettings()
         settings.staticSolver.verboseMode = 0
-        settings.solution.file.write = False  # no solution/ folder in the working directory
+        # no solution/coordinatesSolution.txt in the working directory (rewritten by every solve,
+        # by every sweep worker at once)
+        settings.solution.file.write = False
         settings.staticSolver.newton.relativeTolerance = NEWTON_RELATIVE_TOLERANCE
         settings.staticSolver.newton.absoluteTolerance = NEWTON_ABSOLUTE_TOLERANCE_PER_EA * section.axial_stiffness_N
         settings.linearSolver.solverType = exu.LinearSolverType.EigenSparse
@@ -343,7 +345,7 @@ class BeamModel:
         data.SetODE2Coordinates(guess, configuration=exu.ConfigurationType.Initial)
         try:
             self._mbs.SolveStatic(self._settings, storeSolver=False)
-        except exu.SolverError:
+        except (exu.SolverError, exu.ExudynError):  # no convergence, or a diverged (non-finite) step
             return False
         self._converged = (self._converged + [(angle_rad, data.GetODE2Coordinates())])[-2:]
         self.angle_rad = angle_rad
