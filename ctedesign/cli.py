@@ -97,6 +97,16 @@ def _progress(template: str):
     return report
 
 
+def _check_writable(*paths):
+    """Refuse, before any work, output paths whose folder does not exist ('-' is stdout; a plot
+    prefix names files beside it)."""
+    from pathlib import Path
+
+    for path in paths:
+        if path and path != "-" and not Path(path).resolve().parent.is_dir():
+            raise click.UsageError(f"cannot write {path}: no such folder {Path(path).resolve().parent}")
+
+
 def _range_ends(loaded) -> list[float]:
     """The non-zero ends of a study's analysis range (rad): the angles a check compares by default."""
     return [a for a in (loaded.analysis.min_angle_rad, loaded.analysis.max_angle_rad) if a != 0]
@@ -122,6 +132,7 @@ def _emit_json(path, document):
 @click.option("--plot", "plot_path", metavar="PATH.png", help="Plot torque, stiffness and stress.")
 def curve(study, thickness, material, max_angle, step, elements, json_path, csv_path, plot_path):
     """Torque, stiffness and peak stress against hub rotation, both directions."""
+    _check_writable(json_path, csv_path, plot_path)
     from .mechanics import torque_curve
     from .report import curve_csv, curve_json, curve_plot_png, curve_summary, curve_table, summary_text
 
@@ -163,6 +174,7 @@ DIRECTIONS = {"auto": None, "clockwise": -1, "counterclockwise": 1}
 @click.option("--json", "json_path", metavar="PATH|-", help="Write the fit as JSON ('-' for stdout).")
 def fit(study, thickness, material, max_angle, step, elements, degree, fit_range, floor, direction, json_path):
     """Fit the torque curve: psi(e) = a2 e^2 + a1 e with psi' >= floor (cvxpy)."""
+    _check_writable(json_path)
     from .fitting import fit_curve
     from .report import fit_text
 
@@ -193,6 +205,7 @@ def validate(ctx, study, thickness, material, max_angle, step, elements, model, 
              json_path):
     """Pass/fail of the study's [requirements] (a joint of two such CTEs, or a wrist study's coupler);
     exit 1 on any fail."""
+    _check_writable(json_path)
     from .errors import StudyError
     from .fitting import fit_curve
     from .joint import CTECharacteristic
@@ -266,6 +279,7 @@ def _validate_wrist(ctx, study, json_path):
 @click.option("--max-iterations", type=click.IntRange(min=1), help="Override optimize.max_iterations.")
 def optimize(study, out_path, report_path, plot_path, method, workers, seed, max_iterations):
     """Optimise the design (CTE, or a wrist study's transmission) over the study's [optimize] variables."""
+    _check_writable(out_path, report_path, plot_path)
     from pathlib import Path
 
     from . import report
@@ -327,9 +341,7 @@ def export(study, stl_path, threemf_path, outline_path, tolerance, root_fillet, 
 
     if outline_path and Path(outline_path).suffix.lower() not in OUTLINE_FORMATS:
         raise click.UsageError(f"--outline: {outline_path} must end in {' or '.join(OUTLINE_FORMATS)}")
-    for path in (stl_path, threemf_path, outline_path):
-        if path and not Path(path).resolve().parent.is_dir():
-            raise click.UsageError(f"cannot write {path}: no such folder {Path(path).resolve().parent}")
+    _check_writable(stl_path, threemf_path, outline_path)
     loaded = _load(study, thickness)
     export_changes = {}
     if tolerance is not None:
@@ -365,6 +377,7 @@ def export(study, stl_path, threemf_path, outline_path, tolerance, root_fillet, 
 @click.option("--plot", "plot_path", metavar="PATH.png", help="Plot the loop, the static curve and the eq 10 fit.")
 def hysteresis(study, thickness, material, max_angle, step, elements, json_path, plot_path):
     """Damped CTE under the rig's sinusoidal rotation: hysteresis loop and b1 of eq 10 (Exudyn)."""
+    _check_writable(json_path, plot_path)
     from .pipeline import identify_cte
     from .report import hysteresis_json, hysteresis_plot_png, hysteresis_text
 
@@ -406,6 +419,7 @@ CASE_CHOICES = ["a", "b", "c", "all"]
 def control_elbow(study, case, uncertainties, experiment, plant_model, sample_rate, position_noise, velocity_noise,
                   seed, duration, json_path, plot_prefix):
     """Elbow position and stiffness control, cases a/b/c, the Sect. 6 experiments of seed 000."""
+    _check_writable(json_path, plot_prefix)
     from .control.elbow import CASES
     from .control.elbow_experiments import DEFAULT_UNCERTAINTIES, EXPERIMENTS, ElbowControlSettings, Uncertainty
     from .pipeline import elbow_control_study
@@ -451,6 +465,7 @@ def control_elbow(study, case, uncertainties, experiment, plant_model, sample_ra
 @click.option("--plot", "plot_prefix", metavar="PREFIX", help="Write PREFIX_circles.png and PREFIX_series.png.")
 def control_wrist(study, preloads, sample_rate, quick, json_path, plot_prefix):
     """Wrist P control and the Sect. 8.5 experiment of seed 001: circles loaded and unloaded, eq 28."""
+    _check_writable(json_path, plot_prefix)
     from .control.wrist import WristControlSettings, run_wrist_experiment
     from .report import wrist_circles_plot_png, wrist_control_json, wrist_control_text, wrist_series_plot_png
     from .wrist.study import load_wrist_study
@@ -518,6 +533,7 @@ def report_command(study, out_dir, quick, verify):
 def verify(ctx, study, thickness, material, max_angle, step, elements, angles, mesh_size, order, no_refine,
            tolerance, json_path, plot_path):
     """Plane-stress FE of the printed outline against the beam model; exit 1 if they disagree."""
+    _check_writable(json_path, plot_path)
     from .continuum.verify import verify_study
     from .report import verification_plot_png, verification_text
 
@@ -606,6 +622,7 @@ class _SweepProgress:
 @click.option("--top", type=click.IntRange(min=1), default=10, show_default=True, help="Best designs shown and plotted.")
 def sweep_report(directory, csv_path, parquet_path, plot_path, sort_column, ascending, top):
     """Table of a sweep's best designs by a column; CSV, Parquet and plots of all its rows."""
+    _check_writable(csv_path, parquet_path, plot_path)
     from .mechanics import torque_curve
     from .report import sweep_csv, sweep_parquet, sweep_plot_png, sweep_text
     from .sweep import best_rows, load_results, point_study
@@ -657,13 +674,15 @@ def wrist():
 @click.option("--plot", "plot_path", metavar="PATH.png", help="Plot torque and stiffness.")
 def wrist_transmission(study, max_deflection, step, with_exudyn, json_path, plot_path):
     """Torque and stiffness of one leg's transmission against the deflection delta."""
+    _check_writable(json_path, plot_path)
     from .wrist.study import load_wrist_study
     from .wrist.analysis import transmission_curve
     from .wrist.report import transmission_plot_png, transmission_table
 
     loaded = load_wrist_study(study)
-    curve = transmission_curve(loaded.transmission, max_deflection or loaded.max_deflection_rad,
-                               step or loaded.step_rad, with_exudyn)
+    curve = transmission_curve(loaded.transmission,
+                               loaded.max_deflection_rad if max_deflection is None else max_deflection,
+                               loaded.step_rad if step is None else step, with_exudyn)
     _emit_json(json_path, curve)
     if plot_path:
         _write(plot_path, transmission_plot_png(curve, f"{loaded.name}: elastic transmission of one leg"))
@@ -679,6 +698,7 @@ def wrist_transmission(study, max_deflection, step, with_exudyn, json_path, plot
 @click.option("--json", "json_path", metavar="PATH|-", help="Write the result as JSON ('-' for stdout).")
 def wrist_ik(study, posture, preload, json_path):
     """Joint angles of the three legs and motor references for a posture."""
+    _check_writable(json_path)
     from .wrist.study import load_wrist_study
     from .wrist.analysis import inverse_report
     from .wrist.report import kinematics_text
@@ -697,6 +717,7 @@ def wrist_ik(study, posture, preload, json_path):
 @click.option("--json", "json_path", metavar="PATH|-", help="Write the result as JSON ('-' for stdout).")
 def wrist_fk(study, q1, preload, json_path):
     """Posture of the coupler from the two measured first-joint angles."""
+    _check_writable(json_path)
     from .wrist.study import load_wrist_study
     from .wrist.analysis import forward_report
     from .wrist.report import kinematics_text
@@ -717,6 +738,7 @@ def wrist_fk(study, q1, preload, json_path):
 @click.option("--plot", "plot_path", metavar="PATH.png", help="Plot the compliance ellipses.")
 def wrist_stiffness(study, posture, preload, no_load, json_path, plot_path):
     """Coupler stiffness K_u, motor torques and payload deflection against the preload."""
+    _check_writable(json_path, plot_path)
     from .wrist.study import load_wrist_study
     from .wrist.analysis import stiffness_sweep
     from .wrist.report import ellipse_plot_png, stiffness_table

@@ -215,8 +215,8 @@ def _angle(table: dict, name: str, prefix: str):
     key = f"{name}_{given[0]}"
     value = table[key]
     values = value if isinstance(value, list) else [value]
-    if not values or not all(_is_number(v) for v in values):
-        raise StudyError(f"{prefix}.{key} must be a number or a list of numbers in {given[0]}")
+    if not values or not all(_is_number(v) and math.isfinite(v) for v in values):
+        raise StudyError(f"{prefix}.{key} must be a finite number or a list of them in {given[0]}")
     converted = [math.radians(v) if given[0] == "deg" else float(v) for v in values]
     return converted if isinstance(value, list) else converted[0]
 
@@ -555,9 +555,9 @@ def _is_number(value) -> bool:
 
 def _number(table: dict, key: str, prefix: str, unit: str) -> float:
     value = table[key]
-    if not _is_number(value):
+    if not (_is_number(value) and math.isfinite(value)):
         unit_text = f" in {unit}" if unit else ""
-        raise StudyError(f"{prefix}{key} must be a number{unit_text}, got {value!r}")
+        raise StudyError(f"{prefix}{key} must be a finite number{unit_text}, got {value!r}")
     return float(value)
 
 
@@ -592,6 +592,8 @@ def _read_toml(path: Path) -> tuple[str, dict]:
         text = path.read_text(encoding="utf-8")
     except OSError as error:
         raise StudyError(f"{path}: cannot read study file ({error.strerror or error})") from None
+    except UnicodeDecodeError:
+        raise StudyError(f"{path}: not a text (UTF-8) study file") from None
     try:
         return text, tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:

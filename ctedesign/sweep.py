@@ -241,21 +241,27 @@ class SweepStore:
     def __init__(self, directory: str | Path):
         self.directory = Path(directory)
         self.path = self.directory / DATABASE_NAME
-        self.connection = sqlite3.connect(self.path, isolation_level=None)
-        self.connection.execute("PRAGMA journal_mode=WAL")
-        # with WAL, NORMAL keeps every committed row through a killed process (not a power cut)
-        self.connection.execute("PRAGMA synchronous=NORMAL")
-        self.connection.execute("PRAGMA busy_timeout=10000")
+        try:
+            self.connection = sqlite3.connect(self.path, isolation_level=None)
+            self.connection.execute("PRAGMA journal_mode=WAL")
+            # with WAL, NORMAL keeps every committed row through a killed process (not a power cut)
+            self.connection.execute("PRAGMA synchronous=NORMAL")
+            self.connection.execute("PRAGMA busy_timeout=10000")
+        except sqlite3.Error as error:
+            raise StudyError(f"{self.path}: not a usable ctedesign sweep store ({error})") from None
 
     def close(self):
         self.connection.close()
 
     def meta(self) -> dict:
         """The stored meta values, {} for a new store."""
-        tables = {r[0] for r in self.connection.execute("SELECT name FROM sqlite_master WHERE type='table'")}
-        if "meta" not in tables:
-            return {}
-        return {key: json.loads(value) for key, value in self.connection.execute("SELECT key, value FROM meta")}
+        try:
+            tables = {r[0] for r in self.connection.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+            if "meta" not in tables:
+                return {}
+            return {key: json.loads(value) for key, value in self.connection.execute("SELECT key, value FROM meta")}
+        except (sqlite3.Error, ValueError) as error:
+            raise StudyError(f"{self.path}: not a ctedesign sweep store ({error})") from None
 
     def create(self, meta: dict, parameter_columns: list[tuple[str, str]]):
         """Create both tables and the meta values in one transaction."""
@@ -306,7 +312,11 @@ class SweepStore:
 @contextlib.contextmanager
 def _exclusive(directory: Path):
     """Hold ``DIR/sweep.lock`` so that two sweeps never write one store (released on any exit)."""
-    with open(directory / LOCK_NAME, "w") as handle:
+    try:
+        handle = open(directory / LOCK_NAME, "w")
+    except OSError as error:
+        raise StudyError(f"{directory / LOCK_NAME}: cannot create the sweep lock ({error.strerror or error})") from None
+    with handle:
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:

@@ -83,7 +83,7 @@ BAD_INPUTS = {
     "crossing spline": (open(ABS).read().replace("[11.33, 1.33]", "[30.0, 1.2]").replace(
         "[23.19, 1.70]", "[25.0, 1.9]").replace("[25.50, 1.37]", "[15.0, 1.2]"), "crosses itself"),
     "string for number": (open(ABS).read().replace("width_mm = 10.0", 'width_mm = "ten"'),
-                          "cte.width_mm must be a number in mm"),
+                          "cte.width_mm must be a finite number in mm"),
 }
 
 
@@ -262,3 +262,14 @@ def test_verify_compares_beam_and_continuum_and_exits_on_disagreement(capsys, tm
     assert code == 1 and "VERDICT: DISAGREE" in out and "beyond tolerance" in out
     code, _, err = run(capsys, "verify", study, "--mesh-size", "-1")
     assert code == 2 and len(error_lines(err)) == 1 and "mesh-size" in err
+
+
+def test_binary_study_file_step_too_small_and_missing_output_folder_are_one_line_errors(capsys, tmp_path):
+    binary = tmp_path / "bin.toml"
+    binary.write_bytes(b"\xff\xfe\x00bad")
+    for args, message in ((["curve", str(binary)], "not a text (UTF-8) study file"),
+                          (["curve", ABS, "--step", "1e-9deg"], "at most 100000"),
+                          (["optimize", str(STUDIES / "optimize_thickness_tpu.toml"), "--out",
+                            str(tmp_path / "no" / "x.toml")], "no such folder")):
+        code, _, err = run(capsys, *args)
+        assert code == 2 and len(error_lines(err)) == 1 and message in err, (args, err)

@@ -113,6 +113,21 @@ def test_a_study_without_sweep_is_a_one_line_error(capsys, tmp_path):
     assert code == 2 and len(error_lines(err)) == 1 and "no [sweep] table" in err
 
 
+def test_a_folder_holding_something_else_is_a_one_line_error(capsys, tmp_path):
+    junk = tmp_path / "junk"
+    junk.mkdir()
+    (junk / DATABASE_NAME).write_text("garbage")
+    code, _, err = run(capsys, "sweep-report", junk)
+    assert code == 2 and len(error_lines(err)) == 1 and "not a usable ctedesign sweep store" in err
+    study = write_study(tmp_path, GRID_12, name="grid12.toml")
+    code, _, err = run(capsys, "sweep", study, "--out", junk, "--jobs", "1")
+    assert code == 2 and len(error_lines(err)) == 1 and "not a usable ctedesign sweep store" in err
+    locked = tmp_path / "locked"
+    (locked / "sweep.lock").mkdir(parents=True)
+    code, _, err = run(capsys, "sweep", study, "--out", locked, "--jobs", "1")
+    assert code == 2 and len(error_lines(err)) == 1 and "cannot create the sweep lock" in err
+
+
 # --- one point ------------------------------------------------------------------------------------------
 
 def test_a_point_row_has_every_column_and_matches_the_single_commands(tmp_path):

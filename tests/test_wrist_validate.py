@@ -92,7 +92,7 @@ def test_a_lower_motor_limit_fails_the_torque_row(capsys, tmp_path):
     ({"tilt_range_deg": 10.0, "tilt_range_rad": 0.1}, "not both"),
     ({"stiffnes_range_Nmm_per_rad": [1, 2]}, "unknown key requirements.stiffnes_range_Nmm_per_rad"),
     ({"payload_deflection_max_deg": -1.0}, "payload_deflection_max_deg must be positive"),
-    ({"motor_torque_limit_Nmm": "1351"}, "motor_torque_limit_Nmm must be a number"),
+    ({"motor_torque_limit_Nmm": "1351"}, "motor_torque_limit_Nmm must be a finite number"),
 ])
 def test_bad_wrist_requirements_are_one_line_errors(capsys, tmp_path, requirements, message):
     code, _, err = run(capsys, "validate", _study_file(tmp_path, **requirements))

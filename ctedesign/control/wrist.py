@@ -453,6 +453,9 @@ def identify_stiffness(wrist: Wrist, payload: Payload, unloaded: WristRun, loade
     fast = Wrist(wrist.geometry, tabulated_transmission(wrist.transmission))
     delta_w = np.array([fast.generalized_forces(u, m, payload)[1]
                         for u, m in zip(loaded.posture_rad[c], loaded.motor_rad[c, :3])]).T  # 2 x N
+    if np.linalg.matrix_rank(delta_u) < 2:
+        raise SolverError("eq 28 needs load deflections in two independent directions along the circle; "
+                          "enlarge wrist_control.circle_radius")
     identified = np.linalg.solve(delta_u @ delta_u.T, delta_u @ delta_w.T).T
     picks = np.linspace(0, int(c.sum()) - 1, MODEL_STIFFNESS_SAMPLES).round().astype(int)
     postures, motors = unloaded.posture_rad[c][picks], unloaded.motor_rad[c][picks, :3]

@@ -48,6 +48,8 @@ NEWTON_RELATIVE_TOLERANCE = 1e-8
 NEWTON_ABSOLUTE_TOLERANCE_PER_EA = 1e-10
 #: a peak stress below this fraction of the limit counts as unstressed (no location reported)
 UNSTRESSED_FRACTION = 1e-9
+#: most output angles a curve may have (a guard against a step typed in the wrong unit)
+MAX_CURVE_POINTS = 100_000
 #: continuation gives up on an angle once its sub-step is this fraction of the nominal step
 MIN_STEP_FRACTION = 1.0 / 64.0
 
@@ -154,6 +156,10 @@ class AnalysisSettings:
             raise DesignError("analysis: the angle range is empty (min_angle = max_angle = 0)")
         if not (math.isfinite(self.step_rad) and self.step_rad > 0):
             raise DesignError(f"analysis.step must be positive, got {math.degrees(self.step_rad):g} deg")
+        points = (self.max_angle_rad - self.min_angle_rad) / self.step_rad
+        if points > MAX_CURVE_POINTS:
+            raise DesignError(f"analysis.step = {math.degrees(self.step_rad):g} deg gives {points:.3g} points over the "
+                              f"range; at most {MAX_CURVE_POINTS} (use a larger step)")
         if isinstance(self.elements, bool) or not isinstance(self.elements, int) or self.elements < 2:
             raise DesignError(f"analysis.elements must be a whole number >= 2, got {self.elements!r}")
         if not (math.isfinite(self.bend_refinement_mm) and self.bend_refinement_mm >= 0):

@@ -9,6 +9,10 @@ from .statics import saturation_preload, stiffness_report
 from .transmission import TransmissionDesign
 
 
+#: most deflection points on each side of a transmission curve (a guard against a mistyped step)
+MAX_HALF_POINTS = 50_000
+
+
 def transmission_curve(design: TransmissionDesign, max_deflection_rad: float, step_rad: float,
                        with_exudyn: bool = False) -> dict:
     """tau, K, energy, lever angles and tensions over delta in [-max, max] (rad, N*mm, N), the
@@ -16,6 +20,9 @@ def transmission_curve(design: TransmissionDesign, max_deflection_rad: float, st
     if not max_deflection_rad > 0 or not step_rad > 0:
         raise DesignError("the deflection range and step must be positive")
     count = int(round(max_deflection_rad / step_rad))
+    if count > MAX_HALF_POINTS:
+        raise DesignError(f"the deflection step {step_rad:g} rad gives {2 * count + 1} points; at most "
+                          f"{2 * MAX_HALF_POINTS + 1} (use a larger step)")
     deltas = np.linspace(-count * step_rad, count * step_rad, 2 * count + 1)
     states = [design.joint_state(d) for d in deltas]
     out = dict(
