@@ -100,11 +100,16 @@ class AntagonisticJoint:
     def preload_range_rad(self) -> tuple[float, float]:
         return self.cte.range_rad
 
+    def reach_rad(self, preload_rad: float) -> float:
+        """Largest link deflection (rad) that keeps both CTEs inside the characteristic's range at
+        ``preload_rad`` (negative when the preload itself lies outside it)."""
+        lo, hi = self.cte.range_rad
+        return min(preload_rad - lo, hi - preload_rad)
+
     def loaded(self, preload_rad: float, external_torque_Nmm: float) -> LoadedState | None:
         """Equilibrium holding ``external_torque_Nmm`` at a preload, or None when it needs a
         deflection outside the characteristic's range."""
-        lo, hi = self.cte.range_rad
-        reach = min(preload_rad - lo, hi - preload_rad)
+        reach = self.reach_rad(preload_rad)
         if reach < 0:
             return None
 

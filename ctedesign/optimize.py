@@ -38,6 +38,7 @@ from .joint import CTECharacteristic
 from .mechanics.cte_statics import TorqueCurve, torque_curve
 from .study import Study
 from .validation import Requirements, validate_joint
+from .units import finite_or_none
 
 #: constraint value below which a constraint counts as active at the solution
 ACTIVE_TOLERANCE = 1e-3
@@ -74,7 +75,7 @@ class Evaluation:
         return self.error is None and all(g >= -FEASIBILITY_TOLERANCE for g in self.constraints.values())
 
     def to_dict(self) -> dict:
-        return {"values": self.values, "objective": _finite(self.objective), "constraints": self.constraints,
+        return {"values": self.values, "objective": finite_or_none(self.objective), "constraints": self.constraints,
                 "metrics": self.metrics, "feasible": self.feasible, "error": self.error}
 
 
@@ -342,7 +343,3 @@ def _differential_evolution(problem: DesignProblem, evaluate, record, settings) 
             pool.close()
             pool.join()
     return ("converged" if result.success else "stopped"), f"differential evolution: {result.message}"
-
-
-def _finite(value):
-    return float(value) if value is not None and math.isfinite(value) else None

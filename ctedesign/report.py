@@ -11,6 +11,7 @@ import numpy as np
 
 from .mechanics.cte_statics import TorqueCurve
 from .study import Study
+from .units import finite_or_none
 
 CSV_COLUMNS = ("angle_rad", "angle_deg", "torque_Nmm", "torque_per_beam_Nmm", "stiffness_Nmm_per_rad",
                "max_stress_MPa", "max_stress_arc_mm", "strain_energy_Nmm", "converged")
@@ -23,23 +24,23 @@ def curve_summary(curve: TorqueCurve) -> dict:
     for label, index in (("clockwise_end", 0), ("counterclockwise_end", len(curve.angle_rad) - 1)):
         ends[label] = {
             "angle_deg": float(np.degrees(curve.angle_rad[index])),
-            "torque_Nmm": _finite(curve.torque_Nmm[index]),
-            "torque_per_beam_Nmm": _finite(curve.torque_per_beam_Nmm[index]),
-            "stiffness_Nmm_per_rad": _finite(stiffness[index]),
-            "max_stress_MPa": _finite(curve.max_stress_MPa[index]),
+            "torque_Nmm": finite_or_none(curve.torque_Nmm[index]),
+            "torque_per_beam_Nmm": finite_or_none(curve.torque_per_beam_Nmm[index]),
+            "stiffness_Nmm_per_rad": finite_or_none(stiffness[index]),
+            "max_stress_MPa": finite_or_none(curve.max_stress_MPa[index]),
         }
     peak = curve.peak_stress_MPa()
     limit = curve.stress_limit_MPa
     where = int(np.nanargmax(curve.max_stress_MPa)) if np.any(curve.converged) else None
     return {
         **ends,
-        "zero_angle_stiffness_Nmm_per_rad": _finite(stiffness[curve.at(0.0)]),
-        "peak_stress_MPa": _finite(peak),
+        "zero_angle_stiffness_Nmm_per_rad": finite_or_none(stiffness[curve.at(0.0)]),
+        "peak_stress_MPa": finite_or_none(peak),
         "peak_stress_angle_deg": None if where is None else float(np.degrees(curve.angle_rad[where])),
-        "peak_stress_arc_mm": None if where is None else _finite(curve.max_stress_arc_mm[where]),
+        "peak_stress_arc_mm": None if where is None else finite_or_none(curve.max_stress_arc_mm[where]),
         "stress_limit_MPa": limit,
-        "stress_margin_MPa": _finite(limit - peak),
-        "stress_margin_percent": _finite(100.0 * (limit - peak) / limit),
+        "stress_margin_MPa": finite_or_none(limit - peak),
+        "stress_margin_percent": finite_or_none(100.0 * (limit - peak) / limit),
         "within_stress_limit": bool(math.isfinite(peak) and peak <= limit),
         "points": len(curve.angle_rad),
         "failed_points": int(np.count_nonzero(~curve.converged)),
@@ -137,9 +138,7 @@ def curve_plot_png(curve: TorqueCurve, title: str = "") -> bytes:
         ax.grid(True, alpha=0.3)
     if title:
         figure.suptitle(title)
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format="png", dpi=110)
-    return buffer.getvalue()
+    return _png(figure)
 
 
 def fit_text(fit) -> str:
@@ -199,14 +198,7 @@ def optimization_plot_png(result) -> bytes:
         ax.grid(True, alpha=0.3)
         ax.legend()
     figure.suptitle(f"{result.study.name}: {result.study.optimize.objective}")
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format="png", dpi=110)
-    return buffer.getvalue()
-
-
-def _finite(value):
-    value = float(value)
-    return value if math.isfinite(value) else None
+    return _png(figure)
 
 
 def _fmt(value, width: int, decimals: int) -> str:
@@ -395,9 +387,10 @@ def elbow_control_plot_png(result, experiment: str, title: str = "") -> bytes:
     return _png(figure)
 
 
-def _png(figure) -> bytes:
+def _png(figure, dpi: int = 110) -> bytes:
+    """PNG bytes of a matplotlib figure."""
     buffer = io.BytesIO()
-    figure.savefig(buffer, format="png", dpi=110)
+    figure.savefig(buffer, format="png", dpi=dpi)
     return buffer.getvalue()
 
 
@@ -455,9 +448,7 @@ def verification_plot_png(result, curve) -> bytes:
         ax.grid(True, alpha=0.3)
         ax.legend()
     figure.suptitle(f"{result.study}: beam model against continuum")
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format="png", dpi=110)
-    return buffer.getvalue()
+    return _png(figure)
 
 # --------------------------------------------------------------------------------- wrist control
 
@@ -708,6 +699,4 @@ def sweep_plot_png(results, best: list[dict], curves: list[TorqueCurve]) -> byte
     for ax in (scatter_axes, curve_axes, pareto_axes):
         ax.grid(True, alpha=0.3)
     figure.suptitle(f"sweep {results.study.name}")
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format="png", dpi=100)
-    return buffer.getvalue()
+    return _png(figure, dpi=100)

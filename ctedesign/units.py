@@ -16,3 +16,8 @@ def parse_angle(text: str, *, default_unit: str = "deg", field: str = "angle") -
     value = float(match.group(1))
     unit = match.group(2) or default_unit
     return value if unit == "rad" else math.radians(value)
+
+
+def finite_or_none(value) -> float | None:
+    """``value`` as a float, or None when it is missing, NaN or infinite (JSON has no NaN)."""
+    return float(value) if value is not None and math.isfinite(value) else None

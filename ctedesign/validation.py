@@ -19,6 +19,7 @@ import numpy as np
 from .errors import StudyError
 from .joint import PRELOAD_GRID_POINTS, AntagonisticJoint, CTECharacteristic
 from .materials import Material
+from .units import finite_or_none
 
 
 @dataclass(frozen=True)
@@ -73,8 +74,8 @@ class Check:
     passed: bool
 
     def to_dict(self) -> dict:
-        return {"requirement": self.name, "required": self.required, "achieved": _finite(self.achieved),
-                "margin": _finite(self.margin), "unit": self.unit, "passed": self.passed}
+        return {"requirement": self.name, "required": self.required, "achieved": finite_or_none(self.achieved),
+                "margin": finite_or_none(self.margin), "unit": self.unit, "passed": self.passed}
 
 
 @dataclass
@@ -186,8 +187,7 @@ def continuum_check(verification) -> Check:
 def _holding_capacity(joint: AntagonisticJoint, preload: float) -> float:
     """Largest torque (N*mm) the joint holds at ``preload`` within the characteristic's range:
     psi(sigma + r) - psi(sigma - r) at the largest link deflection r the range allows."""
-    lo, hi = joint.cte.range_rad
-    reach = min(preload - lo, hi - preload)
+    reach = joint.reach_rad(preload)
     if reach <= 0:
         return 0.0
     return float(joint.cte.torque(preload + reach) - joint.cte.torque(preload - reach))
@@ -208,10 +208,6 @@ def validation_table(result: ValidationResult) -> str:
     rows.append("VERDICT: PASS (all requirements met)" if result.passed
                 else f"VERDICT: FAIL ({failed} of {len(result.checks)} requirements not met)")
     return "\n".join(rows)
-
-
-def _finite(value):
-    return float(value) if value is not None and math.isfinite(value) else None
 
 
 def _fmt(value) -> str:

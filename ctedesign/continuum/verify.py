@@ -155,7 +155,7 @@ def verify_study(study: Study, angles_rad, fine_mm: float | None = None, order: 
         if level < (MAX_REFINEMENTS if refine else 0):
             fine /= 2
     states = model.nonlinear(angles, NONLINEAR_STEP_RAD)
-    beam = _beam_values(study, angles)
+    *beam, beam_minus, beam_plus = _beam_values(study, np.concatenate((angles, [-probe, probe])))
     comparisons = []
     for angle, state, (beam_torque, beam_stress) in zip(angles, states, beam):
         solved = state is not None and angle != 0
@@ -164,7 +164,6 @@ def verify_study(study: Study, angles_rad, fine_mm: float | None = None, order: 
             None if state is None else state.max_von_mises_MPa,
             state.max_location_mm if solved else None,
             _feature_at(design, state.max_location_mm) if solved else None))
-    beam_k0 = _beam_values(study, np.array([-probe, probe]))
     notes = []
     if not converged and refine:
         notes.append(f"the small-strain stiffness still changed by {history[-1]['relative_change']:.2%} at the "
@@ -182,7 +181,7 @@ def verify_study(study: Study, angles_rad, fine_mm: float | None = None, order: 
         study=study.name, angles=comparisons, refinement=history, converged_mesh=converged,
         fine_size_mm=fine, elements=int(model.mesh.t.shape[1]), dofs=model.dofs,
         linear_stiffness_continuum_Nmm_per_rad=stiffness,
-        linear_stiffness_beam_Nmm_per_rad=(beam_k0[1][0] - beam_k0[0][0]) / (2 * probe),
+        linear_stiffness_beam_Nmm_per_rad=(beam_plus[0] - beam_minus[0]) / (2 * probe),
         tolerance=tolerance, notes=notes)
 
 
@@ -193,10 +192,10 @@ def _feature_at(design, point_mm) -> str:
     zone = ROOT_ZONE_PER_THICKNESS * design.thickness_mm
     r = math.hypot(*point_mm)
     line = design.centerline
-    samples, arc = line.samples(REFINE_SAMPLES)
-    beam, index = min(((i, int(np.argmin(np.linalg.norm(design.beam_points(i, REFINE_SAMPLES) - point_mm, axis=1))))
-                       for i in range(design.beams)),
-                      key=lambda bi: np.linalg.norm(design.beam_points(bi[0], REFINE_SAMPLES)[bi[1]] - point_mm))
+    _, arc = line.samples(REFINE_SAMPLES)
+    distances = np.array([np.linalg.norm(design.beam_points(i, REFINE_SAMPLES) - point_mm, axis=1)
+                          for i in range(design.beams)])  # (beams, samples)
+    beam, index = np.unravel_index(int(np.argmin(distances)), distances.shape)
     where = f"beam {beam} at s = {arc[index]:.1f} mm"
     if abs(r - design.inner_ring_radius_mm) < zone or abs(r - design.outer_ring_inner_radius_mm) < zone:
         return f"root, {where}"
