@@ -108,8 +108,16 @@ class Study:
     def torque_curve(self, analysis: AnalysisSettings | None = None, progress=None) -> TorqueCurve:
         """The beam model's curve of this study (its analysis settings unless given), with the
         stress concentration of the printed root fillets."""
-        return torque_curve(self.cte, self.material, analysis or self.analysis, progress,
-                            root_fillet_mm=self.root_fillet_mm)
+        analysis = analysis or self.analysis
+        return torque_curve(self.cte, self.material, analysis, progress, root_fillet_mm=self.root_fillet_mm,
+                            root_zones=self.root_zones() if analysis.root_model == "continuum" else None)
+
+    def root_zones(self):
+        """The hub's and the outer ring's root zones of the printed part (``root_model =
+        "continuum"``): the condensed plane-stress continuum, cached per design."""
+        from .continuum.root_zones import root_zones  # gmsh and scikit-fem only when asked for
+
+        return root_zones(self.cte, self.export, self.material.E_MPa, self.material.nu)
 
     def replace_cte(self, **changes) -> "Study":
         return dataclasses.replace(self, cte=dataclasses.replace(self.cte, **changes))

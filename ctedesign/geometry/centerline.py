@@ -145,15 +145,21 @@ class CenterLine:
         """Chord parameter ``u`` (mm) where the arc length equals ``s`` (mm)."""
         return np.interp(s, self._table["arc"], self._table["u"])
 
-    def graded_parameters(self, elements: int, bend_weight_mm: float) -> np.ndarray:
-        """Parameters of ``elements + 1`` nodes, equally spaced in ``s + bend_weight_mm * turning``.
+    def graded_parameters(self, elements: int, bend_weight_mm: float,
+                          arc_range_mm: tuple[float, float] | None = None) -> np.ndarray:
+        """Parameters of ``elements + 1`` nodes, equally spaced in ``s + bend_weight_mm * turning``,
+        over the whole line or the arc-length range ``arc_range_mm`` (mm).
 
         With ``bend_weight_mm = 0`` the nodes are equally spaced in arc length; a positive weight
         puts more of them where the centre line turns fast (the tight bend near p3 of Table 2).
         """
         table = self._table
         measure = table["arc"] + bend_weight_mm * table["turning"]
-        targets = np.linspace(0.0, measure[-1], elements + 1)
+        if arc_range_mm is None:
+            start, end = 0.0, measure[-1]
+        else:
+            start, end = np.interp(arc_range_mm, table["arc"], measure)
+        targets = np.linspace(start, end, elements + 1)
         return np.interp(targets, measure, table["u"])
 
     def chordal_parameters(self, tolerance_mm: float) -> np.ndarray:

@@ -18,7 +18,12 @@ peak stress at the nodes, where the clamped roots put it, instead of half an ele
 
 The beam ends are clamped to the hub and the outer ring either rigidly or, by default
 (``[analysis] root_model = "elastic"``), through a rotational spring for the compliance of the ring
-material around the root (O'Donnell's closed form, see ROOT_STIFFNESS_FACTOR).
+material around the root (O'Donnell's closed form, see ROOT_STIFFNESS_FACTOR). With
+``root_model = "continuum"`` each ring with its root zones is the condensed plane-stress continuum
+of the printed part (:mod:`.root_zone`): the beam runs between the two cut sections, each end held
+by its zone's 3 x 3 stiffness (an Exudyn ``GenericODE2`` between the end node and a node that turns
+with its ring), the hub torque is the moment about the centre of the zone's force at the end node's
+position (the derivative of the total energy), and the root stress is the zone's own peak.
 
 The stress at a node is read from its section forces by one of two models (``[analysis]
 stress_model``): ``"curved_beam"`` (default) uses Winkler-Bach for the stress-free centre line's
@@ -41,6 +46,7 @@ from ..errors import DesignError, SolverError
 from ..geometry.centerline import rotation_matrix
 from ..geometry.cte import CTEDesign
 from ..materials import Material
+from .root_zone import RootZone
 from .section_stress import peak_fibre_stress_MPa, root_stress_concentration, root_tension_concentration
 from .validity import BeamValidity, beam_validity
 
@@ -67,7 +73,7 @@ MIN_STEP_FRACTION = 1.0 / 64.0
 STRESS_MODELS = ("curved_beam", "straight_beam")
 #: how the beam ends are held: clamped in rigid rings, or through the rotational compliance of the
 #: ring material around an elastic root (see :func:`root_rotational_stiffness_Nmm_per_rad`)
-ROOT_MODELS = ("rigid", "elastic")
+ROOT_MODELS = ("rigid", "elastic", "continuum")
 #: root rotational stiffness k = ROOT_STIFFNESS_FACTOR * E * B * H^2 (N*mm/rad) of a beam built into
 #: the ring material: O'Donnell's root rotation of a cantilever on an elastic support (W. J.
 #: O'Donnell, "The additional deflection of a cantilever due to the elasticity of the support",
@@ -335,10 +341,15 @@ class BeamModel:
 
     def __init__(self, design: CTEDesign, section: BeamSection, elements: int,
                  bend_refinement_mm: float = 6.0, stress_model: str = "curved_beam",
-                 root_fillet_mm: float = 0.0, root_model: str = "elastic"):
+                 root_fillet_mm: float = 0.0, root_model: str = "elastic",
+                 root_zones: tuple[RootZone, RootZone] | None = None):
         self.elements = elements
         self.bend_refinement_mm = bend_refinement_mm
         self.root_model = root_model
+        if (root_model == "continuum") != (root_zones is not None):
+            raise DesignError('analysis.root_model = "continuum" needs the root zones of the printed part '
+                              "(and only it takes them)")
+        self.root_zones = root_zones
         self._place_nodes(design, section, stress_model, root_fillet_mm)
         self._build()
         self.angle_rad = 0.0
@@ -347,7 +358,11 @@ class BeamModel:
         self.design = design
         self.section = section
         line = design.centerline
-        u = line.graded_parameters(self.elements, self.bend_refinement_mm)
+        if self.root_zones is None:
+            u = line.graded_parameters(self.elements, self.bend_refinement_mm)
+        else:  # the beam runs between the cut sections of the two root zones
+            u = line.graded_parameters(self.elements, self.bend_refinement_mm,
+                                       (self.root_zones[0].arc_mm, self.root_zones[1].arc_mm))
         self.reference_mm = line.point(u)
         self.reference_tangent = line.tangent(u)
         self.node_arc_mm = line.arc_length(u)
@@ -358,7 +373,7 @@ class BeamModel:
         self.node_feature = node_features(self.node_curvature_1_per_mm, section.thickness_mm)
         # printed roots: the fillets thicken the beam near the rings (elastic roots only; rigid
         # clamps are the paper's uniform beam between ideal clamps)
-        fillet = root_fillet_mm if self.root_model == "elastic" else 0.0
+        fillet = root_fillet_mm if self.root_model == "elastic" else 0.0  # "continuum": in the zones
         self._stiffness_scale = filleted_stiffness_scale(self.node_arc_mm, section.thickness_mm, fillet)
         self.root_stiffness_Nmm_per_rad = (
             root_rotational_stiffness_Nmm_per_rad(section, section.thickness_mm + 2.0 * fillet)
@@ -420,7 +435,9 @@ class BeamModel:
                                          "nodeNumbers": [nodes[i], nodes[i + 1]], "length": float(length)})
                           for i, (length, parameters) in enumerate(zip(self.element_length_mm, self._beam_values))]
         self._constraints = []
-        for node in (nodes[0], nodes[-1]):
+        if self.root_zones is not None:
+            self._add_root_zones(mbs, ground_marker, nodes)
+        for node in (nodes[0], nodes[-1]) if self.root_zones is None else ():
             for coordinate in range(3):
                 marker = mbs.AddMarker({"markerType": "NodeCoordinate", "nodeNumber": node, "coordinate": coordinate})
                 if coordinate == 2 and self.root_stiffness_Nmm_per_rad is not None:
@@ -448,11 +465,39 @@ class BeamModel:
         self._settings = settings
         self._solver = exu.MainSolverStatic()
 
+    def _add_root_zones(self, mbs, ground_marker: int, nodes: list[int]):
+        """The continuum roots: the hub zone's stiffness between the first beam node and a node that
+        turns with the hub (its three coordinates driven like a rigid clamp's), the outer zone's
+        between the last node and its unloaded place."""
+        x, y = self.reference_mm[0]
+        self._hub_node = mbs.AddNode({"nodeType": "RigidBody2D", "referenceCoordinates": [float(x), float(y), 0.0]})
+        for coordinate in range(3):
+            marker = mbs.AddMarker({"markerType": "NodeCoordinate", "nodeNumber": self._hub_node,
+                                    "coordinate": coordinate})
+            self._constraints.append(mbs.AddObject({"objectType": "ConnectorCoordinate",
+                                                    "markerNumbers": [ground_marker, marker]}))
+        none6, none3 = np.zeros((6, 6)), np.zeros((3, 3))
+        self._hub_zone = mbs.AddObject({"objectType": "GenericODE2", "nodeNumbers": [self._hub_node, nodes[0]],
+                                        "massMatrix": none6, "dampingMatrix": none6,
+                                        "stiffnessMatrix": self._hub_zone_stiffness(0.0), "forceVector": [0.0] * 6})
+        mbs.AddObject({"objectType": "GenericODE2", "nodeNumbers": [nodes[-1]], "massMatrix": none3,
+                       "dampingMatrix": none3, "stiffnessMatrix": self.root_zones[1].stiffness,
+                       "forceVector": [0.0] * 3})
+
+    def _hub_zone_stiffness(self, angle_rad: float) -> np.ndarray:
+        """6 x 6 stiffness on (hub node, first beam node) of the hub zone turned with the hub."""
+        turn = np.eye(3)
+        turn[:2, :2] = rotation_matrix(angle_rad)
+        zone = turn @ self.root_zones[0].stiffness @ turn.T
+        return np.block([[zone, -zone], [-zone, zone]])
+
     def _set_hub_angle(self, angle_rad: float):
         hub = self.reference_mm[0]
         offset = rotation_matrix(angle_rad) @ hub - hub
         for constraint, value in zip(self._constraints[:3], (offset[0], offset[1], angle_rad)):
             self._mbs.SetObjectParameter(constraint, "offset", float(value))
+        if self.root_zones is not None:
+            self._mbs.SetObjectParameter(self._hub_zone, "stiffnessMatrix", self._hub_zone_stiffness(angle_rad))
 
     def _try_solve(self, angle_rad: float) -> bool:
         """One static solve at ``angle_rad``, started from a secant prediction through the last
@@ -519,7 +564,8 @@ class BeamModel:
 
     def snapshot(self) -> tuple[np.ndarray, np.ndarray]:
         """Raw result of the current equilibrium: node coordinates (n, 3: x, y displacement mm,
-        rotation rad) and the hub clamp's constraint forces (fx N, fy N, moment N*mm)."""
+        rotation rad; with continuum roots one more row, the node turning with the hub) and the hub
+        clamp's constraint forces (fx N, fy N, moment N*mm)."""
         mbs = self._mbs
         coordinates = mbs.systemData.GetODE2Coordinates().reshape(-1, 3)
         reaction = np.array([mbs.GetObjectOutput(c, exu.OutputVariableType.Force) for c in self._constraints[:3]])
@@ -538,7 +584,7 @@ class BeamModel:
             node_axial_force_N=recovered["node_axial_force_N"][0],
             node_stress_MPa=recovered["node_stress_MPa"][0],
             strain_energy_Nmm=float(recovered["strain_energy_Nmm"][0]),
-            node_positions_mm=self.reference_mm + coordinates[:, :2],
+            node_positions_mm=self.reference_mm + coordinates[:len(self.reference_mm), :2],
         )
 
     def recover(self, coordinates: np.ndarray, reaction: np.ndarray) -> dict[str, np.ndarray]:
@@ -548,6 +594,8 @@ class BeamModel:
         where the moment is the mean of the nodal ones and the section axes follow the element
         chord turned by the mean node rotation)."""
         section = self.section
+        nodes = len(self.reference_mm)
+        hub_node, coordinates = coordinates[:, nodes:], coordinates[:, :nodes]
         positions = self.reference_mm + coordinates[..., :2]
         rotation = coordinates[..., 2]
         fx, fy, moment = (reaction[:, i, None] for i in range(3))
@@ -571,13 +619,30 @@ class BeamModel:
         energy = 0.5 * np.sum(density * self.element_length_mm, axis=1)
         if self.root_stiffness_Nmm_per_rad is not None:  # the two root springs store M^2 / (2 k)
             energy = energy + 0.5 * (node_moment[:, 0] ** 2 + node_moment[:, -1] ** 2) / self.root_stiffness_Nmm_per_rad
+        stress = self.node_stress_MPa(node_axial, node_moment)
+        if self.root_zones is not None:
+            motions = self._root_zone_motions(coordinates, hub_node[:, 0])
+            for zone, motion, node in zip(self.root_zones, motions, (0, -1)):
+                energy = energy + zone.energy_Nmm(motion)
+                stress[:, node] = np.maximum(stress[:, node], zone.peak_stress_MPa(motion))
         return {
             "torque_Nmm": hub_torque_Nmm(hub[:, 0, :].T, fx[:, 0], fy[:, 0], moment[:, 0]),
             "node_moment_Nmm": node_moment,
             "node_axial_force_N": node_axial,
-            "node_stress_MPa": self.node_stress_MPa(node_axial, node_moment),
+            "node_stress_MPa": stress,
             "strain_energy_Nmm": energy,
         }
+
+    def _root_zone_motions(self, coordinates: np.ndarray, hub_node: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Motions (k, 3) of the hub zone's and the outer zone's cut sections relative to their
+        rings, in the zones' (unturned) frames: (mm, mm, rad)."""
+        angle = hub_node[:, 2]
+        cos, sin = np.cos(angle), np.sin(angle)
+        x, y = (self.reference_mm[0] + coordinates[:, 0, :2]).T
+        start = self.reference_mm[0]
+        hub = np.column_stack((cos * x + sin * y - start[0], -sin * x + cos * y - start[1],
+                               coordinates[:, 0, 2] - angle))
+        return hub, coordinates[:, -1, :]
 
     @property
     def element_stiffness_scale(self) -> dict[str, np.ndarray]:
@@ -593,6 +658,8 @@ class BeamModel:
             return section.stress_MPa(axial_N, moment_Nmm)
         stress = peak_fibre_stress_MPa(axial_N, moment_Nmm, self.node_curvature_1_per_mm,
                                        section.thickness_mm, section.width_mm)
+        if self.root_zones is not None:  # the roots' stress is the zones' (recover)
+            return stress
         radius = self.root_fillet_mm if self.root_fillet_mm > 0 else (
             SHARP_ROOT_RADIUS_PER_NOZZLE * self.design.print_limits.nozzle_mm)
         bending = root_stress_concentration(radius, section.thickness_mm)
@@ -674,11 +741,15 @@ _last_model = threading.local()
 
 
 def _reusable_model(design: CTEDesign, section: BeamSection, settings: AnalysisSettings,
-                    root_fillet_mm: float) -> BeamModel:
+                    root_fillet_mm: float, root_zones: tuple[RootZone, RootZone] | None = None) -> BeamModel:
     """This thread's model of the last curve updated to ``design``, or a new one for a new mesh or
     root model."""
     model = getattr(_last_model, "model", None)
     mesh = (settings.elements, settings.bend_refinement_mm, settings.root_model)
+    if root_zones is not None:  # the zones' supports are built with the model
+        _last_model.model = None
+        return BeamModel(design, section, settings.elements, settings.bend_refinement_mm,
+                         settings.stress_model, root_fillet_mm, settings.root_model, root_zones)
     if model is not None and (model.elements, model.bend_refinement_mm, model.root_model) == mesh:
         try:
             model.update(design, section, settings.stress_model, root_fillet_mm)
@@ -692,17 +763,18 @@ def _reusable_model(design: CTEDesign, section: BeamSection, settings: AnalysisS
 
 def torque_curve(design: CTEDesign, material: Material, settings: AnalysisSettings | None = None,
                  progress: ProgressCallback | None = None, root_fillet_mm: float = 0.0,
-                 **section_overrides) -> TorqueCurve:
+                 root_zones: tuple[RootZone, RootZone] | None = None, **section_overrides) -> TorqueCurve:
     """Torque, stiffness and peak stress of ``design`` in ``material`` over the settings' range.
 
     Both directions are swept from 0 outwards by continuation. A point where Newton fails is kept
     with ``converged=False`` and every later point of its direction is marked as not reached.
     ``progress(done, total)`` is called after each output angle. ``root_fillet_mm`` is the radius of
-    the printed root fillets (0: sharp roots) for the curved-beam stress model.
+    the printed root fillets (0: sharp roots) for the curved-beam stress model; ``root_zones`` the
+    hub's and the outer ring's zones that ``root_model = "continuum"`` needs.
     """
     settings = settings or AnalysisSettings()
     section = BeamSection.of(design, material, **section_overrides)
-    model = _reusable_model(design, section, settings, root_fillet_mm)
+    model = _reusable_model(design, section, settings, root_fillet_mm, root_zones)
     angles = settings.angles()
     count = len(angles)
     snapshots: dict[int, tuple[np.ndarray, np.ndarray]] = {}

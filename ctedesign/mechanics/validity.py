@@ -29,7 +29,7 @@ from ..geometry.cte import CTEDesign
 #: smallest centre-line radius over the half thickness, R / (H/2)
 MIN_BEND_RADIUS_PER_HALF_THICKNESS = 1.5
 #: smallest centre-line length over the thickness, with elastic roots and with rigid clamps
-MIN_SLENDERNESS = {"elastic": 8.0, "rigid": 40.0}
+MIN_SLENDERNESS = {"elastic": 8.0, "continuum": 8.0, "rigid": 40.0}
 #: smallest ring wall over the beam thickness
 MIN_RING_WALL_PER_THICKNESS = 1.0
 #: largest axial (membrane) strain |N| / EA over the simulated range

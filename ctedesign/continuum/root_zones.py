@@ -1,0 +1,218 @@
+"""The root zones of a CTE from the plane-stress continuum of its printed outline.
+
+For each ring, the outline is cut at every beam's first clean section (see :func:`clean_section_arc_mm`)
+and the part on the ring's side is meshed: the ring with the N root zones, fillets, oblique junctions,
+keyways and bolt holes as printed. It is held where the part is held (the bore turns with the shaft,
+the outer rim is clamped), and the N cut sections are moved as rigid lines, all alike (cyclic
+symmetry), by each of three unit motions in turn. The reactions at beam 0's cut give the zone's
+3 x 3 stiffness and the solutions its stress field per unit motion
+(:class:`ctedesign.mechanics.root_zone.RootZone`). Linear small-strain plane stress, quadratic
+triangles; the result is cached per design, outline options and material.
+"""
+
+import math
+from functools import lru_cache
+
+import manifold3d
+import numpy as np
+
+from ..geometry.cte import CTEDesign
+from ..geometry.outline import OutlineOptions, _stroke, circle_segments, cte_outline, root_fillet_radius_mm
+from ..mechanics.root_zone import ROOT_SIDES, RootZone
+from .mesher import MeshSize, mesh_polygons
+from .plane_stress import PlaneStressModel
+
+#: element size in the zone over the beam thickness (the zone's stiffness changes by 0.1 % from
+#: H/3 to H/6 on the printable TPU spring)
+FINE_PER_THICKNESS = 1.0 / 3.0
+#: coarse element size far from the roots over the fine size
+COARSE_PER_FINE = 4.0
+#: the cut lies this fraction of H beyond the last section wider than the beam
+CUT_MARGIN_PER_THICKNESS = 0.1
+#: step of the search for the clean section along the centre line, over H
+SEARCH_STEP_PER_THICKNESS = 0.05
+#: a section is clean when its measured width exceeds H by at most this plus twice the outline's
+#: chordal tolerance (the polygonised edges)
+WIDTH_ROUND_OFF_MM = 1e-3
+#: thickness of the probe strip that measures a section's width (mm)
+PROBE_MM = 0.01
+#: stress samples closer to a cut than this fraction of H are left out (the rigid-line cut is the
+#: model's, not the part's; the beam's own nodal stress covers the section)
+CUT_STRESS_EXCLUSION_PER_THICKNESS = 0.125
+
+
+def root_zones(design: CTEDesign, options: OutlineOptions, E_MPa: float, nu: float) -> tuple[RootZone, RootZone]:
+    """The hub's and the outer ring's root zones of ``design`` printed with ``options`` in a
+    material of Young's modulus ``E_MPa`` and Poisson's ratio ``nu``."""
+    return _cached_root_zones(design, options, float(E_MPa), float(nu))
+
+
+@lru_cache(maxsize=16)
+def _cached_root_zones(design, options, E_MPa, nu):
+    outline = cte_outline(design, options)
+    return tuple(_root_zone(design, options, outline, side, E_MPa, nu) for side in ROOT_SIDES)
+
+
+def clean_section_arc_mm(design: CTEDesign, options: OutlineOptions, side: str, outline=None) -> float:
+    """Arc length (mm, from the centre line's start) of the first section, walking from the ``side``
+    ring along beam 0, whose width across the beam in the printed outline is back to H (the root's
+    fillets and its oblique junction with the ring lie behind it), plus CUT_MARGIN_PER_THICKNESS H."""
+    outline = outline or cte_outline(design, options)
+    line = design.centerline
+    H = design.thickness_mm
+    length = line.length_mm
+    clean = H + 2.0 * options.tolerance_mm + WIDTH_ROUND_OFF_MM
+    reach = 1.5 * H + 2.0 * root_fillet_radius_mm(design, options)
+    step = SEARCH_STEP_PER_THICKNESS * H
+    for distance in np.arange(0.0, 0.5 * length, step):
+        s = distance if side == "hub" else length - distance
+        u = line.parameter_at_arc(s)
+        if _section_width_mm(outline.cross_section, line.point(u), line.tangent(u), reach) <= clean:
+            margin = CUT_MARGIN_PER_THICKNESS * H
+            return float(s + margin if side == "hub" else s - margin)
+    raise ValueError(f"no clean section of beam 0 within half its length from the {side}")
+
+
+def _section_width_mm(part: manifold3d.CrossSection, point, tangent, reach_mm: float) -> float:
+    """Width (mm) of the material along the normal through ``point``: the piece of a thin probe
+    strip across the beam that contains the point."""
+    normal = np.array([-tangent[1], tangent[0]])
+    half = 0.5 * PROBE_MM * tangent
+    ends = (point - reach_mm * normal, point + reach_mm * normal)
+    probe = _polygon(np.array([ends[0] - half, ends[0] + half, ends[1] + half, ends[1] - half]))
+    for piece in (part ^ probe).decompose():
+        low, high = np.asarray(piece.bounds()[:2]), np.asarray(piece.bounds()[2:])
+        if np.all(low - 1e-9 <= point) and np.all(point <= high + 1e-9):
+            return float(piece.area()) / PROBE_MM
+    return 0.0
+
+
+def _root_zone(design, options, outline, side, E_MPa, nu) -> RootZone:
+    line = design.centerline
+    H = design.thickness_mm
+    arc = clean_section_arc_mm(design, options, side, outline)
+    u_cut = line.parameter_at_arc(arc)
+    point, tangent = line.point(u_cut), line.tangent(u_cut)
+    turns = [_turn(design.beam_angle(i)) for i in range(design.beams)]
+    cuts = [(turn @ point, turn @ tangent) for turn in turns]
+    part = _zone_outline(design, options, outline, side, arc, cuts)
+    fine = FINE_PER_THICKNESS * H
+    seeds = np.array([c for c, _ in cuts])
+    wall = min(design.inner_ring_radius_mm - design.bore_radius_mm,
+               design.outer_ring_radius_mm - design.outer_ring_inner_radius_mm)
+    points, triangles = mesh_polygons([np.asarray(c, dtype=float) for c in part.to_polygons()],
+                                      MeshSize(fine, max(fine, min(COARSE_PER_FINE * fine, wall)), 2.0 * H), seeds)
+    held_radius = design.bore_radius_mm if side == "hub" else design.outer_ring_radius_mm
+    model = _ZoneModel(points, triangles, E_MPa, nu, design.width_mm, held_radius,
+                       2.0 * options.tolerance_mm, cuts, H)
+    stiffness, modes = model.condense()
+    x, y = model.stress_points_mm
+    keep = np.ones(x.shape, dtype=bool)
+    for c, t in cuts:
+        along = (x - c[0]) * t[0] + (y - c[1]) * t[1]
+        keep &= ~((np.abs(along) < CUT_STRESS_EXCLUSION_PER_THICKNESS * H) & (np.hypot(x - c[0], y - c[1]) < H))
+    return RootZone(side=side, arc_mm=arc, point_mm=np.asarray(point, dtype=float), stiffness=stiffness,
+                    stress_points_mm=np.column_stack((x[keep], y[keep])),
+                    stress_modes_MPa=modes[:, :, keep], dofs=model.dofs)
+
+
+def _zone_outline(design, options, outline, side, arc, cuts) -> manifold3d.CrossSection:
+    """The printed outline on the ``side`` of every beam's cut: the other ring and the rest of
+    each beam are cut away."""
+    line = design.centerline
+    H = design.thickness_mm
+    middle = 0.5 * (design.inner_ring_radius_mm + design.outer_ring_inner_radius_mm)
+    tolerance = options.tolerance_mm
+    ring = _disk(middle, tolerance)
+    keep = ring if side == "hub" else _disk(design.outer_ring_radius_mm + 1.0, tolerance) - ring
+    # the rest of each beam: a stroke a little wider than the beam from the cut on, whose round cap
+    # at the cut is trimmed off behind the cut line (so the cut is a straight section)
+    width = 0.5 * H + min(0.5, 0.25 * H)
+    s = np.linspace(arc, line.length_mm, 200) if side == "hub" else np.linspace(0.0, arc, 200)
+    beam = line.point(line.parameter_at_arc(s))
+    if side == "outer":
+        beam = beam[::-1]
+    rest = _stroke(beam, width, circle_segments(width, tolerance))
+    c, t = line.point(line.parameter_at_arc(arc)), line.tangent(line.parameter_at_arc(arc))
+    direction = t if side == "hub" else -t  # from the cut towards the rest of the beam
+    n = np.array([-direction[1], direction[0]])
+    span = 2.0 * width
+    behind = _polygon(np.array([c + span * n, c - span * n, c - span * n - span * direction,
+                                c + span * n - span * direction]))
+    rest = rest - behind
+    cutters = [rest.rotate(math.degrees(design.beam_angle(i))) for i in range(design.beams)]
+    return (outline.cross_section ^ keep) - manifold3d.CrossSection.batch_boolean(cutters, manifold3d.OpType.Add)
+
+
+class _ZoneModel(PlaneStressModel):
+    """Linear plane-stress model of a root zone: held on the circle ``held_radius_mm``, its N cut
+    sections moved as rigid lines."""
+
+    def __init__(self, points, triangles, E_MPa, nu, width_mm, held_radius_mm, rim_tolerance_mm, cuts, thickness_mm):
+        self._cuts = cuts
+        self._thickness = thickness_mm
+        super().__init__(points, triangles, E_MPa, nu, width_mm, hub_radius_mm=held_radius_mm,
+                         clamp_radius_mm=held_radius_mm, order=2, rim_tolerance_mm=rim_tolerance_mm, law="svk")
+
+    def _rim_dofs(self, radius_mm, tolerance_mm, label):
+        if label == "hub":  # the held rim
+            return super()._rim_dofs(radius_mm, tolerance_mm, label)
+        dofs = []
+        for c, t in self._cuts:
+            facets = self.mesh.facets_satisfying(
+                lambda x, c=c, t=t: (np.abs((x[0] - c[0]) * t[0] + (x[1] - c[1]) * t[1]) < 1e-6)
+                & (np.hypot(x[0] - c[0], x[1] - c[1]) < self._thickness), boundaries_only=True)
+            dofs.append(self.basis.get_dofs(facets).all())
+        return np.concatenate(dofs)
+
+    @property
+    def stress_points_mm(self) -> np.ndarray:
+        return self.basis.mapping.F(self.basis.X).reshape(2, -1)
+
+    def condense(self) -> tuple[np.ndarray, np.ndarray]:
+        """(3 x 3 stiffness at beam 0's cut, (3, 3, P) stress per unit motion)."""
+        K = self._linear_stiffness_matrix()
+        x, y = self.locations[:2]
+        cut = self.clamp_dofs
+        owner = np.argmin([np.hypot(x[cut] - c[0], y[cut] - c[1]) for c, _ in self._cuts], axis=0)
+        stiffness, modes = np.zeros((3, 3)), []
+        for j in range(3):
+            motion = np.zeros(3)
+            motion[j] = 1.0
+            u = np.zeros(self.dofs)
+            for beam, (c, _) in enumerate(self._cuts):
+                dofs = cut[owner == beam]
+                angle = math.atan2(self._cuts[beam][1][1], self._cuts[beam][1][0]) - math.atan2(
+                    self._cuts[0][1][1], self._cuts[0][1][0])
+                shift = _turn(angle) @ motion[:2]
+                ux = shift[0] - motion[2] * (y[dofs] - c[1])
+                uy = shift[1] + motion[2] * (x[dofs] - c[0])
+                u[dofs] = np.where(self.component[dofs] == 0, ux, uy)
+            u = self._solve_condensed(K, u)
+            reaction = K @ u
+            dofs = cut[owner == 0]
+            c = self._cuts[0][0]
+            fx = reaction[dofs] * (self.component[dofs] == 0)
+            fy = reaction[dofs] * (self.component[dofs] == 1)
+            stiffness[:, j] = (fx.sum(), fy.sum(), np.sum((x[dofs] - c[0]) * fy - (y[dofs] - c[1]) * fx))
+            sigma = self._cauchy(u, nonlinear=False)
+            modes.append(np.stack([sigma[0, 0], sigma[1, 1], sigma[0, 1]]).reshape(3, -1))
+        return 0.5 * (stiffness + stiffness.T), np.stack(modes)
+
+
+def _turn(angle_rad: float) -> np.ndarray:
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    return np.array([[c, -s], [s, c]])
+
+
+def _disk(radius_mm: float, tolerance_mm: float) -> manifold3d.CrossSection:
+    count = circle_segments(radius_mm, tolerance_mm)
+    angle = np.linspace(0.0, 2.0 * math.pi, count, endpoint=False)
+    return manifold3d.CrossSection([np.column_stack((radius_mm * np.cos(angle), radius_mm * np.sin(angle)))])
+
+
+def _polygon(corners: np.ndarray) -> manifold3d.CrossSection:
+    """A cross section of one simple polygon given in either orientation."""
+    x, y = corners[:, 0], corners[:, 1]
+    area = 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+    return manifold3d.CrossSection([corners if area > 0 else corners[::-1]])

@@ -1,0 +1,94 @@
+"""Continuum roots (`[analysis] root_model = "continuum"`): each ring with its root zones is the
+condensed plane-stress continuum of the printed part. Oracles: the full continuum of the part
+(neo-Hookean, plane stress), energy consistency, the rigid-clamp limit, mesh convergence of the zones."""
+
+import math
+
+import numpy as np
+import pytest
+
+from ctedesign.continuum import root_zones as zones_module
+from ctedesign.continuum.verify import verify_study
+from ctedesign.mechanics.cte_statics import AnalysisSettings, torque_curve
+from ctedesign.mechanics.root_zone import RootZone
+from ctedesign.study import load_study
+
+from .conftest import DEG15, STUDIES
+
+ANGLES = np.radians([-15.0, -7.5, 7.5, 15.0])
+
+
+@pytest.fixture(scope="module")
+def printable():
+    return load_study(STUDIES / "elbow_tpu_printable.toml").replace_analysis(root_model="continuum")
+
+
+@pytest.fixture(scope="module")
+def zones(printable):
+    return printable.root_zones()
+
+
+def test_zone_stiffness_is_symmetric_positive_definite_and_mesh_converged(printable, zones, monkeypatch):
+    for zone in zones:
+        assert np.allclose(zone.stiffness, zone.stiffness.T)
+        assert np.all(np.linalg.eigvalsh(zone.stiffness) > 0)
+    monkeypatch.setattr(zones_module, "FINE_PER_THICKNESS", 1.0 / 5.0)
+    zones_module._cached_root_zones.cache_clear()
+    finer = zones_module.root_zones(printable.cte, printable.export, printable.material.E_MPa, printable.material.nu)
+    zones_module._cached_root_zones.cache_clear()
+    for coarse, fine in zip(zones, finer):
+        assert fine.dofs > 1.5 * coarse.dofs
+        assert np.abs(coarse.stiffness - fine.stiffness).max() <= 0.01 * np.abs(fine.stiffness).max()
+
+
+def test_the_cut_lies_past_the_oblique_filleted_root(printable, zones):
+    """The hub root leaves its ring 50 deg off radial: the acute-side edge and its fillet end about
+    (H/2) tan(50 deg) + r beyond the centre line's root; the outer root (13 deg) much sooner."""
+    design = printable.cte
+    half, fillet = design.thickness_mm / 2, printable.root_fillet_mm
+    line = design.centerline
+    for zone, u in zip(zones, (0.0, line.parameter_length)):
+        point, tangent = line.point(u), line.tangent(u)
+        off_radial = math.acos(abs(point @ tangent) / np.linalg.norm(point))
+        reach = zone.arc_mm if zone.side == "hub" else line.length_mm - zone.arc_mm
+        estimate = half * math.tan(off_radial) + fillet
+        assert 0.7 * estimate <= reach <= 1.5 * estimate + 0.1 * design.thickness_mm, (zone.side, reach, estimate)
+
+
+def test_stiff_zones_at_the_roots_converge_to_the_rigid_clamps(printable):
+    """Zones of stiffness k cut at the centre line's ends are clamps as k grows: the rigid model's
+    curve is approached as 1/k (checks the zones' frames, the turning hub zone and the torque's lever)."""
+    design = printable.cte
+    rigid = torque_curve(design, printable.material, AnalysisSettings(step_rad=math.radians(2.5), root_model="rigid"))
+    errors = []
+    for k in (1e6, 1e7):
+        stiff = np.diag([k, k, 100 * k])  # N/mm, N/mm, N*mm/rad
+        clamps = tuple(RootZone(side, arc, design.centerline.point(0.0), stiff, np.zeros((0, 2)), np.zeros((3, 3, 0)), 0)
+                       for side, arc in (("hub", 0.0), ("outer", design.centerline.length_mm)))
+        held = torque_curve(design, printable.material,
+                            AnalysisSettings(step_rad=math.radians(2.5), root_model="continuum"), root_zones=clamps)
+        errors.append(np.abs(held.torque_Nmm - rigid.torque_Nmm).max() / np.abs(rigid.torque_Nmm).max())
+    assert errors[1] <= 2e-5
+    assert 9.0 <= errors[0] / errors[1] <= 11.0
+
+
+def test_continuum_roots_keep_torque_the_derivative_of_strain_energy(printable):
+    curve = printable.replace_analysis(step_rad=math.radians(0.5)).torque_curve()
+    assert curve.all_converged
+    derivative = np.gradient(curve.strain_energy_Nmm, curve.angle_rad, edge_order=2)
+    assert np.abs(derivative - curve.torque_Nmm)[2:-2].max() <= 1e-3 * np.abs(curve.torque_Nmm).max()
+
+
+def test_continuum_roots_agree_with_the_continuum_of_the_printed_spring(printable):
+    """The beam model with continuum roots against the neo-Hookean plane-stress continuum of the
+    whole printed part (fine size H/4): within 5 % in torque and 15 % in peak stress at +-7.5 and
+    +-15 deg, where elastic roots miss by -17 to +33 % (the acute wedge of the 50 deg hub root and
+    the 3.5 mm hub wall)."""
+    result = verify_study(printable, ANGLES, fine_mm=printable.cte.thickness_mm / 4, refine=False)
+    for row in result.angles:
+        assert abs(row.torque_difference) <= 0.05, (row.angle_rad, row.torque_difference)
+        assert abs(row.continuum_von_mises_MPa / row.beam_stress_MPa - 1) <= 0.15, row.to_dict()
+    assert result.agrees
+    elastic = printable.replace_analysis(root_model="elastic").torque_curve()
+    continuum = result.angles[-1].continuum_torque_Nmm
+    assert continuum / elastic.torque_Nmm[elastic.at(DEG15)] - 1 > 0.2  # what the elastic roots miss
