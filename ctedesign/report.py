@@ -274,7 +274,7 @@ def export_summary_text(summary: dict) -> str:
     ]
     if summary["fillet_area_mm2"] > 0:
         lines.append(f"{'root fillets':>14}: radius {summary['root_fillet_mm']:.3g} mm, {summary['fillet_area_mm2']:.2f} mm^2 "
-                     "(the beam model's elastic roots and root stress take them in)")
+                     "(the beam model's roots and root stress take them in)")
     verdict = "yes" if summary["printable"] else f"NO ({len(summary['problems'])} limit(s) broken)"
     lines.append(f"{'printable':>14}: {verdict} for a {summary['nozzle_mm']:g} mm nozzle")
     lines.extend(f"{'':>14}  {problem}" for problem in summary["problems"])

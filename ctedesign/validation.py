@@ -209,9 +209,10 @@ def validate_study(study, model: str = "curve", verification=None, curve=None,
         result.checks.append(continuum_check(verification))
         notes.extend(verification.notes)
     elif getattr(study.material, "continuum_law", "svk") == "neo-hookean":
-        notes.append(f"{study.material.name} is an elastomer and the beam model's section is linear elastic: at "
-                     "large angles its torque can differ from the neo-Hookean continuum by tens of per cent "
-                     "(the printable TPU spring: -17 % and +33 % at -15 and +15 deg); run validate --verify")
+        notes.append(f"{study.material.name} is an elastomer and the beam model's section is linear elastic (its "
+                     "membrane strain is held to 3 %, where one beam of the printable TPU spring is within 3 % of "
+                     "its neo-Hookean continuum); only the continuum of the printed part confirms the torque: "
+                     "run validate --verify")
     result.notes[:0] = notes
     return result
 
@@ -223,7 +224,8 @@ def validity_check(validity, verification=None) -> Check:
     agreed = verification is not None and verification.agrees
     name = f"beam model validity: {worst.name}" + (" (continuum agreed)" if agreed and not validity.inside else "")
     margin = worst.limit - worst.value if worst.upper else worst.value - worst.limit
-    return Check(name, f"{worst.relation} {worst.limit:g}", worst.value, margin, "ratio", validity.inside or agreed)
+    unit = "deg" if "(deg)" in worst.name else "ratio"
+    return Check(name, f"{worst.relation} {worst.limit:g}", worst.value, margin, unit, validity.inside or agreed)
 
 
 def printability_check(printability, design) -> Check:

@@ -38,7 +38,7 @@ def test_the_printable_spring_keeps_the_paper_envelope_and_the_product_models(pr
     for ring in ("bore_radius_mm", "inner_ring_radius_mm", "outer_ring_inner_radius_mm", "outer_ring_radius_mm"):
         assert getattr(design, ring) == getattr(paper, ring)
     assert printable.material.name == "TPU" and printable.material.stress_limit_MPa == 8.0
-    assert printable.analysis.stress_model == "curved_beam" and printable.analysis.root_model == "elastic"
+    assert printable.analysis.stress_model == "curved_beam" and printable.analysis.root_model == "continuum"
     assert printable.root_fillet_mm > 0
 
 

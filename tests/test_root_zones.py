@@ -13,7 +13,7 @@ from ctedesign.mechanics.cte_statics import AnalysisSettings, torque_curve
 from ctedesign.mechanics.root_zone import RootZone
 from ctedesign.study import load_study
 
-from .conftest import DEG15, STUDIES
+from .conftest import STUDIES
 
 ANGLES = np.radians([-15.0, -7.5, 7.5, 15.0])
 
@@ -42,8 +42,8 @@ def test_zone_stiffness_is_symmetric_positive_definite_and_mesh_converged(printa
 
 
 def test_the_cut_lies_past_the_oblique_filleted_root(printable, zones):
-    """The hub root leaves its ring 50 deg off radial: the acute-side edge and its fillet end about
-    (H/2) tan(50 deg) + r beyond the centre line's root; the outer root (13 deg) much sooner."""
+    """The roots leave their rings obliquely (31 deg at the hub, 53 deg at the outer ring): the
+    acute-side edge and its fillet end about (H/2) tan(angle) + r beyond the centre line's root."""
     design = printable.cte
     half, fillet = design.thickness_mm / 2, printable.root_fillet_mm
     line = design.centerline
@@ -82,13 +82,13 @@ def test_continuum_roots_keep_torque_the_derivative_of_strain_energy(printable):
 def test_continuum_roots_agree_with_the_continuum_of_the_printed_spring(printable):
     """The beam model with continuum roots against the neo-Hookean plane-stress continuum of the
     whole printed part (fine size H/4): within 5 % in torque and 15 % in peak stress at +-7.5 and
-    +-15 deg, where elastic roots miss by -17 to +33 % (the acute wedge of the 50 deg hub root and
-    the 3.5 mm hub wall)."""
+    +-15 deg, where elastic roots (its roots leave the rings 31 and 53 deg off radial, its hub wall
+    is 1.0 H) miss by about 10 %."""
     result = verify_study(printable, ANGLES, fine_mm=printable.cte.thickness_mm / 4, refine=False)
     for row in result.angles:
         assert abs(row.torque_difference) <= 0.05, (row.angle_rad, row.torque_difference)
         assert abs(row.continuum_von_mises_MPa / row.beam_stress_MPa - 1) <= 0.15, row.to_dict()
     assert result.agrees
     elastic = printable.replace_analysis(root_model="elastic").torque_curve()
-    continuum = result.angles[-1].continuum_torque_Nmm
-    assert continuum / elastic.torque_Nmm[elastic.at(DEG15)] - 1 > 0.2  # what the elastic roots miss
+    misses = [row.continuum_torque_Nmm / elastic.torque_Nmm[elastic.at(row.angle_rad)] - 1 for row in result.angles]
+    assert max(np.abs(misses)) > 0.08, misses  # what elastic roots (outside their root-angle bound) miss

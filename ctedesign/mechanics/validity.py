@@ -1,7 +1,8 @@
 """Where the beam model of a CTE holds: its validity domain, checked on the design and its curve.
 
 The beam model treats each beam as a rod held by the rings at its two roots and reads the stress
-with curved-bar theory. Four conditions keep those assumptions within a few per cent:
+with curved-bar theory. Four conditions keep those assumptions within a few per cent, and a fifth
+the closed-form roots (elastic or rigid; continuum roots are the printed part's own):
 
 - tightest bend: the centre-line radius R against the half thickness c = H/2. The curved-bar stress
   was checked against the plane-stress continuum down to R/c = 1.5 (tests/test_stress_oracles.py);
@@ -19,6 +20,13 @@ with curved-bar theory. Four conditions keep those assumptions within a few per 
   bending strains cancel it to first order. For a printable TPU design at 4 % axial strain the
   neo-Hookean continuum was 20 % softer at -15 deg, for the shipped one at the 3 % bound 17 %: the
   bound keeps the worst out, it does not make the model exact for elastomers (see the README).
+- root angle: how far each beam's centre line leaves its ring off the ring's normal (radial), in
+  degrees, for elastic and rigid roots. O'Donnell's root spring and the Roark/Peterson root
+  stress-concentration factors are for a beam meeting its support at right angles: the stress
+  oracle's fillets at 25 deg already had a Kt 7-12 % above the formula (unsafe), and a printable TPU
+  spring whose hub root left its 3.5 mm wall 50 deg off radial differed from its neo-Hookean
+  continuum by -17 % (at -15 deg) to +33 % (at +15 deg) with elastic roots, by less than 4 % with
+  continuum roots (``root_model = "continuum"``, which the check does not apply to).
 """
 
 import math
@@ -34,12 +42,15 @@ MIN_SLENDERNESS = {"elastic": 8.0, "continuum": 8.0, "rigid": 40.0}
 MIN_RING_WALL_PER_THICKNESS = 1.0
 #: largest axial (membrane) strain |N| / EA over the simulated range
 MAX_AXIAL_STRAIN = 0.03
+#: largest angle (deg) between a beam's centre line and its ring's normal at a root, for the
+#: closed-form (elastic, rigid) roots
+MAX_ROOT_ANGLE_DEG = 25.0
 
 
 @dataclass(frozen=True)
 class ValidityCheck:
     """One condition of the domain: ``value`` must be at least ``limit`` (at most, when ``upper``);
-    dimensionless ratios."""
+    dimensionless ratios, or degrees where the name says so."""
 
     name: str
     value: float
@@ -120,10 +131,33 @@ def beam_validity(design: CTEDesign, root_model: str = "elastic",
     rings = ValidityCheck("ring wall / H", wall / design.thickness_mm, MIN_RING_WALL_PER_THICKNESS,
                           f"{which} wall {wall:.3g} mm, H = {design.thickness_mm:g} mm")
     checks = [bend, slender, rings]
+    if root_model != "continuum":
+        checks.append(_root_angle_check(design, root_model))
     if max_axial_strain is not None:
         checks.append(ValidityCheck("axial strain |N|/EA", max_axial_strain, MAX_AXIAL_STRAIN,
                                     f"largest over the simulated range, {100 * max_axial_strain:.2g} %", upper=True))
     return BeamValidity(tuple(checks))
+
+
+def root_angles_deg(design: CTEDesign) -> tuple[float, float]:
+    """Angles (deg) between the centre line and the radial direction where it leaves the hub and
+    where it meets the outer ring."""
+    line = design.centerline
+    angles = []
+    for u in (0.0, line.parameter_length):
+        point, tangent = line.point(u), line.tangent(u)
+        cosine = abs(float(point @ tangent)) / math.hypot(*point)
+        angles.append(math.degrees(math.acos(min(1.0, cosine))))
+    return angles[0], angles[1]
+
+
+def _root_angle_check(design: CTEDesign, root_model: str) -> ValidityCheck:
+    hub, outer = root_angles_deg(design)
+    which = "hub" if hub >= outer else "outer ring"
+    return ValidityCheck("root angle (deg)", max(hub, outer), MAX_ROOT_ANGLE_DEG,
+                         f"the beam leaves the hub {hub:.1f} deg and meets the outer ring {outer:.1f} deg "
+                         f"off radial (the {which}), {root_model} roots; continuum roots take any angle",
+                         upper=True)
 
 
 def bend_margin(design: CTEDesign, min_radius_per_half_thickness: float = MIN_BEND_RADIUS_PER_HALF_THICKNESS) -> float:
