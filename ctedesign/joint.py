@@ -142,6 +142,54 @@ class AntagonisticJoint:
             max_stress_MPa=float(max(self.cte.stress(both))),
         )
 
+    def loaded_many(self, preloads_rad, external_torque_Nmm: float) -> list[LoadedState | None]:
+        """:meth:`loaded` at each of ``preloads_rad``, the same states to the last bit: one spline
+        call per step for all preloads, the equilibria found by :func:`_brentq_each` (scipy's brentq
+        step for step); a preload it cannot take (no convergence, NaN) goes through :meth:`loaded`."""
+        preloads = np.asarray(preloads_rad, dtype=float).reshape(-1)
+        lo, hi = self.cte.range_rad
+        reach = np.minimum(preloads - lo, hi - preloads)
+        d = np.zeros(len(preloads))
+        if external_torque_Nmm == 0:
+            solved = reach >= 0
+            scalar = np.zeros(len(preloads), dtype=bool)
+        else:
+            def residual(rows, deflection):
+                both = self.cte.torque(np.concatenate((preloads[rows] + deflection, preloads[rows] - deflection)))
+                return (both[:len(rows)] - both[len(rows):]) - external_torque_Nmm
+
+            rows = np.flatnonzero(reach > 0)
+            with np.errstate(invalid="ignore", over="ignore"):
+                product = residual(rows, reach[rows]) * residual(rows, -reach[rows])
+            scalar = np.zeros(len(preloads), dtype=bool)
+            scalar[rows[np.isnan(product)]] = True  # (never seen: loaded says what a NaN does)
+            rows = rows[product <= 0]
+            roots, converged = _brentq_each(lambda x, live: residual(rows[live], x), -reach[rows], reach[rows],
+                                            xtol=1e-12)
+            d[rows] = roots
+            solved = np.zeros(len(preloads), dtype=bool)
+            solved[rows[converged]] = True
+            scalar[rows[~converged]] = True
+        e_alpha, e_beta = preloads - d, preloads + d
+        both = np.concatenate((e_alpha, e_beta))
+        n = len(preloads)
+        torque, stiffness, stress = self.cte.torque(both), self.cte.stiffness(both), self.cte.stress(both)
+        states = []
+        for i in range(n):
+            if scalar[i]:
+                states.append(self.loaded(float(preloads[i]), external_torque_Nmm))
+            elif not solved[i]:
+                states.append(None)
+            else:
+                states.append(LoadedState(
+                    preload_rad=float(preloads[i]), external_torque_Nmm=float(external_torque_Nmm),
+                    link_deflection_rad=float(d[i]), deflection_alpha_rad=float(e_alpha[i]),
+                    deflection_beta_rad=float(e_beta[i]), torque_alpha_Nmm=float(torque[i]),
+                    torque_beta_Nmm=float(torque[n + i]),
+                    stiffness_Nmm_per_rad=float(stiffness[i] + stiffness[n + i]),
+                    max_stress_MPa=float(max(stress[i], stress[n + i]))))
+        return states
+
     def preload_for_stiffness(self, stiffness_Nmm_per_rad: float) -> float | None:
         """Smallest preload (rad) whose unloaded stiffness equals the target, or None."""
         from scipy.optimize import brentq
@@ -156,3 +204,62 @@ class AntagonisticJoint:
             return float(grid[i])
         return float(brentq(lambda s: self.unloaded_stiffness_Nmm_per_rad(s) - stiffness_Nmm_per_rad,
                             grid[i], grid[i + 1], xtol=1e-12))
+
+
+#: scipy.optimize.brentq's defaults: relative tolerance and most iterations
+_BRENTQ_RTOL = 4 * np.finfo(float).eps
+_BRENTQ_ITERATIONS = 100
+
+
+def _brentq_each(f, xa, xb, xtol: float):
+    """The root in each bracket [xa[i], xb[i]] by scipy's brentq, the same operations in the same
+    order as its C code (so the same roots bit for bit), all brackets at once: ``f(x, live)`` gives
+    the function at ``x`` of the brackets ``live`` (indices). Returns the roots and a mask of the
+    brackets that converged (the others: no sign change, NaN, or out of iterations)."""
+    xpre, xcur = np.array(xa, dtype=float), np.array(xb, dtype=float)
+    n = len(xpre)
+    everyone = np.arange(n)
+    fpre, fcur = f(xpre, everyone), f(xcur, everyone)
+    root = np.zeros(n)
+    converged = np.zeros(n, dtype=bool)
+    at_a, at_b = fpre == 0, (fpre != 0) & (fcur == 0)
+    root[at_a], root[at_b] = xpre[at_a], xcur[at_b]
+    converged |= at_a | at_b
+    live = everyone[~converged & (np.signbit(fpre) != np.signbit(fcur)) & ~np.isnan(fpre) & ~np.isnan(fcur)]
+    xpre, xcur, fpre, fcur = xpre[live], xcur[live], fpre[live], fcur[live]
+    xblk, fblk, spre, scur = (np.zeros(len(live)) for _ in range(4))
+    for _ in range(_BRENTQ_ITERATIONS):
+        if not len(live):
+            break
+        flip = (fpre != 0) & (fcur != 0) & (np.signbit(fpre) != np.signbit(fcur))
+        xblk, fblk = np.where(flip, xpre, xblk), np.where(flip, fpre, fblk)
+        step = xcur - xpre
+        spre, scur = np.where(flip, step, spre), np.where(flip, step, scur)
+        swap = np.abs(fblk) < np.abs(fcur)
+        xpre, xcur, xblk = np.where(swap, xcur, xpre), np.where(swap, xblk, xcur), np.where(swap, xcur, xblk)
+        fpre, fcur, fblk = np.where(swap, fcur, fpre), np.where(swap, fblk, fcur), np.where(swap, fcur, fblk)
+        delta = (xtol + _BRENTQ_RTOL * np.abs(xcur)) / 2
+        sbis = (xblk - xcur) / 2
+        done = (fcur == 0) | (np.abs(sbis) < delta)
+        root[live[done]] = xcur[done]
+        converged[live[done]] = True
+        keep = ~done
+        live, xpre, xcur, xblk, fpre, fcur, fblk, spre, scur, delta, sbis = (
+            a[keep] for a in (live, xpre, xcur, xblk, fpre, fcur, fblk, spre, scur, delta, sbis))
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            interpolated = -fcur * (xcur - xpre) / (fcur - fpre)
+            dpre = (fpre - fcur) / (xpre - xcur)
+            dblk = (fblk - fcur) / (xblk - xcur)
+            extrapolated = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
+        stry = np.where(xpre == xblk, interpolated, extrapolated)
+        a, b = np.abs(spre), 3 * np.abs(sbis) - delta
+        short = (np.abs(spre) > delta) & (np.abs(fcur) < np.abs(fpre)) & (2 * np.abs(stry) < np.where(a < b, a, b))
+        spre, scur = np.where(short, scur, sbis), np.where(short, stry, sbis)
+        xpre, fpre = xcur, fcur
+        xcur = np.where(np.abs(scur) > delta, xcur + scur, xcur + np.where(sbis > 0, delta, -delta))
+        fcur = f(xcur, live)
+        valid = ~np.isnan(fcur)
+        if not valid.all():
+            live, xpre, xcur, xblk, fpre, fcur, fblk, spre, scur = (
+                a[valid] for a in (live, xpre, xcur, xblk, fpre, fcur, fblk, spre, scur))
+    return root, converged

@@ -10,7 +10,6 @@ Each row judges one quantity: the stress, motor-torque and travel rows over the 
 hold the load; the external-torque row fails when any needed setting cannot hold it at all.
 """
 
-import functools
 import math
 from dataclasses import dataclass, field
 
@@ -111,18 +110,26 @@ def validate_joint(cte: CTECharacteristic, material: Material, requirements: Req
     load = requirements.external_torque_Nmm
     grid = np.linspace(*cte.range_rad, PRELOAD_GRID_POINTS)
 
-    @functools.cache  # the needed settings are mostly grid preloads that `allowed` has solved already
-    def states(preload):
-        return [joint.loaded(preload, sign * load) for sign in ((1, -1) if load else (1,))]
+    def solve(preloads):  # the loaded states at each preload, one per load sign, all preloads at once
+        per_sign = [joint.loaded_many(preloads, sign * load) for sign in ((1, -1) if load else (1,))]
+        return [list(found) for found in zip(*per_sign)]
 
-    def allowed(preload):
-        found = states(preload)
+    # the needed settings are mostly grid preloads, solved here already
+    solved = dict(zip(grid.tolist(), solve(grid)))
+
+    def states_of(preloads):
+        missing = [p for p in dict.fromkeys(preloads) if p not in solved]
+        if missing:
+            solved.update(zip(missing, solve(missing)))
+        return [solved[p] for p in preloads]
+
+    def allowed(found):
         return all(s is not None and s.max_stress_MPa <= allowed_stress and (
             requirements.motor_torque_limit_Nmm is None
             or max(abs(s.torque_alpha_Nmm), abs(s.torque_beta_Nmm)) <= requirements.motor_torque_limit_Nmm)
             for s in found)
 
-    allowed_grid = np.array([allowed(s) for s in grid])
+    allowed_grid = np.array([allowed(found) for found in states_of(grid.tolist())])
     stiffness = joint.unloaded_stiffness_Nmm_per_rad(grid)
     reachable = ((float(stiffness[allowed_grid].min()), float(stiffness[allowed_grid].max()))
                  if np.any(allowed_grid) else None)
@@ -142,11 +149,11 @@ def validate_joint(cte: CTECharacteristic, material: Material, requirements: Req
             notes.append("no preload within the simulated range gives a stiffness in the required range")
     else:
         needed = [0.0]
-    needed_states = [states(p) for p in needed]
+    needed_states = states_of(needed)
     held = [s for group in needed_states for s in group if s is not None]
     unheld = sum(s is None for group in needed_states for s in group)
     if needed:
-        capacity = min(_holding_capacity(joint, p) for p in needed)
+        capacity = float(np.min(_holding_capacities(joint, np.array(needed, dtype=float))))
         checks.append(Check("external torque held at every needed setting", f">= {load:g}", capacity,
                             capacity - load, "N*mm", unheld == 0 and capacity >= load))
         peak = max((s.max_stress_MPa for s in held), default=math.nan)
@@ -250,13 +257,13 @@ def continuum_check(verification) -> Check:
                  limit - worst, "%", verification.agrees)
 
 
-def _holding_capacity(joint: AntagonisticJoint, preload: float) -> float:
-    """Largest torque (N*mm) the joint holds at ``preload`` within the characteristic's range:
-    psi(sigma + r) - psi(sigma - r) at the largest link deflection r the range allows."""
-    reach = joint.reach_rad(preload)
-    if reach <= 0:
-        return 0.0
-    return float(joint.cte.torque(preload + reach) - joint.cte.torque(preload - reach))
+def _holding_capacities(joint: AntagonisticJoint, preloads: np.ndarray) -> np.ndarray:
+    """Largest torque (N*mm) the joint holds at each preload within the characteristic's range:
+    psi(sigma + r) - psi(sigma - r) at the largest link deflection r the range allows (0 at none)."""
+    lo, hi = joint.cte.range_rad
+    reach = np.minimum(preloads - lo, hi - preloads)
+    both = joint.cte.torque(np.concatenate((preloads + reach, preloads - reach)))
+    return np.where(reach > 0, both[:len(preloads)] - both[len(preloads):], 0.0)
 
 
 def validation_table(result: ValidationResult) -> str:

@@ -39,6 +39,43 @@ def test_loaded_state_balances_the_external_torque():
     assert joint.loaded(0.29, 5000.0) is None  # needs a deflection beyond the range
 
 
+@pytest.mark.parametrize("torque_Nmm", [0.0, 300.0, -300.0, 1000.0])
+def test_loaded_many_is_loaded_bit_for_bit(tpu_study, torque_Nmm):
+    """The batched equilibria (a vectorised brentq) against scipy's brentq one preload at a time:
+    the same states to the last bit, inside, at the edge of and beyond the characteristic's range."""
+    from ctedesign.mechanics import torque_curve
+
+    curve = torque_curve(tpu_study.cte, tpu_study.material, tpu_study.analysis)
+    for cte in (quadratic_cte(), CTECharacteristic.from_curve(curve)):
+        joint = AntagonisticJoint(cte)
+        lo, hi = cte.range_rad
+        preloads = np.concatenate((np.linspace(lo - 0.02, hi + 0.02, 57), [lo, hi, 0.0]))
+        many = joint.loaded_many(preloads, torque_Nmm)
+        single = [joint.loaded(float(p), torque_Nmm) for p in preloads]
+        assert many == single
+        assert sum(s is None for s in single) >= 4 and sum(s is not None for s in single) >= 10
+
+
+def test_brentq_each_is_scipys_brentq(rng):
+    from scipy.optimize import brentq
+
+    from ctedesign.joint import _brentq_each
+
+    c = rng.normal(size=(200, 3))
+
+    def f(x, rows):
+        return np.sin(3 * x) * c[rows, 0] + x**3 + c[rows, 1] * x + 0.5 * c[rows, 2]
+
+    roots, converged = _brentq_each(f, -np.ones(200), np.ones(200), xtol=1e-12)
+    for i in range(200):
+        try:
+            root = brentq(lambda x: float(f(np.array([x]), np.array([i]))[0]), -1.0, 1.0, xtol=1e-12)
+        except ValueError:  # no sign change
+            assert not converged[i]
+            continue
+        assert converged[i] and roots[i] == root
+
+
 def test_preload_for_stiffness_inverts_k_of_sigma():
     joint = AntagonisticJoint(quadratic_cte())
     sigma = joint.preload_for_stiffness(2 * (A1 + 2 * A2 * 0.12))
