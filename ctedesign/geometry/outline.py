@@ -189,7 +189,8 @@ def cte_outline(design: CTEDesign, options: OutlineOptions | None = None) -> CTE
     options = OutlineOptions() if options is None else options
     tol = options.tolerance_mm
     half = design.thickness_mm / 2.0
-    paths = tuple(_beam_path(design, i, tol * CENTERLINE_TOLERANCE_SHARE) for i in range(design.beams))
+    beam_0 = _beam_0_path(design, tol * CENTERLINE_TOLERANCE_SHARE)  # every beam is beam 0 turned
+    paths = tuple(_turned(*beam_0, design.beam_angle(i)) for i in range(design.beams))
     _check_options_fit(design, options, paths)
     join_segments = circle_segments(half, tol * (1.0 - CENTERLINE_TOLERANCE_SHARE))
     beams = [_stroke(path.points, half, join_segments) for path in paths]
@@ -242,6 +243,17 @@ def _beam_path(design: CTEDesign, index: int, tolerance_mm: float) -> BeamPath:
     """Centre line of beam ``index`` as a polyline, extended along its end tangents into the rings
     so that the round caps of the stroke lie wholly inside the ring material (or the bore, which is
     cut away, or beyond the outer radius, which is clipped)."""
+    return _turned(*_beam_0_path(design, tolerance_mm, index), design.beam_angle(index))
+
+
+def _turned(extended: np.ndarray, roots: np.ndarray, angle_rad: float) -> BeamPath:
+    turn = _rotation(angle_rad)
+    return BeamPath(points=extended @ turn.T, root_points=roots @ turn.T)
+
+
+def _beam_0_path(design: CTEDesign, tolerance_mm: float, index: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """The extended polyline of :func:`_beam_path` and its two root points before the turn to beam
+    ``index`` (which names the beam in the error)."""
     line = design.centerline
     points = line.point(line.chordal_parameters(tolerance_mm))
     half = design.thickness_mm / 2.0
@@ -260,9 +272,7 @@ def _beam_path(design: CTEDesign, index: int, tolerance_mm: float) -> BeamPath:
     e_start = along - math.sqrt(along**2 - reach)
     along = float(end @ t_end)
     e_end = -along + math.sqrt(along**2 + (r2 + half) ** 2 - r2**2)
-    extended = np.vstack((start - e_start * t_start, points, end + e_end * t_end))
-    turn = _rotation(design.beam_angle(index))
-    return BeamPath(points=extended @ turn.T, root_points=np.array([start, end]) @ turn.T)
+    return np.vstack((start - e_start * t_start, points, end + e_end * t_end)), np.array([start, end])
 
 
 def _rotation(angle_rad: float) -> np.ndarray:

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .centerline import rotation_matrix
 from .cte import CTEDesign
 from .outline import CTEOutline, OutlineOptions, cte_outline
 
@@ -136,26 +137,29 @@ def measure_features(contours: list[np.ndarray], design: CTEDesign, symmetric: b
         polar = np.arctan2(points[:, 1], points[:, 0]) % (2.0 * math.pi)
         queried = np.flatnonzero(polar < 2.0 * math.pi / design.beams)
     tree = cKDTree(points)
+    padded_arc, padded_contour = np.append(arc, 0.0), np.append(contour_id, -1)
     best = {"wall": (math.inf, 0, 0), "gap": (math.inf, 0, 0)}
     chunk = max(1, PAIRS_PER_CHUNK // neighbours)
     for start in range(0, len(queried), chunk):
         rows = queried[start:start + chunk]
         distance, index = tree.query(points[rows], k=neighbours, distance_upper_bound=search)
-        distance, index = distance.reshape(-1, neighbours), index.reshape(-1, neighbours)
-        found = np.isfinite(distance)
-        index = np.where(found, index, 0)
-        delta = points[index] - points[rows][:, None, :]
-        same = contour_id[index] == contour_id[rows][:, None]
-        along = np.abs(arc[index] - arc[rows][:, None])
+        # (a neighbour not found has index len(points): the padded arrays give it contour -1)
+        along = np.abs(padded_arc[index] - arc[rows][:, None])
         along = np.minimum(along, lengths[contour_id[rows]][:, None] - along)
-        apart = found & (~same | (along > FEATURE_ARC_FACTOR * distance))
-        ahead_p = np.einsum("ijk,ik->ij", delta, normals[rows])  # > 0: q lies inside from p
-        ahead_q = -np.einsum("ijk,ijk->ij", delta, normals[index])  # > 0: p lies inside from q
+        with np.errstate(invalid="ignore"):  # inf - inf where none was found
+            apart = ((padded_contour[index] != contour_id[rows][:, None]) | (along > FEATURE_ARC_FACTOR * distance))
+        # the pairs apart, in the order of the query's rows (row by row, nearest first)
+        apart = np.flatnonzero(apart & np.isfinite(distance))
+        p, q, size = rows[apart // neighbours], index.reshape(-1)[apart], distance.reshape(-1)[apart]
+        delta = points[q] - points[p]
+        ahead_p = delta[:, 0] * normals[p, 0] + delta[:, 1] * normals[p, 1]  # > 0: q lies inside from p
+        ahead_q = -(delta[:, 0] * normals[q, 0] + delta[:, 1] * normals[q, 1])  # > 0: p lies inside from q
         for kind, facing in (("wall", (ahead_p > 0) & (ahead_q > 0)), ("gap", (ahead_p < 0) & (ahead_q < 0))):
-            candidate = np.where(apart & facing, distance, np.inf)
-            i, j = divmod(int(np.argmin(candidate)), neighbours)
-            if candidate[i, j] < best[kind][0]:
-                best[kind] = (float(candidate[i, j]), int(rows[i]), int(index[i, j]))
+            facing = np.flatnonzero(facing)
+            if len(facing):
+                k = facing[int(np.argmin(size[facing]))]  # the first of the smallest, as over all rows
+                if size[k] < best[kind][0]:
+                    best[kind] = (float(size[k]), int(p[k]), int(q[k]))
     features = {}
     for kind, (size, i, j) in best.items():
         if not np.isfinite(size):
@@ -197,9 +201,9 @@ def _nearest_beam(point: np.ndarray, design: CTEDesign) -> tuple[int | None, flo
     """The beam whose face ``point`` lies on and the arc length (mm) there, or (None, nan)."""
     samples = max(200, int(design.centerline.length_mm / PROBE_SPACING_MM))
     best = (math.inf, 0, 0.0)
-    _, arc = design.centerline.samples(samples)
-    for beam in range(design.beams):
-        distance = np.linalg.norm(design.beam_points(beam, samples) - point, axis=1)
+    line, arc = design.centerline.samples(samples)
+    for beam in range(design.beams):  # design.beam_points(beam, samples), the centre line sampled once
+        distance = np.linalg.norm(line @ rotation_matrix(design.beam_angle(beam)).T - point, axis=1)
         k = int(np.argmin(distance))
         if distance[k] < best[0]:
             best = (float(distance[k]), beam, float(arc[k]))
@@ -220,7 +224,8 @@ def _probes(contours: list[np.ndarray], spacing_mm: float = PROBE_SPACING_MM):
         closed_start, edge, edge_length = closed[:-1][keep], edge[keep], edge_length[keep]
         count = np.maximum(1, np.ceil(edge_length / spacing_mm).astype(int))
         owner = np.repeat(np.arange(len(edge)), count)
-        offset = np.concatenate([np.arange(c) / c for c in count])
+        first = np.cumsum(count) - count  # each edge's first probe
+        offset = (np.arange(len(owner)) - first[owner]) / count[owner]  # k / count on each edge
         start_arc = np.concatenate(([0.0], np.cumsum(edge_length)[:-1]))
         points.append(closed_start[owner] + offset[:, None] * edge[owner])
         unit = edge[owner] / edge_length[owner, None]
