@@ -11,6 +11,7 @@ CTE torque is ``psi(e) = -T(-e)``, so that psi and e have the same sign and psi'
   constraints and the fit is solved again (cutting planes).
 """
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -194,17 +195,41 @@ def _slope_basis(points, powers):
 
 
 def _solve_floored_least_squares(basis, target, slope_rows, floor):
+    """min |basis b - target|^2 with slope_rows b >= floor by Clarabel through cvxpy; (b, problem).
+
+    The problem of each size is compiled once (cvxpy parameters; the compilation is most of a fit's
+    time) and the solver handed the same data as a problem built from these numbers: the zeros the
+    parameters leave in the matrices are dropped, as cvxpy drops zero constants."""
     import cvxpy as cp  # here, not at the top: 0.7 s of import that most fits and commands never need
 
-    b = cp.Variable(basis.shape[1])
-    problem = cp.Problem(cp.Minimize(cp.sum_squares(basis @ b - target)), [slope_rows @ b >= floor])
+    problem, parameters, b = _floored_problem(*basis.shape, len(slope_rows))
+    for parameter, value in zip(parameters, (basis, target, slope_rows, floor)):
+        parameter.value = value
+    options = {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12}
     try:
-        problem.solve(solver=cp.CLARABEL, tol_gap_abs=1e-12, tol_gap_rel=1e-12, tol_feas=1e-12)
+        data, chain, inverse = problem.get_problem_data(cp.CLARABEL, solver_opts=options)
+        for key in ("A", "P"):
+            data[key] = data[key].copy()
+            data[key].eliminate_zeros()
+        problem.unpack_results(chain.solve_via_data(problem, data, False, False, options), chain, inverse)
     except cp.SolverError as error:
         raise SolverError(f"torque fit failed: {error}") from None
     if problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or b.value is None:
         raise SolverError(f"torque fit failed: solver status {problem.status}")
     return b.value, problem
+
+
+@functools.lru_cache(maxsize=32)
+def _floored_problem(points: int, unknowns: int, floors: int):
+    """The floored least-squares problem of one size, its parameters (basis, target, slope rows,
+    floor) and its unknowns."""
+    import cvxpy as cp
+
+    basis, target = cp.Parameter((points, unknowns)), cp.Parameter(points)
+    slope_rows, floor = cp.Parameter((floors, unknowns)), cp.Parameter()
+    b = cp.Variable(unknowns)
+    problem = cp.Problem(cp.Minimize(cp.sum_squares(basis @ b - target)), [slope_rows @ b >= floor])
+    return problem, (basis, target, slope_rows, floor), b
 
 
 def fit_curve(curve: TorqueCurve, degree: int = 2, stiffness_floor_Nmm_per_rad=None, range_rad=None,

@@ -78,3 +78,27 @@ def test_stiffening_direction_survives_a_failed_end_point(tpu_study):
     torque[0] = np.nan
     broken = dataclasses.replace(curve, converged=converged, torque_per_beam_Nmm=torque)
     assert stiffening_direction(broken) == -1
+
+
+def test_the_compiled_floored_fit_is_cvxpys_fresh_problem_bit_for_bit(rng):
+    """The floored least squares reuses one compiled cvxpy problem per size: the same solution and
+    duals as a problem built from the numbers (zeros in the data included: a grid point at e = 0)."""
+    import cvxpy as cp
+
+    from ctedesign.fitting import _slope_basis, _solve_floored_least_squares
+
+    for degree, points, floors in ((2, 31, 3), (2, 31, 5), (3, 16, 201)):
+        e = np.linspace(-1.0, 1.0, points)
+        powers = np.arange(1, degree + 1)
+        basis = e[:, None] ** powers
+        target = 2 * e + 0.3 * e**2 + rng.normal(scale=0.05, size=points)
+        slope_rows = _slope_basis(np.linspace(-1.0, 1.0, floors), powers)
+        floor = 1.9
+        b = cp.Variable(degree)
+        fresh = cp.Problem(cp.Minimize(cp.sum_squares(basis @ b - target)), [slope_rows @ b >= floor])
+        fresh.solve(solver=cp.CLARABEL, tol_gap_abs=1e-12, tol_gap_rel=1e-12, tol_feas=1e-12)
+        for _ in range(2):  # the second solve reuses the compiled problem
+            solution, problem = _solve_floored_least_squares(basis, target, slope_rows, floor)
+            assert np.array_equal(solution, b.value)
+            assert np.array_equal(problem.constraints[0].dual_value, fresh.constraints[0].dual_value)
+        assert np.max(fresh.constraints[0].dual_value) > 1e-6  # the floor binds
