@@ -109,19 +109,19 @@ def validate_joint(cte: CTECharacteristic, material: Material, requirements: Req
     allowed_stress = material.stress_limit_MPa / requirements.stress_safety_factor
     load = requirements.external_torque_Nmm
     grid = np.linspace(*cte.range_rad, PRELOAD_GRID_POINTS)
-
-    def solve(preloads):  # the loaded states at each preload, one per load sign, all preloads at once
-        per_sign = [joint.loaded_many(preloads, sign * load) for sign in ((1, -1) if load else (1,))]
-        return [list(found) for found in zip(*per_sign)]
-
-    # the needed settings are mostly grid preloads, solved here already
-    solved = dict(zip(grid.tolist(), solve(grid)))
-
-    def states_of(preloads):
-        missing = [p for p in dict.fromkeys(preloads) if p not in solved]
-        if missing:
-            solved.update(zip(missing, solve(missing)))
-        return [solved[p] for p in preloads]
+    stiffness = joint.unloaded_stiffness_Nmm_per_rad(grid)
+    if requirements.stiffness_range_Nmm_per_rad is not None:
+        lo, hi = requirements.stiffness_range_Nmm_per_rad
+        in_range = (stiffness >= lo) & (stiffness <= hi)
+        needed = list(grid[in_range]) + [p for p in (joint.preload_for_stiffness(lo), joint.preload_for_stiffness(hi))
+                                          if p is not None]
+    else:
+        needed = [0.0]
+    # the loaded states of the grid and of the needed settings (mostly grid preloads), one per load
+    # sign, all preloads at once
+    preloads = list(dict.fromkeys(grid.tolist() + needed))
+    per_sign = [joint.loaded_many(preloads, sign * load) for sign in ((1, -1) if load else (1,))]
+    solved = dict(zip(preloads, (list(found) for found in zip(*per_sign))))
 
     def allowed(found):
         return all(s is not None and s.max_stress_MPa <= allowed_stress and (
@@ -129,8 +129,7 @@ def validate_joint(cte: CTECharacteristic, material: Material, requirements: Req
             or max(abs(s.torque_alpha_Nmm), abs(s.torque_beta_Nmm)) <= requirements.motor_torque_limit_Nmm)
             for s in found)
 
-    allowed_grid = np.array([allowed(found) for found in states_of(grid.tolist())])
-    stiffness = joint.unloaded_stiffness_Nmm_per_rad(grid)
+    allowed_grid = np.array([allowed(solved[p]) for p in grid.tolist()])
     reachable = ((float(stiffness[allowed_grid].min()), float(stiffness[allowed_grid].max()))
                  if np.any(allowed_grid) else None)
     checks, notes = [], []
@@ -142,14 +141,9 @@ def validate_joint(cte: CTECharacteristic, material: Material, requirements: Req
                             "N*mm/rad", bool(reachable) and low_reached <= lo))
         checks.append(Check("maximum joint stiffness", f">= {hi:g}", high_reached, high_reached - hi,
                             "N*mm/rad", bool(reachable) and high_reached >= hi))
-        in_range = (stiffness >= lo) & (stiffness <= hi)
-        needed = list(grid[in_range]) + [p for p in (joint.preload_for_stiffness(lo), joint.preload_for_stiffness(hi))
-                                          if p is not None]
         if not needed:
             notes.append("no preload within the simulated range gives a stiffness in the required range")
-    else:
-        needed = [0.0]
-    needed_states = states_of(needed)
+    needed_states = [solved[p] for p in needed]
     held = [s for group in needed_states for s in group if s is not None]
     unheld = sum(s is None for group in needed_states for s in group)
     if needed:
