@@ -13,7 +13,9 @@ Run: python benches/bench_core.py [--repeat N] [--random N] [--quick]
 2. Start-up: ``ctedesign curve studies/elbow_abs.toml`` against ``python -c "import numpy, exudyn"``,
    both with this interpreter, CPU time of the child processes.
 3. A sweep point (``evaluate_point``) and an optimisation evaluation (``CTEProblem.evaluate``)
-   against the curve of the same design; a sweep worker's start-up on its own.
+   against the curve of the same design, with what a sweep point spends beside the curve (the
+   design's checks, the printability verdict and its outline, the joint checks); a sweep worker's
+   start-up on its own.
 
 "curve" / "product" is a curve that builds its Exudyn model; "reused" a curve of the same mesh
 after another (what sweeps and optimisations do: the model is updated, not rebuilt).
@@ -39,6 +41,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import newton_bound  # noqa: E402
 
 from ctedesign.errors import DesignError  # noqa: E402
+from ctedesign.geometry.outline import cte_outline  # noqa: E402
+from ctedesign.geometry.printability import check_printability  # noqa: E402
+from ctedesign.joint import CTECharacteristic  # noqa: E402
+from ctedesign.validation import validate_joint  # noqa: E402
 from ctedesign.mechanics import cte_statics  # noqa: E402
 from ctedesign.mechanics.cte_statics import AnalysisSettings, BeamModel, BeamSection, torque_curve  # noqa: E402
 from ctedesign.optimize import CTEProblem  # noqa: E402
@@ -173,11 +179,19 @@ def point_rows(repeat: int):
     values = {"cte.thickness_mm": 4.2, "cte.control_points[2][0]": 22.0}
     candidate = tpu.with_values(values)
     without = dataclasses.replace(tpu, requirements=None)
+    curve = torque_curve(candidate.cte, candidate.material, candidate.analysis)
+    characteristic = CTECharacteristic.from_curve(curve)
     cpu = interleaved({
         "curve": lambda: new_model_curve(candidate),
         "curve, model reused": lambda: torque_curve(candidate.cte, candidate.material, candidate.analysis),
         "sweep point": lambda: sweep.evaluate_point(without, 0, values),
         "sweep point with [requirements]": lambda: sweep.evaluate_point(tpu, 0, values),
+        "  of which: the design and its checks": lambda: tpu.with_values(values),
+        "  the printability verdict (outline, search)": lambda: check_printability(
+            candidate.cte, candidate.export, sizes=False),
+        "  the outline alone": lambda: cte_outline(candidate.cte, candidate.export),
+        "  the joint checks (validate_joint)": lambda: validate_joint(characteristic, candidate.material,
+                                                                     candidate.requirements),
     }, repeat)
     print(f"\n{'per design (elbow_tpu, 40 elements, 31 angles)':<46} {'CPU ms':>8} {'x curve':>8}")
     for name, seconds in cpu.items():
