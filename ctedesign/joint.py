@@ -174,20 +174,19 @@ class AntagonisticJoint:
         both = np.concatenate((e_alpha, e_beta))
         n = len(preloads)
         torque, stiffness, stress = self.cte.torque(both), self.cte.stiffness(both), self.cte.stress(both)
+        external = float(external_torque_Nmm)
         states = []
-        for i in range(n):
-            if scalar[i]:
-                states.append(self.loaded(float(preloads[i]), external_torque_Nmm))
-            elif not solved[i]:
+        for (preload, deflection, alpha, beta, torque_alpha, torque_beta, stiffness_alpha, stiffness_beta,
+             stress_alpha, stress_beta, by_scalar, found) in zip(
+                *(a.tolist() for a in (preloads, d, e_alpha, e_beta, torque[:n], torque[n:], stiffness[:n],
+                                       stiffness[n:], stress[:n], stress[n:], scalar, solved))):
+            if by_scalar:
+                states.append(self.loaded(preload, external_torque_Nmm))
+            elif not found:
                 states.append(None)
             else:
-                states.append(LoadedState(
-                    preload_rad=float(preloads[i]), external_torque_Nmm=float(external_torque_Nmm),
-                    link_deflection_rad=float(d[i]), deflection_alpha_rad=float(e_alpha[i]),
-                    deflection_beta_rad=float(e_beta[i]), torque_alpha_Nmm=float(torque[i]),
-                    torque_beta_Nmm=float(torque[n + i]),
-                    stiffness_Nmm_per_rad=float(stiffness[i] + stiffness[n + i]),
-                    max_stress_MPa=float(max(stress[i], stress[n + i]))))
+                states.append(LoadedState(preload, external, deflection, alpha, beta, torque_alpha, torque_beta,
+                                          stiffness_alpha + stiffness_beta, max(stress_alpha, stress_beta)))
         return states
 
     def preload_for_stiffness(self, stiffness_Nmm_per_rad: float) -> float | None:
