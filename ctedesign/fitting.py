@@ -11,7 +11,7 @@ CTE torque is ``psi(e) = -T(-e)``, so that psi and e have the same sign and psi'
   constraints and the fit is solved again (cutting planes).
 """
 
-import functools
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -219,17 +219,28 @@ def _solve_floored_least_squares(basis, target, slope_rows, floor):
     return b.value, problem
 
 
-@functools.lru_cache(maxsize=32)
+#: this thread's compiled floored problems by size (a problem holds the data it was last given)
+_floored_problems = threading.local()
+#: most sizes kept per thread (the cutting planes add a row at a time)
+MAX_COMPILED_FITS = 32
+
+
 def _floored_problem(points: int, unknowns: int, floors: int):
-    """The floored least-squares problem of one size, its parameters (basis, target, slope rows,
-    floor) and its unknowns."""
+    """This thread's floored least-squares problem of one size, its parameters (basis, target,
+    slope rows, floor) and its unknowns."""
     import cvxpy as cp
 
-    basis, target = cp.Parameter((points, unknowns)), cp.Parameter(points)
-    slope_rows, floor = cp.Parameter((floors, unknowns)), cp.Parameter()
-    b = cp.Variable(unknowns)
-    problem = cp.Problem(cp.Minimize(cp.sum_squares(basis @ b - target)), [slope_rows @ b >= floor])
-    return problem, (basis, target, slope_rows, floor), b
+    compiled = getattr(_floored_problems, "by_size", None)
+    if compiled is None or len(compiled) >= MAX_COMPILED_FITS:
+        compiled = _floored_problems.by_size = {}
+    size = (points, unknowns, floors)
+    if size not in compiled:
+        basis, target = cp.Parameter((points, unknowns)), cp.Parameter(points)
+        slope_rows, floor = cp.Parameter((floors, unknowns)), cp.Parameter()
+        b = cp.Variable(unknowns)
+        problem = cp.Problem(cp.Minimize(cp.sum_squares(basis @ b - target)), [slope_rows @ b >= floor])
+        compiled[size] = problem, (basis, target, slope_rows, floor), b
+    return compiled[size]
 
 
 def fit_curve(curve: TorqueCurve, degree: int = 2, stiffness_floor_Nmm_per_rad=None, range_rad=None,

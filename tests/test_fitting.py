@@ -102,3 +102,18 @@ def test_the_compiled_floored_fit_is_cvxpys_fresh_problem_bit_for_bit(rng):
             assert np.array_equal(solution, b.value)
             assert np.array_equal(problem.constraints[0].dual_value, fresh.constraints[0].dual_value)
         assert np.max(fresh.constraints[0].dual_value) > 1e-6  # the floor binds
+
+
+def test_each_thread_fits_on_its_own_compiled_problem():
+    """A compiled problem holds the data it was last given: threads (a dask worker's) must not share one."""
+    import threading
+
+    from ctedesign.fitting import _floored_problem
+
+    mine = _floored_problem(31, 2, 3)
+    assert _floored_problem(31, 2, 3) is mine
+    theirs = []
+    thread = threading.Thread(target=lambda: theirs.append(_floored_problem(31, 2, 3)))
+    thread.start()
+    thread.join()
+    assert theirs[0] is not mine and theirs[0][0] is not mine[0]
