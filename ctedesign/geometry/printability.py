@@ -143,11 +143,11 @@ def measure_features(contours: list[np.ndarray], design: CTEDesign, symmetric: b
     for start in range(0, len(queried), chunk):
         rows = queried[start:start + chunk]
         distance, index = tree.query(points[rows], k=neighbours, distance_upper_bound=search)
-        # (a neighbour not found has index len(points): the padded arrays give it contour -1)
+        # (a neighbour not found has index len(points) and distance inf: the padded arrays give it
+        # contour -1, the mask below drops it)
         along = np.abs(padded_arc[index] - arc[rows][:, None])
         along = np.minimum(along, lengths[contour_id[rows]][:, None] - along)
-        with np.errstate(invalid="ignore"):  # inf - inf where none was found
-            apart = ((padded_contour[index] != contour_id[rows][:, None]) | (along > FEATURE_ARC_FACTOR * distance))
+        apart = (padded_contour[index] != contour_id[rows][:, None]) | (along > FEATURE_ARC_FACTOR * distance)
         # the pairs apart, in the order of the query's rows (row by row, nearest first)
         apart = np.flatnonzero(apart & np.isfinite(distance))
         p, q, size = rows[apart // neighbours], index.reshape(-1)[apart], distance.reshape(-1)[apart]
