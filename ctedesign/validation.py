@@ -10,7 +10,6 @@ Each row judges one quantity: the stress, motor-torque and travel rows over the 
 hold the load; the external-torque row fails when any needed setting cannot hold it at all.
 """
 
-import functools
 import math
 from dataclasses import dataclass, field
 
@@ -110,20 +109,27 @@ def validate_joint(cte: CTECharacteristic, material: Material, requirements: Req
     allowed_stress = material.stress_limit_MPa / requirements.stress_safety_factor
     load = requirements.external_torque_Nmm
     grid = np.linspace(*cte.range_rad, PRELOAD_GRID_POINTS)
+    stiffness = joint.unloaded_stiffness_Nmm_per_rad(grid)
+    if requirements.stiffness_range_Nmm_per_rad is not None:
+        lo, hi = requirements.stiffness_range_Nmm_per_rad
+        in_range = (stiffness >= lo) & (stiffness <= hi)
+        needed = list(grid[in_range]) + [p for p in (joint.preload_for_stiffness(lo), joint.preload_for_stiffness(hi))
+                                          if p is not None]
+    else:
+        needed = [0.0]
+    # the loaded states of the grid and of the needed settings (mostly grid preloads), one per load
+    # sign, all preloads at once
+    preloads = list(dict.fromkeys(grid.tolist() + needed))
+    per_sign = [joint.loaded_many(preloads, sign * load) for sign in ((1, -1) if load else (1,))]
+    solved = dict(zip(preloads, (list(found) for found in zip(*per_sign))))
 
-    @functools.cache  # the needed settings are mostly grid preloads that `allowed` has solved already
-    def states(preload):
-        return [joint.loaded(preload, sign * load) for sign in ((1, -1) if load else (1,))]
-
-    def allowed(preload):
-        found = states(preload)
+    def allowed(found):
         return all(s is not None and s.max_stress_MPa <= allowed_stress and (
             requirements.motor_torque_limit_Nmm is None
             or max(abs(s.torque_alpha_Nmm), abs(s.torque_beta_Nmm)) <= requirements.motor_torque_limit_Nmm)
             for s in found)
 
-    allowed_grid = np.array([allowed(s) for s in grid])
-    stiffness = joint.unloaded_stiffness_Nmm_per_rad(grid)
+    allowed_grid = np.array([allowed(solved[p]) for p in grid.tolist()])
     reachable = ((float(stiffness[allowed_grid].min()), float(stiffness[allowed_grid].max()))
                  if np.any(allowed_grid) else None)
     checks, notes = [], []
@@ -135,18 +141,13 @@ def validate_joint(cte: CTECharacteristic, material: Material, requirements: Req
                             "N*mm/rad", bool(reachable) and low_reached <= lo))
         checks.append(Check("maximum joint stiffness", f">= {hi:g}", high_reached, high_reached - hi,
                             "N*mm/rad", bool(reachable) and high_reached >= hi))
-        in_range = (stiffness >= lo) & (stiffness <= hi)
-        needed = list(grid[in_range]) + [p for p in (joint.preload_for_stiffness(lo), joint.preload_for_stiffness(hi))
-                                          if p is not None]
         if not needed:
             notes.append("no preload within the simulated range gives a stiffness in the required range")
-    else:
-        needed = [0.0]
-    needed_states = [states(p) for p in needed]
+    needed_states = [solved[p] for p in needed]
     held = [s for group in needed_states for s in group if s is not None]
     unheld = sum(s is None for group in needed_states for s in group)
     if needed:
-        capacity = min(_holding_capacity(joint, p) for p in needed)
+        capacity = float(np.min(_holding_capacities(joint, np.array(needed, dtype=float))))
         checks.append(Check("external torque held at every needed setting", f">= {load:g}", capacity,
                             capacity - load, "N*mm", unheld == 0 and capacity >= load))
         peak = max((s.max_stress_MPa for s in held), default=math.nan)
@@ -252,13 +253,13 @@ def continuum_check(verification) -> Check:
                  limit - worst, "%", verification.agrees)
 
 
-def _holding_capacity(joint: AntagonisticJoint, preload: float) -> float:
-    """Largest torque (N*mm) the joint holds at ``preload`` within the characteristic's range:
-    psi(sigma + r) - psi(sigma - r) at the largest link deflection r the range allows."""
-    reach = joint.reach_rad(preload)
-    if reach <= 0:
-        return 0.0
-    return float(joint.cte.torque(preload + reach) - joint.cte.torque(preload - reach))
+def _holding_capacities(joint: AntagonisticJoint, preloads: np.ndarray) -> np.ndarray:
+    """Largest torque (N*mm) the joint holds at each preload within the characteristic's range:
+    psi(sigma + r) - psi(sigma - r) at the largest link deflection r the range allows (0 at none)."""
+    lo, hi = joint.cte.range_rad
+    reach = np.minimum(preloads - lo, hi - preloads)
+    both = joint.cte.torque(np.concatenate((preloads + reach, preloads - reach)))
+    return np.where(reach > 0, both[:len(preloads)] - both[len(preloads):], 0.0)
 
 
 def validation_table(result: ValidationResult) -> str:
