@@ -14,7 +14,7 @@ from ctedesign.mechanics.section_stress import (SERIES_BELOW, fibre_stresses_MPa
                                                 root_tension_concentration, section_stress_MPa)
 from ctedesign.mechanics.validity import beam_validity
 
-from .conftest import DEG15, RINGS
+from .conftest import DEG15, RINGS, STUDIES
 
 WIDTH, THICKNESS = 10.0, 1.0
 HALF = THICKNESS / 2
@@ -122,17 +122,33 @@ def test_table2_springs_lie_outside_the_validity_domain_at_p3(abs_study, tpu_stu
         assert bend.name.startswith("tightest bend") and not bend.passed
         assert bend.value == pytest.approx(ratio, abs=0.005)
         assert "s = 24.3 mm" in bend.detail
-    assert [c.passed for c in beam_validity(tpu_study.cte).checks] == [False, True, False]
+    # bend, slenderness (elastic roots), hub wall 0.8 H, root angle 24.8 deg (<= 25)
+    assert [c.passed for c in beam_validity(tpu_study.cte).checks] == [False, True, False, True]
     assert beam_validity(RADIAL).inside
+    assert beam_validity(tpu_study.cte, "continuum").checks[-1].name.startswith("ring wall")  # no root angle
+
+
+def test_the_root_angle_bound_holds_the_closed_form_roots_only():
+    """The printable spring's roots leave 31 deg (hub) and 53 deg (outer ring) off radial: outside
+    the bound with elastic or rigid roots, inside with continuum roots, which take any angle."""
+    from ctedesign.mechanics.validity import root_angles_deg
+    from ctedesign.study import load_study
+
+    design = load_study(STUDIES / "elbow_tpu_printable.toml").cte
+    hub, outer = root_angles_deg(design)
+    assert hub == pytest.approx(31.4, abs=0.1) and outer == pytest.approx(53.4, abs=0.1)
+    for model in ("elastic", "rigid"):
+        angle = [c for c in beam_validity(design, model).checks if c.name.startswith("root angle")]
+        assert len(angle) == 1 and not angle[0].passed and angle[0].value == pytest.approx(outer)
+    assert beam_validity(design, "continuum").inside
 
 
 def test_curved_beam_stress_converges_at_second_order_on_a_design_inside_the_domain():
     from ctedesign.study import load_study
 
-    from .conftest import STUDIES
-
-    study = load_study(STUDIES / "optimize_printable_tpu.toml")  # its start: a Sobol-scan design
-    assert study.analysis.stress_model == "curved_beam" and study.analysis.root_model == "elastic"
+    # its start, a Sobol-scan design, with elastic roots (the curved-bar stress of the beam's nodes)
+    study = load_study(STUDIES / "optimize_printable_tpu.toml").replace_analysis(root_model="elastic")
+    assert study.analysis.stress_model == "curved_beam"
     peaks = []
     for elements in (40, 80, 160, 320):
         curve = study.torque_curve(dataclasses.replace(study.analysis, elements=elements))
