@@ -27,7 +27,7 @@ import numpy as np
 from skfem import Basis, ElementTriP2
 
 from ctedesign.continuum.verify import RIM_TOLERANCE_PER_CHORD, build_model, build_solid_model
-from ctedesign.study import load_study
+from ctedesign.study.cte import load_study
 
 ROOT = Path(__file__).resolve().parent.parent
 #: CalculiX expands plane-stress elements into one layer of 3D elements of the section thickness:

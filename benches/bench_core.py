@@ -41,9 +41,9 @@ import newton_bound  # noqa: E402
 from ctedesign.errors import DesignError  # noqa: E402
 from ctedesign.mechanics import cte_statics  # noqa: E402
 from ctedesign.mechanics.cte_statics import AnalysisSettings, BeamModel, BeamSection, torque_curve  # noqa: E402
-from ctedesign.optimize import CTEProblem  # noqa: E402
-from ctedesign.study import load_study  # noqa: E402
-from ctedesign import sweep  # noqa: E402
+from ctedesign.optimize.cte import CTEProblem  # noqa: E402
+from ctedesign.study.cte import load_study  # noqa: E402
+from ctedesign.sweep import core as sweep
 
 ROOT = Path(__file__).resolve().parent.parent
 STUDIES = ROOT / "studies"

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ctedesign.mechanics import AnalysisSettings, cte_statics, torque_curve
-from ctedesign.study import load_study
+from ctedesign.study.cte import load_study
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
 

@@ -12,14 +12,14 @@ import time
 from pathlib import Path
 
 from timing import median_time  # benches/ is on sys.path when run as a script
-from ctedesign.control.elbow import ElbowController, TabulatedCTE, simulate
-from ctedesign.control.elbow_experiments import ElbowControlSettings, device_plant, nominal_model
-from ctedesign.control.elbow_model import lie_terms
-from ctedesign.joint import CTECharacteristic
+from ctedesign.elbow.control import ElbowController, TabulatedCTE, simulate
+from ctedesign.elbow.experiments import ElbowControlSettings, device_plant, nominal_model
+from ctedesign.elbow.model import lie_terms
+from ctedesign.elbow.joint import CTECharacteristic
 from ctedesign.mechanics.cte_dynamics import identify_damping, simulate_hysteresis
-from ctedesign.pipeline import static_curve
-from ctedesign.fitting import fit_curve
-from ctedesign.study import load_study
+from ctedesign.spring.pipeline import static_curve
+from ctedesign.mechanics.fitting import fit_curve
+from ctedesign.study.cte import load_study
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
 

@@ -11,11 +11,11 @@ import statistics
 import time
 from pathlib import Path
 
-from ctedesign.export import export_study
+from ctedesign.spring.export import export_study
 from ctedesign.geometry.outline import cte_outline
 from ctedesign.geometry.printability import measure_features
 from ctedesign.geometry.solid import extrude_outline
-from ctedesign.study import load_study
+from ctedesign.study.cte import load_study
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
 TOLERANCES_MM = (0.05, 0.01)

@@ -12,9 +12,9 @@ import dataclasses
 import time
 from pathlib import Path
 
-from ctedesign.optimize import optimize_study
-from ctedesign.study import load_study
-from ctedesign.wrist.study import load_wrist_study
+from ctedesign.optimize.core import optimize_study
+from ctedesign.study.cte import load_study
+from ctedesign.study.wrist import load_wrist_study
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
 

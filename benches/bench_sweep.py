@@ -27,8 +27,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from ctedesign.study import load_study
-from ctedesign.sweep import local_cluster, run_sweep
+from ctedesign.study.cte import load_study
+from ctedesign.sweep.core import local_cluster, run_sweep
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
 BASE = (STUDIES / "elbow_tpu.toml").read_text()

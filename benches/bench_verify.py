@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 from ctedesign.continuum.verify import verify_study
-from ctedesign.study import load_study
+from ctedesign.study.cte import load_study
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
 

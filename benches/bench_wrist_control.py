@@ -1,4 +1,4 @@
-"""Simulated seconds per wall second of the wrist controller (seed 001 Sect. 6, ctedesign.control.wrist).
+"""Simulated seconds per wall second of the wrist controller (seed 001 Sect. 6, ctedesign.wrist.experiments).
 
 Run: python benches/bench_wrist_control.py [--repeat N] [--rate HZ]
 Prints the median over N repeats, for the study's [wrist_control] settings at the highest preload:
@@ -12,8 +12,8 @@ import time
 from pathlib import Path
 
 from timing import median_time  # benches/ is on sys.path when run as a script
-from ctedesign.control.wrist import circle_reference, run_wrist_experiment, simulate_circle, tabulated_transmission
-from ctedesign.wrist.study import load_wrist_study
+from ctedesign.wrist.experiments import circle_reference, run_wrist_experiment, simulate_circle, tabulated_transmission
+from ctedesign.study.wrist import load_wrist_study
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
 

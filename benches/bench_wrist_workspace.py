@@ -11,7 +11,7 @@ import os
 import time
 from pathlib import Path
 
-from ctedesign.wrist.study import load_wrist_study
+from ctedesign.study.wrist import load_wrist_study
 from ctedesign.wrist.workspace import workspace_map
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"

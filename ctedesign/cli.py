@@ -92,7 +92,7 @@ def _study_options(command):
 
 def _load(study, thickness=None, material=None, max_angle=None, step=None, elements=None):
     """Load a study and apply the command-line overrides (re-validated); warn on stderr."""
-    from .study import load_study
+    from .study.cte import load_study
 
     loaded = load_study(study)
     if thickness is not None:
@@ -223,7 +223,7 @@ def curve(study, thickness, material, max_angle, step, elements, json_path, csv_
     """Torque, stiffness and peak stress against hub rotation, both directions."""
     _one_stdout(json=json_path, csv=csv_path)
     _check_writable(json_path, csv_path, plot_path)
-    from .report import curve_csv, curve_json, curve_plot_png, curve_summary, curve_table, summary_text
+    from .report.cte import curve_csv, curve_json, curve_plot_png, curve_summary, curve_table, summary_text
 
     loaded = _load(study, thickness, material, max_angle, step, elements)
     result = loaded.torque_curve()
@@ -265,8 +265,8 @@ DIRECTIONS = {"auto": None, "clockwise": -1, "counterclockwise": 1}
 def fit(study, thickness, material, max_angle, step, elements, degree, fit_range, floor, direction, json_path):
     """Fit the torque curve: psi(e) = a2 e^2 + a1 e with psi' >= floor (cvxpy)."""
     _check_writable(json_path)
-    from .fitting import fit_curve
-    from .report import fit_text
+    from .mechanics.fitting import fit_curve
+    from .report.cte import fit_text
 
     loaded = _load(study, thickness, material, max_angle, step, elements)
     range_rad = None
@@ -298,8 +298,9 @@ def validate(ctx, study, thickness, material, max_angle, step, elements, model, 
     exit 1 on any fail."""
     _check_writable(json_path)
     from .errors import StudyError
-    from .validation import validate_study, validation_table
-    from .wrist.study import is_wrist_study
+    from .elbow.validation import validate_study
+    from .checks import validation_table
+    from .study.wrist import is_wrist_study
 
     if is_wrist_study(study):
         _reject_cte_options(ctx, ("thickness", "material", "max_angle", "step", "elements", "model", "with_verify",
@@ -323,7 +324,7 @@ def validate(ctx, study, thickness, material, max_angle, step, elements, model, 
         click.echo(f"{loaded.name}: joint of two CTEs, {loaded.material.name}, H = {loaded.cte.thickness_mm:g} mm")
         click.echo(validation_table(result))
         if measured:
-            from .calibration_report import measured_text
+            from .report.calibration import measured_text
 
             click.echo(measured_text(measured))
     if not result.passed:
@@ -334,7 +335,7 @@ def _measured(loaded, simulated, measured_path):
     """The measured spring of ``--measured`` beside the simulated curve (None without it)."""
     if not measured_path:
         return None
-    from .calibration import compare_measured, read_measurement
+    from .spring.calibration import compare_measured, read_measurement
 
     return compare_measured(loaded, simulated, read_measurement(measured_path))
 
@@ -349,8 +350,8 @@ def _reject_cte_options(ctx, names):
 
 def _validate_wrist(ctx, study, json_path):
     from .errors import StudyError
-    from .validation import validation_table
-    from .wrist.study import load_wrist_study
+    from .checks import validation_table
+    from .study.wrist import load_wrist_study
     from .wrist.validation import validate_wrist
 
     loaded = load_wrist_study(study)
@@ -383,12 +384,12 @@ def optimize(study, out_path, report_path, plot_path, method, workers, seed, max
     _check_writable(out_path, report_path, plot_path)
     from pathlib import Path
 
-    from . import report
+    from .report import optimize as report
     from .errors import StudyError
-    from .optimize import optimize_study
-    from .study import study_to_toml
-    from .wrist import report as wrist_report
-    from .wrist.study import is_wrist_study, load_wrist_study, wrist_study_to_toml
+    from .optimize.core import optimize_study
+    from .study.cte import study_to_toml
+    from .report import wrist as wrist_report
+    from .study.wrist import is_wrist_study, load_wrist_study, wrist_study_to_toml
 
     if is_wrist_study(study):
         loaded, to_toml, plot_png = load_wrist_study(study), wrist_study_to_toml, wrist_report.optimization_plot_png
@@ -451,9 +452,9 @@ def calibrate(study, measured_path, joint_range, parameters, out_path, json_path
         _joint_range_check(study, joint_range, json_path)
         return
 
-    from .calibration import calibrate as fit, calibrated_toml, read_measurement
-    from .calibration_report import calibration_plot_png, calibration_text, joint_ranges
-    from .pipeline import static_curve
+    from .spring.calibration import calibrate as fit, calibrated_toml, read_measurement
+    from .report.calibration import calibration_plot_png, calibration_text, joint_ranges
+    from .spring.pipeline import static_curve
 
     loaded = _load(study)
     measurement = read_measurement(measured_path)
@@ -485,8 +486,8 @@ def calibrate(study, measured_path, joint_range, parameters, out_path, json_path
 
 
 def _joint_range_check(study, joint_range, json_path):
-    from .calibration import table1_check
-    from .calibration_report import table1_text
+    from .spring.calibration import table1_check
+    from .report.calibration import table1_text
 
     try:
         target = tuple(float(v) for v in joint_range.split(","))
@@ -517,9 +518,9 @@ def export(study, stl_path, threemf_path, outline_path, step_path, tolerance, ro
     from pathlib import Path
 
     from .errors import DesignError
-    from .export import export_study
+    from .spring.export import export_study
     from .geometry.exporters import OUTLINE_FORMATS
-    from .report import export_summary_text
+    from .report.cte import export_summary_text
 
     if outline_path and Path(outline_path).suffix.lower() not in OUTLINE_FORMATS:
         raise click.UsageError(f"--outline: {outline_path} must end in {' or '.join(OUTLINE_FORMATS)}")
@@ -565,8 +566,8 @@ def export(study, stl_path, threemf_path, outline_path, step_path, tolerance, ro
 def hysteresis(study, thickness, material, max_angle, step, elements, json_path, plot_path, quiet):
     """Damped CTE under the rig's sinusoidal rotation: hysteresis loop and b1 of eq 10 (Exudyn)."""
     _check_writable(json_path, plot_path)
-    from .pipeline import identify_cte
-    from .report import hysteresis_json, hysteresis_plot_png, hysteresis_text
+    from .spring.pipeline import identify_cte
+    from .report.cte import hysteresis_json, hysteresis_plot_png, hysteresis_text
 
     loaded = _load(study, thickness, material, max_angle, step, elements)
     with Progress("hysteresis", quiet=quiet) as progress:
@@ -609,10 +610,10 @@ def control_elbow(study, case, uncertainties, experiment, plant_model, sample_ra
                   seed, duration, json_path, plot_prefix, quiet):
     """Elbow position and stiffness control, cases a/b/c, the Sect. 6 experiments of seed 000."""
     _check_writable(json_path, plot_prefix)
-    from .control.elbow import CASES
-    from .control.elbow_experiments import DEFAULT_UNCERTAINTIES, EXPERIMENTS, ElbowControlSettings, Uncertainty
-    from .pipeline import elbow_control_study
-    from .report import elbow_control_json, elbow_control_plot_png, elbow_control_text
+    from .elbow.control import CASES
+    from .elbow.experiments import DEFAULT_UNCERTAINTIES, EXPERIMENTS, ElbowControlSettings, Uncertainty
+    from .spring.pipeline import elbow_control_study
+    from .report.elbow_control import elbow_control_json, elbow_control_plot_png, elbow_control_text
 
     loaded = _load(study)
     settings = loaded.elbow_control or ElbowControlSettings()
@@ -656,9 +657,9 @@ def control_elbow(study, case, uncertainties, experiment, plant_model, sample_ra
 def control_wrist(study, preloads, sample_rate, quick, radius, center, json_path, plot_prefix, quiet):
     """Wrist P control and the Sect. 8.5 experiment of seed 001: circles loaded and unloaded, eq 28."""
     _check_writable(json_path, plot_prefix)
-    from .control.wrist import WristControlSettings, run_wrist_experiment
-    from .report import wrist_circles_plot_png, wrist_control_json, wrist_control_text, wrist_series_plot_png
-    from .wrist.study import load_wrist_study
+    from .wrist.experiments import WristControlSettings, run_wrist_experiment
+    from .report.wrist_control import wrist_circles_plot_png, wrist_control_json, wrist_control_text, wrist_series_plot_png
+    from .study.wrist import load_wrist_study
 
     loaded = load_wrist_study(study)
     settings = loaded.control or WristControlSettings()
@@ -689,7 +690,7 @@ def control_wrist(study, preloads, sample_rate, quick, radius, center, json_path
 @quiet_option
 def report_command(study, out_dir, quick, verify, measured_path, with_html, quiet):
     """Run the whole chain for a study and write one Markdown report with its figures into DIR."""
-    from .study_report import build_report
+    from .report.document import build_report
 
     _check_output_options()
     out = _check_out_dir(out_dir)
@@ -730,7 +731,7 @@ def verify(ctx, study, thickness, material, max_angle, step, elements, angles, m
     """FE of the printed outline (plane stress, or 3D with --3d) against the beam model; exit 1 if they disagree."""
     _check_writable(json_path, plot_path)
     from .continuum.verify import verify_study
-    from .report import verification_plot_png, verification_text
+    from .report.continuum import verification_plot_png, verification_text
 
     loaded = _load(study, thickness, material, max_angle, step, elements)
     if angles is None:
@@ -762,7 +763,7 @@ def verify(ctx, study, thickness, material, max_angle, step, elements, angles, m
 def sweep(study, out_dir, jobs, scheduler, resume, quiet):
     """Simulate, fit and check every point of the study's [sweep]; rows go to DIR/sweep.sqlite."""
     from .errors import StudyError
-    from .sweep import DATABASE_NAME, run_sweep
+    from .sweep.core import DATABASE_NAME, run_sweep
 
     _check_output_options()
     _check_out_dir(out_dir)
@@ -791,8 +792,8 @@ def sweep(study, out_dir, jobs, scheduler, resume, quiet):
 def sweep_report(directory, csv_path, parquet_path, plot_path, sort_column, ascending, top):
     """Table of a sweep's best designs by a column; CSV, Parquet and plots of all its rows."""
     _check_writable(csv_path, parquet_path, plot_path)
-    from .report import sweep_csv, sweep_parquet, sweep_plot_png, sweep_text
-    from .sweep import best_rows, load_results, point_study
+    from .report.sweep import sweep_csv, sweep_parquet, sweep_plot_png, sweep_text
+    from .sweep.core import best_rows, load_results, point_study
 
     results = load_results(directory)
     best = best_rows(results, sort_column, top, ascending)
@@ -842,9 +843,9 @@ def wrist():
 def wrist_transmission(study, max_deflection, step, with_exudyn, json_path, plot_path):
     """Torque and stiffness of one leg's transmission against the deflection delta."""
     _check_writable(json_path, plot_path)
-    from .wrist.study import load_wrist_study
+    from .study.wrist import load_wrist_study
     from .wrist.analysis import transmission_curve
-    from .wrist.report import transmission_plot_png, transmission_table
+    from .report.wrist import transmission_plot_png, transmission_table
 
     loaded = load_wrist_study(study)
     curve = transmission_curve(loaded.transmission,
@@ -866,9 +867,9 @@ def wrist_transmission(study, max_deflection, step, with_exudyn, json_path, plot
 def wrist_ik(study, posture, preload, json_path):
     """Joint angles of the three legs and motor references for a posture."""
     _check_writable(json_path)
-    from .wrist.study import load_wrist_study
+    from .study.wrist import load_wrist_study
     from .wrist.analysis import inverse_report
-    from .wrist.report import kinematics_text
+    from .report.wrist import kinematics_text
 
     report = inverse_report(load_wrist_study(study), posture, preload)
     _emit_json(json_path, report)
@@ -885,9 +886,9 @@ def wrist_ik(study, posture, preload, json_path):
 def wrist_fk(study, q1, preload, json_path):
     """Posture of the coupler from the two measured first-joint angles."""
     _check_writable(json_path)
-    from .wrist.study import load_wrist_study
+    from .study.wrist import load_wrist_study
     from .wrist.analysis import forward_report
-    from .wrist.report import kinematics_text
+    from .report.wrist import kinematics_text
 
     report = forward_report(load_wrist_study(study), q1[0], q1[1], preload)
     _emit_json(json_path, report)
@@ -906,9 +907,9 @@ def wrist_fk(study, q1, preload, json_path):
 def wrist_stiffness(study, posture, preload, no_load, json_path, plot_path):
     """Coupler stiffness K_u, motor torques and payload deflection against the preload."""
     _check_writable(json_path, plot_path)
-    from .wrist.study import load_wrist_study
+    from .study.wrist import load_wrist_study
     from .wrist.analysis import stiffness_sweep
-    from .wrist.report import ellipse_plot_png, stiffness_table
+    from .report.wrist import ellipse_plot_png, stiffness_table
 
     loaded = load_wrist_study(study)
     preloads = preload or tuple(0.1 * i for i in range(7))
@@ -937,8 +938,8 @@ def wrist_workspace(study, preloads, step, no_load, json_path, plot_path):
     _check_writable(json_path, plot_path)
     import time
 
-    from .wrist.report import workspace_plot_png, workspace_text
-    from .wrist.study import load_wrist_study
+    from .report.wrist import workspace_plot_png, workspace_text
+    from .study.wrist import load_wrist_study
     from .wrist.workspace import workspace_map
 
     loaded = load_wrist_study(study)

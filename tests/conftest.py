@@ -4,7 +4,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ctedesign.study import load_study
+from ctedesign.study.cte import load_study
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
 TABLE2_POINTS = ((10.00, 1.27), (11.33, 1.33), (23.19, 1.70), (25.50, 1.37), (35.36, 1.71), (41.00, 1.73))
@@ -30,6 +30,6 @@ def rng():
 
 @pytest.fixture(scope="session")
 def wrist_study():
-    from ctedesign.wrist.study import load_wrist_study
+    from ctedesign.study.wrist import load_wrist_study
 
     return load_wrist_study(STUDIES / "wrist.toml")

@@ -3,8 +3,8 @@
 import sqlite3
 from pathlib import Path
 
-from ctedesign.study import load_study
-from ctedesign.sweep import DATABASE_NAME, TIMING_COLUMNS
+from ctedesign.study.cte import load_study
+from ctedesign.sweep.core import DATABASE_NAME, TIMING_COLUMNS
 
 from .conftest import STUDIES
 

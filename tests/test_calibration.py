@@ -8,12 +8,12 @@ import math
 import numpy as np
 import pytest
 
-from ctedesign.calibration import (IDENTIFIABLE_CORRELATION, Measurement, calibrate, compare_measured, fit_sine,
+from ctedesign.spring.calibration import (IDENTIFIABLE_CORRELATION, Measurement, calibrate, compare_measured, fit_sine,
                                    measurement_csv, parse_measurement, static_model)
 from ctedesign.errors import StudyError
 from ctedesign.mechanics.cte_dynamics import HysteresisSettings, simulate_hysteresis
-from ctedesign.pipeline import static_curve
-from ctedesign.study import load_study
+from ctedesign.spring.pipeline import static_curve
+from ctedesign.study.cte import load_study
 
 from .conftest import STUDIES
 from .test_cli import error_lines, run
@@ -181,7 +181,7 @@ def test_csv_round_trip_and_units():
 
 
 def test_a_spreadsheet_byte_order_mark_is_no_column_name(tmp_path):
-    from ctedesign.calibration import read_measurement
+    from ctedesign.spring.calibration import read_measurement
 
     path = tmp_path / "rig.csv"
     path.write_bytes("angle_deg,torque_Nmm\n1,2\n".encode("utf-8-sig"))
@@ -309,7 +309,7 @@ def test_not_identifiable_request_is_reported_as_such(capsys, tmp_path):
 def test_calibrated_retardation_time_reaches_the_hysteresis_run(coarse, tmp_path):
     """A loop calibration writes material.retardation_time_s, which `hysteresis` (and so `control
     elbow` and `report`) then use."""
-    from ctedesign.calibration import calibrated_toml
+    from ctedesign.spring.calibration import calibrated_toml
 
     result = calibrate(coarse, loop_data(truth(coarse, retardation_time_s=TRUE_TAU_S), seed=9),
                        ["retardation_time_s"])
@@ -324,8 +324,8 @@ def test_calibrated_retardation_time_reaches_the_hysteresis_run(coarse, tmp_path
 def test_measured_springs_from_the_model_reproduce_the_model_joint(tpu_study):
     """Noise-free rig data made by the model: the joint of two 'measured' springs reaches the range
     the model's joint reaches (validate), the measured curve sits on the model."""
-    from ctedesign.joint import CTECharacteristic
-    from ctedesign.validation import validate_joint
+    from ctedesign.elbow.joint import CTECharacteristic
+    from ctedesign.elbow.validation import validate_joint
 
     curve = static_curve(tpu_study)
     angle = np.radians(np.linspace(-15, 15, 121))
@@ -377,7 +377,7 @@ def test_report_measured_adds_the_measured_section(capsys, tmp_path):
 def test_joint_reach_scales_exactly_with_E(coarse):
     """psi is proportional to E (every section stiffness is): the joint of springs s times stiffer
     under a motor limit L reaches s times the stiffness over the preloads that L / s allows."""
-    from ctedesign.calibration import joint_reach
+    from ctedesign.spring.calibration import joint_reach
 
     factor, limit = 0.6, 1500.0
     scaled, _ = joint_reach(coarse, {"E_MPa": factor * coarse.material.E_MPa}, span_deg=40.0, limit_Nmm=limit)
@@ -391,7 +391,7 @@ def test_joint_reach_scales_exactly_with_E(coarse):
 
 
 def test_table1_range_is_out_of_reach_of_a_single_parameter_but_a_model_range_is_not(coarse):
-    from ctedesign.calibration import TABLE1_STIFFNESS_RANGE_NMM_PER_RAD, table1_check
+    from ctedesign.spring.calibration import TABLE1_STIFFNESS_RANGE_NMM_PER_RAD, table1_check
 
     factors = (0.3, 0.7, 1.0)
     check = table1_check(coarse, TABLE1_STIFFNESS_RANGE_NMM_PER_RAD, e_factors=factors, thickness_points=3)

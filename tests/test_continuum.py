@@ -81,7 +81,7 @@ def test_refinement_stops_once_the_stiffness_settles():
     from ctedesign.continuum.verify import MESH_TOLERANCE, verify_study
     from ctedesign.geometry import CTEDesign
     from ctedesign.materials import builtin_material
-    from ctedesign.study import Study
+    from ctedesign.study.cte import Study
     from ctedesign.mechanics import AnalysisSettings
 
     radial = CTEDesign(beams=3, width_mm=10.0, thickness_mm=1.5, control_points=((10.0, 0.3), (25.0, 0.3), (41.0, 0.3)),

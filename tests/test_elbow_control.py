@@ -8,16 +8,16 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from ctedesign.control.elbow import (ElbowController, ElbowPlant, QuadraticCTE, SimulationSettings, TabulatedCTE,
+from ctedesign.elbow.control import (ElbowController, ElbowPlant, QuadraticCTE, SimulationSettings, TabulatedCTE,
                                      simulate)
-from ctedesign.control.elbow_experiments import (ElbowControlSettings, Uncertainty, device_plant, nominal_model,
+from ctedesign.elbow.experiments import (ElbowControlSettings, Uncertainty, device_plant, nominal_model,
                                                  run_elbow_experiments)
-from ctedesign.control.elbow_model import TERM_NAMES, ModelParameters, derived_terms, lie_terms
-from ctedesign.control.linear import closed_loop_matrix, hurwitz_gains
-from ctedesign.control.references import MAX_ORDER, SmoothSine, SmoothSteps
+from ctedesign.elbow.model import TERM_NAMES, ModelParameters, derived_terms, lie_terms
+from ctedesign.elbow.linear import closed_loop_matrix, hurwitz_gains
+from ctedesign.references import MAX_ORDER, SmoothSine, SmoothSteps
 from ctedesign.errors import StudyError
-from ctedesign.fitting import fit_curve
-from ctedesign.joint import CTECharacteristic
+from ctedesign.mechanics.fitting import fit_curve
+from ctedesign.elbow.joint import CTECharacteristic
 from ctedesign.mechanics import torque_curve
 
 #: b1 of the TPU spring as `ctedesign hysteresis studies/elbow_tpu.toml` identifies it (about

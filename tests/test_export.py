@@ -11,11 +11,11 @@ import pytest
 import trimesh
 
 from ctedesign.errors import DesignError
-from ctedesign.export import export_study
+from ctedesign.spring.export import export_study
 from ctedesign.geometry import CTEDesign, PrintLimits
 from ctedesign.geometry.outline import BoltCircle, cte_outline
 from ctedesign.geometry.printability import PROBE_SPACING_MM, measure_features
-from ctedesign.study import load_study
+from ctedesign.study.cte import load_study
 
 from .conftest import RINGS, STUDIES
 

@@ -6,7 +6,7 @@ import math
 import pytest
 import trimesh
 
-from ctedesign.study import load_study
+from ctedesign.study.cte import load_study
 
 from .conftest import STUDIES
 from .test_cli import run

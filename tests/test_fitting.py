@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from ctedesign.errors import DesignError
-from ctedesign.fitting import fit_curve, fit_monotone_polynomial, fit_quadratic, working_curve
+from ctedesign.mechanics.fitting import fit_curve, fit_monotone_polynomial, fit_quadratic, working_curve
 from ctedesign.mechanics import torque_curve
 
 
@@ -68,7 +68,7 @@ def test_bad_fit_requests_are_rejected():
 def test_stiffening_direction_survives_a_failed_end_point(tpu_study):
     import dataclasses
 
-    from ctedesign.fitting import stiffening_direction
+    from ctedesign.mechanics.fitting import stiffening_direction
 
     curve = torque_curve(tpu_study.cte, tpu_study.material, tpu_study.analysis)
     assert stiffening_direction(curve) == -1

@@ -198,7 +198,7 @@ def check_run(argv, study, code, out, err, caught):
 
 def check_directions(argv, study, document):
     """Every direction the run was asked for is in its output, out to the end of its range."""
-    from ctedesign.study import load_study
+    from ctedesign.study.cte import load_study
     from ctedesign.units import parse_angle
 
     if argv[0] == "curve":

@@ -84,7 +84,7 @@ def test_the_fit_refuses_an_infinite_floor_itself():
     import numpy as np
 
     from ctedesign.errors import DesignError
-    from ctedesign.fitting import fit_quadratic
+    from ctedesign.mechanics.fitting import fit_quadratic
 
     e = np.linspace(-0.2, 0.2, 9)
     with pytest.raises(DesignError, match="stiffness floor must be positive and finite, got inf"):
@@ -140,7 +140,7 @@ def test_hostile_numbers_in_wrist_studies_are_one_line_errors(capsys, tmp_path, 
 
 def test_a_seed_may_be_any_64_bit_integer_but_not_beyond(tmp_path):
     from ctedesign.errors import StudyError
-    from ctedesign.study import parse_toml
+    from ctedesign.study.cte import parse_toml
 
     assert parse_toml("seed = 9223372036854775807\n")["seed"] == 2**63 - 1
     with pytest.raises(StudyError, match="seed is an integer of 20 digits"):
@@ -227,7 +227,7 @@ def test_dev_zero_and_a_fifo_are_refused_at_once(capsys, tmp_path):
 
 
 def test_a_study_file_larger_than_the_bound_is_refused(capsys, tmp_path):
-    from ctedesign.study import MAX_STUDY_BYTES
+    from ctedesign.study.cte import MAX_STUDY_BYTES
 
     study = write(tmp_path, ABS_TEXT + "#" * MAX_STUDY_BYTES + "\n")
     refused(capsys, "curve", study, match=f"larger than a study may be ({MAX_STUDY_BYTES} bytes)")
@@ -263,7 +263,7 @@ def test_the_wrist_transmission_range_ends_on_its_maximum(capsys):
 ])
 def test_every_wrist_command_has_the_same_preload_bound(capsys, args):
     from ctedesign.wrist.statics import saturation_preload
-    from ctedesign.wrist.study import load_wrist_study
+    from ctedesign.study.wrist import load_wrist_study
 
     highest = saturation_preload(load_wrist_study(WRIST).transmission)
     refused(capsys, *args, match=f"must lie in [0, {highest:.4f}] rad (the motors saturate beyond it")
@@ -271,7 +271,7 @@ def test_every_wrist_command_has_the_same_preload_bound(capsys, args):
 
 def test_the_preload_bound_admits_the_saturation_preload_itself(capsys):
     from ctedesign.wrist.statics import saturation_preload
-    from ctedesign.wrist.study import load_wrist_study
+    from ctedesign.study.wrist import load_wrist_study
 
     highest = saturation_preload(load_wrist_study(WRIST).transmission)
     code, _, err = run(capsys, "wrist", "ik", WRIST, "--posture", "0", "0", "--preload", f"{highest}rad")
@@ -374,7 +374,7 @@ def sweep_folder(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def grid_64_reference(sweep_folder):
-    from ctedesign.sweep import run_sweep
+    from ctedesign.sweep.core import run_sweep
 
     from .sweep_studies import GRID_64, load, stored_rows
 
@@ -384,7 +384,7 @@ def grid_64_reference(sweep_folder):
 
 @pytest.fixture(scope="module")
 def grid_12_reference(sweep_folder):
-    from ctedesign.sweep import run_sweep
+    from ctedesign.sweep.core import run_sweep
 
     from .sweep_studies import GRID_12, load, stored_rows
 
@@ -395,7 +395,7 @@ def grid_12_reference(sweep_folder):
 def _limit_pages(monkeypatch, rows_before_full: int | None):
     """SQLite's own 'database or disk is full': after ``rows_before_full`` stored rows the store may
     not grow by another page (None: no room even to create it)."""
-    from ctedesign import sweep
+    from ctedesign.sweep import core as sweep
 
     real_init, real_insert = sweep.SweepStore.__init__, sweep.SweepStore.insert
 
@@ -463,7 +463,7 @@ def test_sweep_report_opens_a_store_it_cannot_write_immutable_and_writes_nothing
                                                                                  grid_12_reference, monkeypatch):
     import shutil
 
-    from ctedesign import sweep
+    from ctedesign.sweep import core as sweep
 
     store = sweep_folder / "read_only"
     store.mkdir()
@@ -488,7 +488,7 @@ def test_a_signal_to_the_sweep_process_itself_stops_it_like_ctrl_c(capsys, sweep
     """Cheap version of the test below: the sweep sends itself the signal after 5 stored rows."""
     import signal
 
-    from ctedesign import sweep
+    from ctedesign.sweep import core as sweep
 
     from .sweep_studies import GRID_12, stored_rows, write_study
 
@@ -561,7 +561,7 @@ def test_numpy_runtime_warnings_do_not_reach_stderr_before_the_error_line():
     import sys
 
     # a real numpy overflow in the library, then a real error: only the error line may show
-    script = ("import numpy as np, ctedesign.study as m\n"
+    script = ("import numpy as np, ctedesign.study.cte as m\n"
               "from ctedesign.errors import SolverError\n"
               "def failing(*args, **kwargs):\n"
               "    np.float64(1e308) * 10\n"
@@ -603,7 +603,7 @@ def test_a_number_deep_in_an_array_is_named_by_its_index(capsys, tmp_path):
 
 def test_the_wall_and_gap_search_of_a_large_outline_is_bounded(abs_study, monkeypatch):
     """A 1 m outer ring: probes thinned to MAX_PROBES, the thinnest wall is still the beam."""
-    from ctedesign.export import export_study
+    from ctedesign.spring.export import export_study
     from ctedesign.geometry import printability
 
     study = abs_study.replace_cte(outer_ring_radius_mm=1000.0).replace_export(tolerance_mm=0.5)

@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from ctedesign.fitting import PolynomialFit
-from ctedesign.joint import AntagonisticJoint, CTECharacteristic
+from ctedesign.mechanics.fitting import PolynomialFit
+from ctedesign.elbow.joint import AntagonisticJoint, CTECharacteristic
 from ctedesign.materials import builtin_material
-from ctedesign.validation import Requirements, validate_joint
+from ctedesign.elbow.validation import Requirements, validate_joint
 
 A1, A2 = 6000.0, 4000.0
 

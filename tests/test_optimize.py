@@ -7,8 +7,8 @@ import tomllib
 import pytest
 
 from ctedesign.errors import StudyError
-from ctedesign.optimize import optimize_study
-from ctedesign.study import load_study, study_from_dict, study_to_toml
+from ctedesign.optimize.core import optimize_study
+from ctedesign.study.cte import load_study, study_from_dict, study_to_toml
 
 from .conftest import STUDIES
 
@@ -33,7 +33,7 @@ def test_paper_thickness_optimisation_tpu():
 
 
 def test_shape_optimisation_ends_feasible_and_its_result_exports_without_force():
-    from ctedesign.export import export_study
+    from ctedesign.spring.export import export_study
 
     study = load_study(STUDIES / "optimize_shape_tpu.toml")
     result = optimize_study(study)
@@ -134,7 +134,7 @@ def test_stiffness_range_objective_reaches_the_range_with_a_stress_margin():
 def test_every_candidate_reports_the_same_constraints():
     """SLSQP fixes the constraint names at the start: a design that reaches no needed setting must
     still report torque_held (violated), not drop it."""
-    from ctedesign.optimize import problem_for
+    from ctedesign.optimize.core import problem_for
 
     data = tomllib.loads((STUDIES / "optimize_thickness_tpu.toml").read_text())
     data["requirements"] = {"stiffness_range_Nmm_per_rad": [10000.0, 15000.0], "external_torque_Nmm": 500.0,

@@ -8,8 +8,8 @@ import re
 import numpy as np
 import pytest
 
-from ctedesign import report
-from ctedesign.control.elbow_experiments import DEFAULT_UNCERTAINTIES, ElbowControlSettings, run_elbow_experiments
+from ctedesign.report import cte as report, elbow_control
+from ctedesign.elbow.experiments import DEFAULT_UNCERTAINTIES, ElbowControlSettings, run_elbow_experiments
 from ctedesign.mechanics import torque_curve
 
 from .test_elbow_control import tpu_elbow  # noqa: F401 (fixture)
@@ -25,7 +25,8 @@ def figures(monkeypatch):
         caught.append(figure)
         return real(figure, dpi)
 
-    monkeypatch.setattr(report, "_png", catch)
+    for module in (report, elbow_control):
+        monkeypatch.setattr(module, "_png", catch)
     return caught
 
 
@@ -51,7 +52,7 @@ def test_control_plot_draws_every_run_of_the_table_with_b_visible_under_c(tpu_el
     plant, model = tpu_elbow
     settings = dataclasses.replace(ElbowControlSettings(), duration_s=0.3)
     result = run_elbow_experiments(plant, model, settings, uncertainties=DEFAULT_UNCERTAINTIES, experiments=("sine",))
-    report.elbow_control_plot_png(result, "sine")
+    elbow_control.elbow_control_plot_png(result, "sine")
     figure = figures[-1]
     legend = [t.get_text() for t in figure.legends[0].get_texts()]
     table = {f"case {row['case']}, {row['model']}" for row in result.table()}
@@ -77,7 +78,7 @@ def test_curve_and_verify_style_plots_label_the_stress_limit_and_the_sign(abs_st
 
 
 def test_hysteresis_loop_is_closed_and_its_axis_states_the_sign(tpu_study, figures):
-    from ctedesign.pipeline import identify_cte
+    from ctedesign.spring.pipeline import identify_cte
 
     identified = identify_cte(tpu_study)
     report.hysteresis_plot_png(identified)
@@ -93,9 +94,9 @@ def test_hysteresis_loop_is_closed_and_its_axis_states_the_sign(tpu_study, figur
 
 def test_wrist_plots_label_motor_limits_and_use_brackets_for_units(monkeypatch):
     """The transmission's motor-limit lines carry their value on the plot; axis units in [ ]."""
-    from ctedesign.wrist import report as wrist_report
+    from ctedesign.report import wrist as wrist_report
     from ctedesign.wrist.analysis import transmission_curve
-    from ctedesign.wrist.study import load_wrist_study
+    from ctedesign.study.wrist import load_wrist_study
 
     from .conftest import STUDIES
 

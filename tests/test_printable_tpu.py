@@ -6,10 +6,10 @@ import math
 
 import pytest
 
-from ctedesign.export import export_study
-from ctedesign.optimize import optimize_study
-from ctedesign.study import load_study
-from ctedesign.validation import validate_study
+from ctedesign.spring.export import export_study
+from ctedesign.optimize.core import optimize_study
+from ctedesign.study.cte import load_study
+from ctedesign.elbow.validation import validate_study
 
 from .conftest import DEG15, STUDIES
 

@@ -101,7 +101,7 @@ def test_cte_report_with_the_continuum_check(capsys, tmp_path):
 def test_report_of_the_table2_tpu_spring_shows_every_caveat_before_its_verdict(tpu_study):
     import dataclasses
 
-    from ctedesign.study_report import cte_report
+    from ctedesign.report.document import cte_report
 
     # no damping and no elbow: the report stops after curve, caveats, fit and validation
     elastic = dataclasses.replace(tpu_study, material=dataclasses.replace(tpu_study.material, retardation_time_s=None),
@@ -139,7 +139,7 @@ def test_html_report_is_self_contained_with_the_figures_inline(capsys, tmp_path)
 
 
 def test_key_numbers_have_human_labels_and_units():
-    from ctedesign.study_report import KEY_LABELS, key_label
+    from ctedesign.report.document import KEY_LABELS, key_label
 
     for key, (label, unit, factor) in KEY_LABELS.items():
         assert "_" not in label and (unit == "") == (factor is None), key

@@ -10,7 +10,7 @@ from ctedesign.geometry import CTEDesign
 from ctedesign.geometry.outline import OutlineOptions
 from ctedesign.materials import builtin_material
 from ctedesign.mechanics import AnalysisSettings, BeamModel, BeamSection, torque_curve
-from ctedesign.study import Study
+from ctedesign.study.cte import Study
 
 from .conftest import RINGS
 

@@ -127,7 +127,7 @@ def test_table2_springs_lie_outside_the_validity_domain_at_p3(abs_study, tpu_stu
 
 
 def test_curved_beam_stress_converges_at_second_order_on_a_design_inside_the_domain():
-    from ctedesign.study import load_study
+    from ctedesign.study.cte import load_study
 
     from .conftest import STUDIES
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from ctedesign.export import export_study
+from ctedesign.spring.export import export_study
 from ctedesign.geometry.outline import BoltCircle
 
 from .test_cli import ABS, error_lines, run

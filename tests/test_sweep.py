@@ -9,8 +9,8 @@ import pytest
 
 from ctedesign.cli import main
 from ctedesign.errors import StudyError
-from ctedesign.study import load_study
-from ctedesign.sweep import (DATABASE_NAME, RESULT_NAMES, evaluate_point, iter_points, load_results,
+from ctedesign.study.cte import load_study
+from ctedesign.sweep.core import (DATABASE_NAME, RESULT_NAMES, evaluate_point, iter_points, load_results,
                              pareto_front, run_sweep)
 
 from .conftest import STUDIES
@@ -131,8 +131,8 @@ def test_a_folder_holding_something_else_is_a_one_line_error(capsys, tmp_path):
 # --- one point ------------------------------------------------------------------------------------------
 
 def test_a_point_row_has_every_column_and_matches_the_single_commands(tmp_path):
-    from ctedesign.fitting import fit_curve
-    from ctedesign.validation import validate_study
+    from ctedesign.mechanics.fitting import fit_curve
+    from ctedesign.elbow.validation import validate_study
 
     study = load_study(STUDIES / "elbow_tpu.toml").replace_analysis(step_rad=math.radians(5.0), elements=10)
     row = evaluate_point(study, 3, {"cte.thickness_mm": 4.35})

@@ -5,8 +5,8 @@ import json
 import pytest
 
 from ctedesign.errors import StudyError
-from ctedesign.study import load_study
-from ctedesign.wrist.study import load_wrist_study
+from ctedesign.study.cte import load_study
+from ctedesign.study.wrist import load_wrist_study
 
 from .conftest import STUDIES
 from .test_cli import run

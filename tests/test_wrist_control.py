@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from ctedesign.control.wrist import (
+from ctedesign.wrist.experiments import (
     PAPER_GAIN_PER_S,
     QuasiStaticCoupler,
     WristControlSettings,
@@ -97,7 +97,7 @@ def test_identified_stiffness_agrees_with_the_model_within_10_percent(quick_expe
 
 def test_identification_detects_a_wrong_model(wrist_study, quick_experiment):
     """The same loaded/unloaded data against a model with 20 % stiffer springs fails the 10 % check."""
-    from ctedesign.control.wrist import identify_stiffness
+    from ctedesign.wrist.experiments import identify_stiffness
 
     stiffer = wrist_study.replace_transmission(spring_rate_N_per_mm=1.2 * wrist_study.transmission.spring_rate_N_per_mm)
     preload = quick_experiment.identifications[2].preload_rad
@@ -138,7 +138,7 @@ def test_control_wrist_bad_input_is_one_line(capsys):
 def test_wrist_control_table_is_validated(wrist_study):
     import tomllib
 
-    from ctedesign.wrist.study import wrist_study_from_dict
+    from ctedesign.study.wrist import wrist_study_from_dict
 
     data = tomllib.loads((STUDIES / "wrist.toml").read_text())
     data["wrist_control"]["circle_radius_deg"] = -5.0

@@ -10,10 +10,10 @@ import pytest
 import tomlkit
 
 from ctedesign.errors import StudyError
-from ctedesign.optimize import optimize_study
-from ctedesign.wrist.optimize import neutral_range, neutral_stiffness_Nmm_per_rad
+from ctedesign.optimize.core import optimize_study
+from ctedesign.optimize.wrist import neutral_range, neutral_stiffness_Nmm_per_rad
 from ctedesign.wrist.statics import Wrist, stiffness_report
-from ctedesign.wrist.study import load_wrist_study, wrist_study_from_dict, wrist_study_to_toml
+from ctedesign.study.wrist import load_wrist_study, wrist_study_from_dict, wrist_study_to_toml
 
 from .conftest import STUDIES
 from .test_cli import run

@@ -9,7 +9,7 @@ import pytest
 import tomlkit
 
 from ctedesign.wrist.statics import stiffness_report
-from ctedesign.wrist.study import load_wrist_study
+from ctedesign.study.wrist import load_wrist_study
 from ctedesign.wrist.validation import checked_postures, validate_wrist
 
 from .conftest import STUDIES

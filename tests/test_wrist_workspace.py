@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from ctedesign.control.wrist import WristControlSettings, circle_reference, simulate_circle
+from ctedesign.wrist.experiments import WristControlSettings, circle_reference, simulate_circle
 from ctedesign.errors import DesignError, StudyError, WorkspaceError
 from ctedesign.wrist.control import motor_references
 from ctedesign.wrist.kinematics import (
@@ -292,7 +292,7 @@ def test_study_circle_centre_and_default_stiffness_sweep(capsys, tmp_path):
     text = text.replace("circle_center_deg = [0.0, 0.0]", "circle_center_deg = [5.0, 30.0]")
     study = tmp_path / "off.toml"
     study.write_text(text)
-    from ctedesign.wrist.study import load_wrist_study
+    from ctedesign.study.wrist import load_wrist_study
 
     assert load_wrist_study(study).control.circle_center_rad == pytest.approx((5 * DEG, 30 * DEG))
     study.write_text(text.replace("circle_center_deg = [5.0, 30.0]", "circle_center_deg = 5.0"))

@@ -27,7 +27,7 @@ from scipy.interpolate import CubicSpline
 
 from ..errors import DesignError
 from ..geometry.outline import cte_outline
-from ..study import Study
+from ..study.cte import Study
 from .mesher import MeshSize, mesh_polygons
 from .laws import make_law
 from .plane_stress import PlaneStressModel

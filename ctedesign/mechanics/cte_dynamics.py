@@ -8,7 +8,7 @@ the drive starts with zero velocity and acceleration). Exudyn's implicit general
 solves the dynamics; the hub torque is recovered from the hub clamp's Lagrange multipliers exactly as
 in statics. The last cycle is the loop.
 
-Identification (eq 10): in the working direction e (see :mod:`ctedesign.fitting`) the CTE torque is
+Identification (eq 10): in the working direction e (see :mod:`ctedesign.mechanics.fitting`) the CTE torque is
 modelled as psi = a2 e^2 + a1 e + b1 de/dt (or a higher-degree elastic part) and fitted by linear least
 squares over the loop. Over one cycle of a pure sine, de/dt is orthogonal to every power of e, so the
 least-squares b1 equals the energy-equivalent one, W / integral (de/dt)^2 dt, where W is the energy the
@@ -25,7 +25,7 @@ import exudyn as exu
 from exudyn.itemInterface import SensorObject
 
 from ..errors import DesignError, SolverError
-from ..fitting import stiffening_direction
+from .fitting import stiffening_direction
 from ..geometry.centerline import rotation_matrix
 from ..geometry.cte import CTEDesign
 from ..materials import Material

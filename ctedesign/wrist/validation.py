@@ -26,7 +26,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ..errors import StudyError
-from ..validation import Check, ValidationResult
+from ..checks import Check, ValidationResult
 from .kinematics import tilted_posture
 from .statics import Wrist, saturation_preload, stiffness_report
 
@@ -85,7 +85,7 @@ def checked_postures(tilt_rad: float) -> list[np.ndarray]:
 
 
 def validate_wrist(study) -> ValidationResult:
-    """Check a :class:`~ctedesign.wrist.study.WristStudy` against its requirements (module docstring)."""
+    """Check a :class:`~ctedesign.study.wrist.WristStudy` against its requirements (module docstring)."""
     requirements = study.requirements
     if requirements is None:
         raise StudyError("no [requirements] table to validate against")

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import SolverError, StudyError
-from .elbow_model import ModelParameters, lie_terms
+from .model import ModelParameters, lie_terms
 from .linear import hurwitz_gains
 
 #: most integration steps or samples (duration x rate) of one closed-loop run
@@ -131,7 +131,7 @@ class TabulatedCTE:
 
     @classmethod
     def from_characteristic(cls, characteristic) -> "TabulatedCTE":
-        """From :meth:`ctedesign.joint.CTECharacteristic.from_curve` (its torque is a CubicSpline)."""
+        """From :meth:`ctedesign.elbow.joint.CTECharacteristic.from_curve` (its torque is a CubicSpline)."""
         return cls(characteristic.torque, characteristic.source)
 
     def _evaluate(self, i, e):

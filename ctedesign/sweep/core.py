@@ -1,6 +1,6 @@
 """Parameter sweeps of a study: every point simulated, fitted and checked, results in SQLite.
 
-The points come from the study's ``[sweep]`` table (:mod:`ctedesign.sweep_settings`), numbered
+The points come from the study's ``[sweep]`` table (:mod:`ctedesign.study.sweep_settings`), numbered
 0, 1, ... in a fixed order (the point id). Each point is evaluated by :func:`evaluate_point`, a pure
 function of (study, point) that never raises for a bad design: an invalid geometry or a solver
 failure becomes a row with its status and reason. Points run in this process (``jobs=1``), in
@@ -37,11 +37,11 @@ from typing import Callable, Iterator
 
 import numpy as np
 
-from . import __version__
-from .errors import CtedesignError, DesignError, SolverError, StoreError, StudyError
-from .study import Study, study_from_dict
-from .optimize_settings import MAX_WORKERS
-from .sweep_settings import SweepSettings
+from .. import __version__
+from ..errors import CtedesignError, DesignError, SolverError, StoreError, StudyError
+from ..study.cte import Study, study_from_dict
+from ..study.optimize_settings import MAX_WORKERS
+from ..study.sweep_settings import SweepSettings
 
 DATABASE_NAME = "sweep.sqlite"
 LOCK_NAME = "sweep.lock"
@@ -160,9 +160,9 @@ def points_digest(settings: SweepSettings) -> str:
 
 def evaluate_point(study: Study, point_id: int, values: dict) -> dict:
     """The result row of one point: simulate, fit, check; never raises for a bad design."""
-    from .fitting import fit_curve
-    from .geometry.printability import check_printability
-    from .validation import validate_study
+    from ..mechanics.fitting import fit_curve
+    from ..geometry.printability import check_printability
+    from ..elbow.validation import validate_study
 
     start = time.perf_counter()
     row = {"point_id": point_id, **values, **dict.fromkeys(RESULT_NAMES)}

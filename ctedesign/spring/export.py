@@ -7,11 +7,11 @@ listed in :attr:`ExportResult.problems` for the caller to refuse or override.
 
 from dataclasses import dataclass
 
-from .geometry.exporters import OUTLINE_FORMATS, dxf_bytes, stl_bytes, threemf_bytes
-from .geometry.outline import cte_outline
-from .geometry.printability import FeatureSizes, check_printability
-from .geometry.solid import CTESolid, extrude_outline
-from .study import Study
+from ..geometry.exporters import OUTLINE_FORMATS, dxf_bytes, stl_bytes, threemf_bytes
+from ..geometry.outline import cte_outline
+from ..geometry.printability import FeatureSizes, check_printability
+from ..geometry.solid import CTESolid, extrude_outline
+from ..study.cte import Study
 
 #: 1 tonne in grams, for the printed mass
 GRAMS_PER_TONNE = 1e6
@@ -39,7 +39,7 @@ class ExportResult:
 
     def step(self) -> bytes:
         """STEP (AP214, mm) of the exact solid; needs the ``[cad]`` extra (OpenCascade)."""
-        from .geometry.step import cte_solid, step_bytes
+        from ..geometry.step import cte_solid, step_bytes
 
         return step_bytes(cte_solid(self.study.cte, self.study.export), self.study.name)
 

@@ -35,10 +35,10 @@ import math
 
 import numpy as np
 
-from ..optimize import DesignProblem, Evaluation
-from .analysis import transmission_curve
-from .control import motor_references
-from .statics import Wrist, saturation_preload
+from .core import DesignProblem, Evaluation
+from ..wrist.analysis import transmission_curve
+from ..wrist.control import motor_references
+from ..wrist.statics import Wrist, saturation_preload
 
 #: default deflection the link must keep beyond the top preload before a lever end stop (rad);
 #: the shipped wrist keeps 0.232 rad

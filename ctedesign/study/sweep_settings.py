@@ -1,6 +1,6 @@
 """The ``[sweep]`` table of a study: which design paths to vary and how to pick the points.
 
-Each parameter is a design path (see :func:`ctedesign.study.parse_path`) with either a list of
+Each parameter is a design path (see :func:`ctedesign.study.cte.parse_path`) with either a list of
 values (a grid axis) or bounds (sampled). A ``grid`` sweep is the Cartesian product of its axes; a
 ``latin_hypercube`` or ``sobol`` sweep draws ``samples`` points in the box of the bounded parameters
 (seeded, scipy.stats.qmc) and crosses them with every combination of the listed values (e.g. each
@@ -10,7 +10,7 @@ sample in TPU and in PLA). Values are in the path's unit (mm, rad, MPa, ...).
 import math
 from dataclasses import dataclass
 
-from .errors import StudyError
+from ..errors import StudyError
 
 METHODS = ("grid", "latin_hypercube", "sobol")
 SAMPLING_METHODS = ("latin_hypercube", "sobol")

@@ -1,6 +1,6 @@
 """Pre-fabrication check: does an antagonistic joint of two CTEs meet the designer's requirements?
 
-The joint model is :class:`ctedesign.joint.AntagonisticJoint`. "Needed settings" are the symmetric
+The joint model is :class:`ctedesign.elbow.joint.AntagonisticJoint`. "Needed settings" are the symmetric
 preloads whose unloaded joint stiffness lies in the required range (or zero preload when no range
 is given); each is checked holding the external torque in both directions. A preload is "allowed"
 when it holds that torque within the simulated range, under the stress limit divided by the safety
@@ -12,14 +12,14 @@ hold the load; the external-torque row fails when any needed setting cannot hold
 
 import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import StudyError
+from ..errors import StudyError
 from .joint import PRELOAD_GRID_POINTS, AntagonisticJoint, CTECharacteristic
-from .materials import Material
-from .units import finite_or_none
+from ..materials import Material
+from ..checks import Check, ValidationResult
 
 
 @dataclass(frozen=True)
@@ -61,47 +61,6 @@ class Requirements:
             raise StudyError("requirements.motor_travel_deg must be positive")
         if self.motor_travel_rad is not None and self.range_of_motion_rad is None:
             raise StudyError("requirements.motor_travel_deg needs requirements.range_of_motion_deg")
-
-
-@dataclass(frozen=True)
-class Check:
-    """One row of the validation table; ``margin`` > 0 means room to spare, in ``unit``."""
-
-    name: str
-    required: str
-    achieved: float
-    margin: float
-    unit: str
-    passed: bool
-
-    def to_dict(self) -> dict:
-        return {"requirement": self.name, "required": self.required, "achieved": finite_or_none(self.achieved),
-                "margin": finite_or_none(self.margin), "unit": self.unit, "passed": self.passed}
-
-
-@dataclass
-class ValidationResult:
-    checks: list[Check]
-    model: str
-    preload_range_deg: tuple[float, float]
-    reachable_stiffness_Nmm_per_rad: tuple[float, float] | None
-    notes: list[str] = field(default_factory=list)
-    subject: str = "joint"  # whose stiffness: "joint" (two CTEs) or "coupler" (the wrist)
-
-    @property
-    def passed(self) -> bool:
-        return all(c.passed for c in self.checks)
-
-    def to_dict(self) -> dict:
-        return {
-            "passed": self.passed,
-            "model": self.model,
-            "preload_range_deg": list(self.preload_range_deg),
-            "reachable_stiffness_Nmm_per_rad": (None if self.reachable_stiffness_Nmm_per_rad is None
-                                                else list(self.reachable_stiffness_Nmm_per_rad)),
-            "checks": [c.to_dict() for c in self.checks],
-            "notes": list(self.notes),
-        }
 
 
 def validate_joint(cte: CTECharacteristic, material: Material, requirements: Requirements) -> ValidationResult:
@@ -183,9 +142,9 @@ def validate_study(study, model: str = "curve", verification=None, curve=None,
 
     ``model`` is "curve" (the simulated curve) or "quadratic" (its fit); ``curve`` reuses a solved
     torque curve of the study, ``printability`` its :func:`check_printability` result."""
-    from .errors import SolverError
-    from .fitting import fit_curve
-    from .geometry.printability import check_printability
+    from ..errors import SolverError
+    from ..mechanics.fitting import fit_curve
+    from ..geometry.printability import check_printability
 
     if study.requirements is None:
         raise StudyError(f"{study.name}: no [requirements] table to validate against")
@@ -257,27 +216,3 @@ def _holding_capacity(joint: AntagonisticJoint, preload: float) -> float:
     if reach <= 0:
         return 0.0
     return float(joint.cte.torque(preload + reach) - joint.cte.torque(preload - reach))
-
-
-def validation_table(result: ValidationResult) -> str:
-    """Fixed-width pass/fail table, one row per requirement, verdict last."""
-    rows = [f"{'requirement':<52} {'required':>12} {'achieved':>12} {'margin':>12} {'unit':<9} result"]
-    for c in result.checks:
-        rows.append(f"{c.name:<52} {c.required:>12} {_fmt(c.achieved):>12} {_fmt(c.margin):>12} "
-                    f"{c.unit:<9} {'PASS' if c.passed else 'FAIL'}")
-    if result.reachable_stiffness_Nmm_per_rad:
-        lo, hi = result.reachable_stiffness_Nmm_per_rad
-        rows.append(f"reachable {result.subject} stiffness {lo:.1f} .. {hi:.1f} N*mm/rad over allowed preloads in "
-                    f"{result.preload_range_deg[0]:g} .. {result.preload_range_deg[1]:g} deg ({result.model})")
-    rows.extend(f"note: {n}" for n in result.notes)
-    failed = sum(not c.passed for c in result.checks)
-    notes = f"; read the {len(result.notes)} note(s) above" if result.notes else ""
-    rows.append(f"VERDICT: PASS (all requirements met{notes})" if result.passed
-                else f"VERDICT: FAIL ({failed} of {len(result.checks)} requirements not met)")
-    return "\n".join(rows)
-
-
-def _fmt(value) -> str:
-    if value is None or not math.isfinite(value):
-        return "-"
-    return f"{value:.1f}" if abs(value) >= 100 else f"{value:.4g}"

@@ -16,8 +16,8 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import __version__
-from .study import _read_toml
+from .. import __version__
+from ..study.cte import _read_toml
 
 #: quick mode: elbow experiments shortened to this (s), and the hysteresis discretisation
 QUICK_ELBOW_DURATION_S = 4.0
@@ -89,19 +89,19 @@ def build_report(path: str | Path, quick: bool = False, verify: bool = False, pr
     """The report of the study file ``path``; ``progress(text)`` names each stage as it starts;
     ``measured``: a rig CSV shown beside the model (CTE studies)."""
     if is_wrist_study(path):
-        from .wrist.study import load_wrist_study
+        from ..study.wrist import load_wrist_study
 
         if verify:
-            from .errors import StudyError
+            from ..errors import StudyError
 
             raise StudyError(f"{path}: --verify checks a CTE against the continuum; a wrist study has no CTE")
         if measured:
-            from .errors import StudyError
+            from ..errors import StudyError
 
             raise StudyError(f"{path}: --measured compares a CTE with its rig data; a wrist study has no CTE")
         return wrist_report(load_wrist_study(path), quick, progress)
-    from .calibration import read_measurement
-    from .study import load_study
+    from ..spring.calibration import read_measurement
+    from ..study.cte import load_study
 
     return cte_report(load_study(path), quick, verify, progress,
                       read_measurement(measured) if measured else None)
@@ -182,13 +182,14 @@ def _stage(progress, text):
 # ------------------------------------------------------------------------------------- CTE
 def cte_report(study, quick: bool = False, verify: bool = False, progress=None, measurement=None) -> ReportDocument:
     """Curve, fit, validation, hysteresis, elbow control and optionally the continuum check and the
-    measured spring (a :class:`~ctedesign.calibration.Measurement`)."""
-    from .fitting import fit_curve
-    from .pipeline import identify_cte, static_curve
-    from .report import (curve_plot_png, curve_summary, curve_table, elbow_control_plot_png, elbow_control_text,
-                         fit_text, hysteresis_plot_png, hysteresis_text, summary_text)
-    from .geometry.printability import check_printability
-    from .validation import validate_study, validation_table
+    measured spring (a :class:`~ctedesign.spring.calibration.Measurement`)."""
+    from ..mechanics.fitting import fit_curve
+    from ..spring.pipeline import identify_cte, static_curve
+    from .cte import curve_plot_png, curve_summary, curve_table, fit_text, hysteresis_plot_png, hysteresis_text, summary_text
+    from .elbow_control import elbow_control_plot_png, elbow_control_text
+    from ..geometry.printability import check_printability
+    from ..elbow.validation import validate_study
+    from ..checks import validation_table
 
     design, material = study.cte, study.material
     out = _Sections(f"{study.name}: CTE design report")
@@ -226,8 +227,8 @@ def cte_report(study, quick: bool = False, verify: bool = False, progress=None, 
     check = None
     if verify:
         _stage(progress, "continuum check")
-        from .continuum.verify import verify_study
-        from .report import verification_text
+        from ..continuum.verify import verify_study
+        from .continuum import verification_text
 
         limit = max(abs(study.analysis.min_angle_rad), abs(study.analysis.max_angle_rad))
         check = verify_study(study, [-limit, limit])
@@ -297,8 +298,8 @@ def cte_report(study, quick: bool = False, verify: bool = False, progress=None, 
 
 def _measured_section(out: _Sections, study, curve, measurement, key: dict):
     """The measured spring beside the model and the joint stiffness range of two measured springs."""
-    from .calibration import compare_measured
-    from .calibration_report import measured_plot_png, measured_text
+    from ..spring.calibration import compare_measured
+    from .calibration import measured_plot_png, measured_text
 
     comparison = compare_measured(study, curve, measurement)
     key["measured_minus_model_rms_Nmm"] = comparison.model_minus_measured_rms_Nmm
@@ -311,16 +312,16 @@ def _measured_section(out: _Sections, study, curve, measurement, key: dict):
 
 
 def _default_hysteresis(study):
-    from .mechanics.cte_dynamics import HysteresisSettings
+    from ..mechanics.cte_dynamics import HysteresisSettings
 
     return HysteresisSettings(elements=study.analysis.elements)
 
 
 def _elbow_control(study, identified, quick: bool):
-    from .control.elbow import CASES, TabulatedCTE
-    from .control.elbow_experiments import (DEFAULT_UNCERTAINTIES, EXPERIMENTS, ElbowControlSettings,
+    from ..elbow.control import CASES, TabulatedCTE
+    from ..elbow.experiments import (DEFAULT_UNCERTAINTIES, EXPERIMENTS, ElbowControlSettings,
                                             device_plant, nominal_model, run_elbow_experiments)
-    from .joint import CTECharacteristic
+    from ..elbow.joint import CTECharacteristic
 
     fit, b1 = identified.fit, identified.damping.b1_Nmms_per_rad
     cte = TabulatedCTE.from_characteristic(CTECharacteristic.from_curve(identified.curve, fit.direction))
@@ -337,11 +338,11 @@ def _elbow_control(study, identified, quick: bool):
 # ----------------------------------------------------------------------------------- wrist
 def wrist_report(study, quick: bool = False, progress=None) -> ReportDocument:
     """Transmission curve, stiffness against preload and the Sect. 8.5 control experiment."""
-    from .control.wrist import WristControlSettings, run_wrist_experiment
-    from .report import wrist_circles_plot_png, wrist_control_text, wrist_series_plot_png
-    from .wrist.analysis import stiffness_sweep, transmission_curve
-    from .wrist.report import ellipse_plot_png, stiffness_table, transmission_plot_png, transmission_table
-    from .wrist.statics import saturation_preload
+    from ..wrist.experiments import WristControlSettings, run_wrist_experiment
+    from .wrist_control import wrist_circles_plot_png, wrist_control_text, wrist_series_plot_png
+    from ..wrist.analysis import stiffness_sweep, transmission_curve
+    from .wrist import ellipse_plot_png, stiffness_table, transmission_plot_png, transmission_table
+    from ..wrist.statics import saturation_preload
 
     out = _Sections(f"{study.name}: VS-Wrist report")
     out.text(study.description or "", "quick mode (coarse control runs)" if quick else "")

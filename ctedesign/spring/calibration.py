@@ -33,7 +33,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.optimize import least_squares
 
-from .errors import CtedesignError, DesignError, SolverError, StudyError
+from ..errors import CtedesignError, DesignError, SolverError, StudyError
 
 #: what may be fitted: name -> (design path, unit)
 PARAMETERS = {
@@ -193,7 +193,7 @@ def synthetic_measurement(study, values: dict, noise_fraction: float = 0.01, see
     over the analysis range; dynamic: the last cycle of the [hysteresis] run (time from its start)."""
     truth = _with(study, values)
     if dynamic:
-        from .mechanics.cte_dynamics import HysteresisSettings, simulate_hysteresis
+        from ..mechanics.cte_dynamics import HysteresisSettings, simulate_hysteresis
 
         settings = truth.hysteresis or HysteresisSettings(elements=truth.analysis.elements)
         loop = simulate_hysteresis(truth.cte, truth.material, settings, direction=1)
@@ -267,7 +267,7 @@ def static_model(study) -> CubicSpline:
 
 def loop_model(study, drive: SineDrive) -> CubicSpline:
     """Periodic spline of the damped model's last-cycle torque (N*mm) against drive phase (rad)."""
-    from .mechanics.cte_dynamics import HysteresisSettings, simulate_hysteresis
+    from ..mechanics.cte_dynamics import HysteresisSettings, simulate_hysteresis
 
     settings = dataclasses.replace(study.hysteresis or HysteresisSettings(elements=study.analysis.elements),
                                    amplitude_rad=drive.amplitude_rad, frequency_Hz=drive.frequency_Hz)
@@ -548,10 +548,10 @@ def _finite(value):
 # --------------------------------------------------------------------------------- output
 def calibrated_toml(result: CalibrationResult, comment: str = "") -> str:
     """The calibrated study's TOML: the source text (comments kept) with the fitted [cte] and
-    [material] values written in (see :func:`ctedesign.study.study_to_toml`)."""
+    [material] values written in (see :func:`ctedesign.study.cte.study_to_toml`)."""
     import tomlkit
 
-    from .study import study_to_toml
+    from ..study.cte import study_to_toml
 
     document = tomlkit.parse(study_to_toml(result.study, comment))
     for parameter in result.parameters:
@@ -566,13 +566,13 @@ def calibrated_toml(result: CalibrationResult, comment: str = "") -> str:
 
 # --------------------------------------------------------------------------------- measured springs
 def measured_characteristic(measurement: Measurement, curve, direction: int | None = None):
-    """The measured spring as a :class:`~ctedesign.joint.CTECharacteristic`: a degree
+    """The measured spring as a :class:`~ctedesign.elbow.joint.CTECharacteristic`: a degree
     :data:`MEASURED_DEGREE` polynomial in the angle through the measured torque (with a constant
     for a load-cell offset and, for a dynamic run, viscous terms rate * (b0 + b1 angle + b2 angle^2)
     that take the loop's damping out), torque and stiffness from it; the stress, which the rig does not measure, from
     the simulated ``curve``. ``direction``: working direction (default the curve's stiffening one)."""
-    from .fitting import stiffening_direction
-    from .joint import CTECharacteristic
+    from ..mechanics.fitting import stiffening_direction
+    from ..elbow.joint import CTECharacteristic
 
     direction = stiffening_direction(curve) if direction is None else direction
     polynomial = measured_polynomial(measurement)
@@ -639,8 +639,8 @@ class MeasuredComparison:
 def compare_measured(study, curve, measurement: Measurement, direction: int | None = None) -> MeasuredComparison:
     """The model's ``curve`` against the measured spring (static data as measured, a loop through its
     elastic part) and the joint of two measured springs, checked like ``validate`` checks the model."""
-    from .joint import PRELOAD_GRID_POINTS
-    from .validation import validate_joint
+    from ..elbow.joint import PRELOAD_GRID_POINTS
+    from ..elbow.validation import validate_joint
 
     characteristic = measured_characteristic(measurement, curve, direction)
     angle = measurement.angle_rad
@@ -710,8 +710,8 @@ def joint_reach(study, values: dict | None = None, span_deg: float = JOINT_SPAN_
     """(motors only, motors and stress limit) reach of the joint of two CTEs of ``study`` with the
     calibration ``values`` (parameter name -> value) applied; the curve is simulated to +-``span_deg``.
     ``limit_Nmm``: the motor torque limit (default :func:`motor_limit_Nmm`; ``math.inf``: none)."""
-    from .joint import PRELOAD_GRID_POINTS, CTECharacteristic
-    from .mechanics import torque_curve
+    from ..elbow.joint import PRELOAD_GRID_POINTS, CTECharacteristic
+    from ..mechanics import torque_curve
 
     values = dict(values or {})
     candidate = _with(study, values).replace_analysis(max_angle_rad=math.radians(span_deg),

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from .kinematics import LEG_NAMES
+from ..wrist.kinematics import LEG_NAMES
 
 
 def transmission_table(curve: dict) -> str:
@@ -82,7 +82,7 @@ def transmission_plot_png(curve: dict, title: str) -> bytes:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..report import limit_line, outside_legend
+    from .common import limit_line, outside_legend
 
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(7.6, 6.4), sharex=True, layout="constrained")
     top.plot(curve["delta_rad"], curve["torque_Nmm"], label="closed form")
@@ -110,7 +110,7 @@ def ellipse_plot_png(reports: list[dict], title: str) -> bytes:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..report import outside_legend
+    from .common import outside_legend
 
     fig, ax = plt.subplots(figsize=(7.4, 5.6), layout="constrained")
     angle = np.linspace(0, 2 * math.pi, 181)
@@ -137,7 +137,7 @@ def optimization_plot_png(result) -> bytes:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..report import limit_line, outside_legend
+    from .common import limit_line, outside_legend
 
     fig, (torque, stiffness, coupler) = plt.subplots(3, 1, figsize=(7.6, 8.4), layout="constrained")
     for label, curve, style in (("before", result.initial_curve, "--"), ("after", result.best_curve, "-")):

@@ -6,7 +6,7 @@ wrist studies, set by the loader from the study's tables) and picks the objectiv
 import math
 from dataclasses import dataclass, field
 
-from .errors import StudyError
+from ..errors import StudyError
 
 #: objective name -> what it means
 OBJECTIVES = {
@@ -15,7 +15,7 @@ OBJECTIVES = {
     "target_curve": "match target torque points [angle, torque], stress <= limit",
     "stiffness_range": "reach the [requirements] joint stiffness range with the largest stress margin",
 }
-#: wrist objective name -> what it means (ctedesign.wrist.optimize)
+#: wrist objective name -> what it means (ctedesign.optimize.wrist)
 WRIST_OBJECTIVES = {
     "stiffness_range": "maximise the coupler stiffness range K_u(saturation preload) - K_u(0) in the neutral "
                        "posture, spring extension <= its maximum, geometry valid, fits the frame",
@@ -49,7 +49,7 @@ class OptimizeSettings:
         seed, max_iterations, workers (global: processes, -1 = all cores), population (global).
         problem: "cte" or "wrist", the mechanism the design paths belong to.
         deflection_margin_rad: wrist only: deflection the link keeps beyond the top preload before a
-            lever end stop (rad); None: ctedesign.wrist.optimize.DEFAULT_DEFLECTION_MARGIN_RAD.
+            lever end stop (rad); None: ctedesign.optimize.wrist.DEFAULT_DEFLECTION_MARGIN_RAD.
         design_checks: CTE only: the keys of DESIGN_CHECKS enforced as constraints (default all);
             those left out are still reported on the result as caveats.
         min_bend_radius_per_thickness: CTE only: the bend_radius check's bound, R_min / H.

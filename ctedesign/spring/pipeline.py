@@ -3,13 +3,13 @@ b1, then the elbow experiments. Pure functions of the study (no printing)."""
 
 from dataclasses import dataclass
 
-from .errors import SolverError, StudyError
-from .fitting import PolynomialFit, fit_curve, stiffening_direction
-from .joint import CTECharacteristic
-from .mechanics.cte_dynamics import (DampingIdentification, HysteresisLoop, HysteresisSettings, identify_damping,
+from ..errors import SolverError, StudyError
+from ..mechanics.fitting import PolynomialFit, fit_curve, stiffening_direction
+from ..elbow.joint import CTECharacteristic
+from ..mechanics.cte_dynamics import (DampingIdentification, HysteresisLoop, HysteresisSettings, identify_damping,
                                      simulate_hysteresis)
-from .mechanics.cte_statics import TorqueCurve
-from .study import Study
+from ..mechanics.cte_statics import TorqueCurve
+from ..study.cte import Study
 
 
 @dataclass
@@ -53,8 +53,8 @@ def elbow_control_study(study: Study, cases, uncertainties, plant_model: str = "
     ``plant_model`` "curve" (the simulated CTE curve, the default) or "quadratic" (the fit: the
     controller's own model, for checking that an exact model tracks exactly).
     """
-    from .control.elbow import QuadraticCTE, TabulatedCTE
-    from .control.elbow_experiments import (ElbowControlSettings, device_plant, nominal_model,
+    from ..elbow.control import QuadraticCTE, TabulatedCTE
+    from ..elbow.experiments import (ElbowControlSettings, device_plant, nominal_model,
                                             run_elbow_experiments)
 
     if study.elbow is None:

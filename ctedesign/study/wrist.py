@@ -17,8 +17,8 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from ..errors import StudyError
-from ..optimize_settings import OptimizeSettings
-from ..study import (
+from .optimize_settings import OptimizeSettings
+from .cte import (
     _angle,
     _angles,
     _is_number,
@@ -32,12 +32,12 @@ from ..study import (
     optimize_bounds,
     optimize_solver_options,
 )
-from ..control.wrist import WristControlSettings
-from .control import Calibration
-from .kinematics import WristGeometry
-from .statics import Payload, Wrist
-from .transmission import TransmissionDesign
-from .validation import WristRequirements
+from ..wrist.experiments import WristControlSettings
+from ..wrist.control import Calibration
+from ..wrist.kinematics import WristGeometry
+from ..wrist.statics import Payload, Wrist
+from ..wrist.transmission import TransmissionDesign
+from ..wrist.validation import WristRequirements
 
 WRIST_TABLES = ("study", "transmission", "kinematics", "calibration", "load", "analysis", "wrist_control",
                 "requirements", "optimize")

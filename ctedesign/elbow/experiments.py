@@ -12,9 +12,9 @@ import re
 from dataclasses import dataclass
 
 from ..errors import StudyError
-from .elbow import CASES, ElbowController, ElbowDevice, ElbowPlant, ElbowRun, SimulationSettings, simulate
-from .elbow_model import ModelParameters
-from .references import SmoothSine, SmoothSteps
+from .control import CASES, ElbowController, ElbowDevice, ElbowPlant, ElbowRun, SimulationSettings, simulate
+from .model import ModelParameters
+from ..references import SmoothSine, SmoothSteps
 
 EXPERIMENTS = ("sine", "step")
 

@@ -44,12 +44,12 @@ import numpy as np
 from scipy.interpolate import CubicHermiteSpline, PPoly
 
 from ..errors import CtedesignError, SolverError, StudyError
-from ..wrist.control import motor_references, proportional_command
-from ..wrist.kinematics import PostureLimitError, coupler_transform, unbounded
-from ..wrist.statics import (FIRST_DERIVATIVE_STEP_RAD, GRAVITY_MM_PER_S2, Payload, Wrist, first_joint_gradient,
+from .control import motor_references, proportional_command
+from .kinematics import PostureLimitError, coupler_transform, unbounded
+from .statics import (FIRST_DERIVATIVE_STEP_RAD, GRAVITY_MM_PER_S2, Payload, Wrist, first_joint_gradient,
                              check_preload)
-from ..wrist.transmission import TransmissionDesign
-from .references import blend
+from .transmission import TransmissionDesign
+from ..references import blend
 
 #: node spacing of the transmission table (rad); see the tests for its error
 TABLE_STEP_RAD = 0.005
@@ -531,7 +531,7 @@ class WristControlResult:
 
 def run_wrist_experiment(study, settings: WristControlSettings | None = None, preloads=None,
                          progress=None) -> WristControlResult:
-    """The Sect. 8.5 experiment of a :class:`ctedesign.wrist.study.WristStudy`: for each preload
+    """The Sect. 8.5 experiment of a :class:`ctedesign.study.wrist.WristStudy`: for each preload
     (rad; default the settings' four) an unloaded and a loaded circle run and eq 28;
     ``progress(done, total)`` after each run."""
     settings = settings or getattr(study, "control", None) or WristControlSettings()

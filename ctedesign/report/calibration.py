@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .calibration import CalibrationResult, MeasuredComparison, measured_polynomial
+from ..spring.calibration import CalibrationResult, MeasuredComparison, measured_polynomial
 
 
 def calibration_text(result: CalibrationResult, joint: dict | None = None) -> str:
@@ -53,9 +53,9 @@ def calibration_text(result: CalibrationResult, joint: dict | None = None) -> st
 def joint_ranges(result: CalibrationResult) -> dict | None:
     """Reachable joint stiffness (validate's rows, simulated curve) before and after calibration,
     when the study has [requirements]."""
-    from .joint import CTECharacteristic
-    from .pipeline import static_curve
-    from .validation import validate_joint
+    from ..elbow.joint import CTECharacteristic
+    from ..spring.pipeline import static_curve
+    from ..elbow.validation import validate_joint
 
     if result.original.requirements is None:
         return None
@@ -71,7 +71,7 @@ def calibration_plot_png(result: CalibrationResult, calibrated_curve, initial_cu
     and the residuals below."""
     from matplotlib.figure import Figure
 
-    from .report import _png
+    from .common import _png
 
     m = result.measurement
     figure = Figure(figsize=(7.0, 7.0), layout="constrained")
@@ -134,7 +134,7 @@ def measured_plot_png(comparison: MeasuredComparison, curve, title: str = "") ->
     """Measured points and their polynomial beside the model curve: torque and stiffness."""
     from matplotlib.figure import Figure
 
-    from .report import _png
+    from .common import _png
 
     m = comparison.measurement
     polynomial = measured_polynomial(m)
@@ -158,7 +158,7 @@ def measured_plot_png(comparison: MeasuredComparison, curve, title: str = "") ->
 
 
 def table1_text(check: dict) -> str:
-    """The joint check of :func:`~ctedesign.calibration.table1_check` as a table and a verdict."""
+    """The joint check of :func:`~ctedesign.spring.calibration.table1_check` as a table and a verdict."""
     lo, hi = check["target_Nmm_per_rad"]
     labels = ("motors only", "motors and stress limit")
     lines = [f"joint of two CTEs, unloaded: k = 2 psi'(sigma) over the symmetric preloads sigma the motors can set, "

@@ -5,7 +5,7 @@ A study has the tables ``[study]`` (name, description), ``[cte]``, ``[material]`
 optionally ``[requirements]``, ``[optimize]``, ``[sweep]``, ``[hysteresis]``, ``[elbow]`` and
 ``[elbow_control]``. Keys carry their unit in the name (``thickness_mm``, ``max_angle_deg``); angles
 may be given in ``_deg`` or ``_rad``. Unknown tables or keys are rejected so that a typo never passes
-silently. Wrist studies have their own loader, :mod:`ctedesign.wrist.study`.
+silently. Wrist studies have their own loader, :mod:`ctedesign.study.wrist`.
 """
 
 import dataclasses
@@ -16,18 +16,18 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import CtedesignError, StudyError
-from .units import check_magnitude
-from .control.elbow import ElbowDevice
-from .control.elbow_experiments import ElbowControlSettings
-from .geometry.cte import SIZE_RANGE_MM, CTEDesign, PrintLimits
-from .geometry.outline import BoltCircle, OutlineOptions, root_fillet_radius_mm
-from .materials import Material, builtin_material
-from .mechanics.cte_dynamics import HysteresisSettings
-from .mechanics.cte_statics import ROOT_MODELS, STRESS_MODELS, AnalysisSettings, TorqueCurve, torque_curve
+from ..errors import CtedesignError, StudyError
+from ..units import check_magnitude
+from ..elbow.control import ElbowDevice
+from ..elbow.experiments import ElbowControlSettings
+from ..geometry.cte import SIZE_RANGE_MM, CTEDesign, PrintLimits
+from ..geometry.outline import BoltCircle, OutlineOptions, root_fillet_radius_mm
+from ..materials import Material, builtin_material
+from ..mechanics.cte_dynamics import HysteresisSettings
+from ..mechanics.cte_statics import ROOT_MODELS, STRESS_MODELS, AnalysisSettings, TorqueCurve, torque_curve
 from .optimize_settings import DESIGN_CHECKS, OBJECTIVES, OptimizeSettings
 from .sweep_settings import SweepParameter, SweepSettings
-from .validation import Requirements
+from ..elbow.validation import Requirements
 
 KNOWN_TABLES = ("study", "cte", "material", "analysis", "print", "export", "requirements", "optimize",
                 "sweep", "hysteresis", "elbow", "elbow_control")

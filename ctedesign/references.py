@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import StudyError
+from .errors import StudyError
 
 MAX_ORDER = 4
 #: s(x) = 126 x^5 - 420 x^6 + 540 x^7 - 315 x^8 + 70 x^9: 0 -> 1 with derivatives 1..4 zero at both ends

@@ -1,0 +1,111 @@
+"""Text, JSON and plots of the elbow control experiments (`control elbow`)."""
+
+import json
+
+import numpy as np
+
+from ..study.cte import Study
+from .common import _png
+
+
+def elbow_control_text(result, identified) -> str:
+    """The summary table: RMS and peak position (deg) and stiffness (N*mm/rad) errors per run."""
+    model = result.model
+    lines = [
+        f"model: J_q = {model.link_inertia_Nmms2:.3f} N*mm*s^2, J_m = {model.motor_inertia_Nmms2:.3f} N*mm*s^2, "
+        f"a1 = {model.a1_Nmm_per_rad:.1f} N*mm/rad, a2 = {model.a2_Nmm_per_rad2:.1f} N*mm/rad^2, "
+        f"b1 = {model.b1_Nmms_per_rad:.2f} N*mm*s/rad, G = {model.gravity_torque_Nmm:.1f} N*mm",
+        f"plant: {result.plant.cte.source} + b1; motor limit {result.plant.motor_torque_limit_Nmm:.0f} N*mm; "
+        f"controller {'continuous' if result.settings.sample_rate_Hz is None else f'at {result.settings.sample_rate_Hz:g} Hz'}, "
+        f"poles -{result.settings.position_pole_rad_per_s:g} (position), -{result.settings.stiffness_pole_rad_per_s:g} "
+        "(stiffness) rad/s",
+        f"{'experiment':<10} {'case':<4} {'model':<22} {'RMS q err':>10} {'peak q err':>10} {'RMS k err':>10} "
+        f"{'peak k err':>10} {'peak tau':>9} {'sat':>5}",
+        f"{'':<10} {'':<4} {'':<22} {'deg':>10} {'deg':>10} {'N*mm/rad':>10} {'N*mm/rad':>10} {'N*mm':>9} {'%':>5}",
+    ]
+    for row in result.table():
+        flag = "" if row["within_cte_range"] else "  (CTE deflection beyond the simulated range)"
+        lines.append(
+            f"{row['experiment']:<10} {row['case']:<4} {row['model']:<22} {row['rms_position_error_deg']:10.4f} "
+            f"{row['peak_position_error_deg']:10.4f} {row['rms_stiffness_error_Nmm_per_rad']:10.1f} "
+            f"{row['peak_stiffness_error_Nmm_per_rad']:10.1f} {row['peak_motor_torque_Nmm']:9.0f} "
+            f"{100 * row['saturated_fraction']:5.1f}{flag}")
+    return "\n".join(lines)
+
+
+#: time series in the JSON are thinned to at most this rate (Hz)
+JSON_SERIES_RATE_HZ = 100.0
+
+
+def elbow_control_json(result, identified, study: Study) -> str:
+    runs = []
+    for run in result.runs:
+        stride = max(1, int(round(1.0 / (JSON_SERIES_RATE_HZ * (run.time_s[1] - run.time_s[0])))))
+        runs.append({
+            "experiment": run.experiment, "case": run.case, "model": run.label, **run.metrics(),
+            "series": {
+                "time_s": run.time_s[::stride].tolist(),
+                "position_deg": np.degrees(run.position_rad[::stride]).tolist(),
+                "position_reference_deg": np.degrees(run.position_reference_rad[::stride]).tolist(),
+                "stiffness_Nmm_per_rad": run.stiffness_Nmm_per_rad[::stride].tolist(),
+                "stiffness_reference_Nmm_per_rad": run.stiffness_reference_Nmm_per_rad[::stride].tolist(),
+                "motor_torque_Nmm": run.motor_torque_Nmm[::stride].tolist(),
+            },
+        })
+    model = result.model
+    document = {
+        "study": study.name,
+        "b1_Nmms_per_rad": model.b1_Nmms_per_rad,
+        "model": {"link_inertia_Nmms2": model.link_inertia_Nmms2, "motor_inertia_Nmms2": model.motor_inertia_Nmms2,
+                  "link_damping_Nmms_per_rad": model.link_damping_Nmms_per_rad,
+                  "a1_Nmm_per_rad": model.a1_Nmm_per_rad, "a2_Nmm_per_rad2": model.a2_Nmm_per_rad2,
+                  "gravity_torque_Nmm": model.gravity_torque_Nmm},
+        "plant_cte": result.plant.cte.source,
+        "motor_torque_limit_Nmm": result.plant.motor_torque_limit_Nmm,
+        "sample_rate_Hz": result.settings.sample_rate_Hz,
+        "position_pole_rad_per_s": -result.settings.position_pole_rad_per_s,
+        "stiffness_pole_rad_per_s": -result.settings.stiffness_pole_rad_per_s,
+        "runs": runs,
+    }
+    return json.dumps(document, indent=2, allow_nan=False) + "\n"
+
+
+#: line styles of the model-error scenarios in the control plots, in the order of the runs
+SCENARIO_STYLES = ("-", "--", ":", "-.")
+
+
+def elbow_control_plot_png(result, experiment: str, title: str = "") -> bytes:
+    """Figs. 13-18 style: references, position error and stiffness error against time, every run
+    (colour: case, line style: model error). Case b is drawn wide and pale beneath c, whose
+    stiffness error it shares, so both stay visible; the legend sits outside the axes."""
+    from matplotlib.figure import Figure
+
+    runs = [r for r in result.runs if r.experiment == experiment]
+    labels = list(dict.fromkeys(r.label for r in runs))
+    figure = Figure(figsize=(9.5, 9.0), layout="constrained")
+    axes = figure.subplots(4, 1, sharex=True)
+    first = runs[0]
+    axes[0].plot(first.time_s, np.degrees(first.position_reference_rad), "k")
+    axes[0].set_ylabel("joint angle q_d [deg]\n(+: counter-clockwise)")
+    axes[1].plot(first.time_s, first.stiffness_reference_Nmm_per_rad, "k")
+    axes[1].set_ylabel("joint stiffness k_d\n[N*mm/rad]")
+    colors = {"a": "tab:red", "b": "tab:blue", "c": "tab:green"}
+    widths = {"a": 1.2, "b": 3.2, "c": 1.2}
+    alphas = {"a": 1.0, "b": 0.45, "c": 1.0}
+    for run in sorted(runs, key=lambda r: r.case != "b"):  # b first, beneath
+        style = SCENARIO_STYLES[labels.index(run.label) % len(SCENARIO_STYLES)]
+        name = f"case {run.case}, {run.label}"
+        common = dict(color=colors[run.case], lw=widths[run.case], alpha=alphas[run.case], label=name)
+        axes[2].plot(run.time_s, np.degrees(run.position_error_rad), style, **common)
+        axes[3].plot(run.time_s, run.stiffness_error_Nmm_per_rad, style, **common)
+    axes[2].set_ylabel("position error q - q_d\n[deg]")
+    axes[3].set_ylabel("stiffness error k - k_d\n[N*mm/rad]")
+    axes[3].set_xlabel("time [s]")
+    handles, names = axes[2].get_legend_handles_labels()
+    order = sorted(range(len(names)), key=lambda k: (names[k][:6], labels.index(names[k][8:])))
+    figure.legend([handles[k] for k in order], [names[k] for k in order], loc="outside right center",
+                  fontsize=8, title="controller, model error", title_fontsize=8)
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    figure.suptitle(title or f"{experiment} experiment")
+    return _png(figure)

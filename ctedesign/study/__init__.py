@@ -1,0 +1,5 @@
+"""Study files: TOML -> validated dataclasses. cte (the CTE study: spring, [requirements],
+[elbow], [analysis], [export]...), wrist (the wrist study), optimize_settings and sweep_settings
+(the [optimize] and [sweep] tables of both).
+
+Layer 5 (study): imports everything below it (errors ... elbow, wrist), nothing that runs a study."""
