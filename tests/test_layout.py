@@ -2,6 +2,7 @@
 docstring of ctedesign states (each package's own docstring names its layer)."""
 
 import ast
+import functools
 import re
 from pathlib import Path
 
@@ -27,7 +28,8 @@ def module_name(path: Path, package: Path = PACKAGE) -> str:
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
-def imports(package: Path = PACKAGE) -> dict[str, set[str]]:
+@functools.cache
+def imports(package: Path = PACKAGE) -> dict[str, frozenset[str]]:
     """Module -> the package's modules it imports anywhere (module level or inside functions)."""
     paths = {module_name(p, package): p for p in package.rglob("*.py")}
     found = {}
@@ -44,7 +46,7 @@ def imports(package: Path = PACKAGE) -> dict[str, set[str]]:
                     continue
                 for alias in node.names:  # `from pkg import module` imports the module
                     targets.add(f"{source}.{alias.name}" if f"{source}.{alias.name}" in paths else source)
-        found[name] = {t for t in targets if t != name}
+        found[name] = frozenset(t for t in targets if t != name)
     return found
 
 
