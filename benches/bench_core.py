@@ -43,13 +43,13 @@ import newton_bound  # noqa: E402
 from ctedesign.errors import DesignError  # noqa: E402
 from ctedesign.geometry.outline import cte_outline  # noqa: E402
 from ctedesign.geometry.printability import check_printability  # noqa: E402
-from ctedesign.joint import CTECharacteristic  # noqa: E402
-from ctedesign.validation import validate_joint  # noqa: E402
+from ctedesign.elbow.joint import CTECharacteristic  # noqa: E402
+from ctedesign.elbow.validation import validate_joint  # noqa: E402
 from ctedesign.mechanics import cte_statics  # noqa: E402
 from ctedesign.mechanics.cte_statics import AnalysisSettings, BeamModel, BeamSection, torque_curve  # noqa: E402
-from ctedesign.optimize import CTEProblem  # noqa: E402
-from ctedesign.study import load_study  # noqa: E402
-from ctedesign import sweep  # noqa: E402
+from ctedesign.optimize.cte import CTEProblem  # noqa: E402
+from ctedesign.study.cte import load_study  # noqa: E402
+from ctedesign.sweep import core as sweep
 
 ROOT = Path(__file__).resolve().parent.parent
 STUDIES = ROOT / "studies"

@@ -13,10 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ctedesign import sweep
+from ctedesign.sweep import core as sweep
 from ctedesign.geometry.printability import check_printability
-from ctedesign.study import load_study
-from ctedesign.validation import validate_study
+from ctedesign.study.cte import load_study
+from ctedesign.elbow.validation import validate_study
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from ctedesign.errors import DesignError
-from ctedesign.fitting import fit_curve, fit_monotone_polynomial, fit_quadratic, working_curve
+from ctedesign.mechanics.fitting import fit_curve, fit_monotone_polynomial, fit_quadratic, working_curve
 from ctedesign.mechanics import torque_curve
 
 
@@ -68,7 +68,7 @@ def test_bad_fit_requests_are_rejected():
 def test_stiffening_direction_survives_a_failed_end_point(tpu_study):
     import dataclasses
 
-    from ctedesign.fitting import stiffening_direction
+    from ctedesign.mechanics.fitting import stiffening_direction
 
     curve = torque_curve(tpu_study.cte, tpu_study.material, tpu_study.analysis)
     assert stiffening_direction(curve) == -1
@@ -85,7 +85,7 @@ def test_the_compiled_floored_fit_is_cvxpys_fresh_problem_bit_for_bit(rng):
     duals as a problem built from the numbers (zeros in the data included: a grid point at e = 0)."""
     import cvxpy as cp
 
-    from ctedesign.fitting import _slope_basis, _solve_floored_least_squares
+    from ctedesign.mechanics.fitting import _slope_basis, _solve_floored_least_squares
 
     for degree, points, floors in ((2, 31, 3), (2, 31, 5), (3, 16, 201)):
         e = np.linspace(-1.0, 1.0, points)
@@ -108,7 +108,7 @@ def test_each_thread_fits_on_its_own_compiled_problem():
     """A compiled problem holds the data it was last given: threads (a dask worker's) must not share one."""
     import threading
 
-    from ctedesign.fitting import _floored_problem
+    from ctedesign.mechanics.fitting import _floored_problem
 
     mine = _floored_problem(31, 2, 3)
     assert _floored_problem(31, 2, 3) is mine

@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from ctedesign.fitting import PolynomialFit
-from ctedesign.joint import AntagonisticJoint, CTECharacteristic
+from ctedesign.mechanics.fitting import PolynomialFit
+from ctedesign.elbow.joint import AntagonisticJoint, CTECharacteristic
 from ctedesign.materials import builtin_material
-from ctedesign.validation import Requirements, validate_joint
+from ctedesign.elbow.validation import Requirements, validate_joint
 
 A1, A2 = 6000.0, 4000.0
 
@@ -59,7 +59,7 @@ def test_loaded_many_is_loaded_bit_for_bit(tpu_study, torque_Nmm):
 def test_brentq_each_is_scipys_brentq(rng):
     from scipy.optimize import brentq
 
-    from ctedesign.joint import _brentq_each
+    from ctedesign.elbow.joint import _brentq_each
 
     c = rng.normal(size=(200, 3))
 

@@ -11,7 +11,7 @@ from ctedesign.continuum import root_zones as zones_module
 from ctedesign.continuum.verify import verify_study
 from ctedesign.mechanics.cte_statics import AnalysisSettings, torque_curve
 from ctedesign.mechanics.root_zone import RootZone
-from ctedesign.study import load_study
+from ctedesign.study.cte import load_study
 
 from .conftest import STUDIES
 

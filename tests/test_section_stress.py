@@ -132,7 +132,7 @@ def test_the_root_angle_bound_holds_the_closed_form_roots_only():
     """The printable spring's roots leave 31 deg (hub) and 53 deg (outer ring) off radial: outside
     the bound with elastic or rigid roots, inside with continuum roots, which take any angle."""
     from ctedesign.mechanics.validity import root_angles_deg
-    from ctedesign.study import load_study
+    from ctedesign.study.cte import load_study
 
     design = load_study(STUDIES / "elbow_tpu_printable.toml").cte
     hub, outer = root_angles_deg(design)
@@ -144,7 +144,7 @@ def test_the_root_angle_bound_holds_the_closed_form_roots_only():
 
 
 def test_curved_beam_stress_converges_at_second_order_on_a_design_inside_the_domain():
-    from ctedesign.study import load_study
+    from ctedesign.study.cte import load_study
 
     # its start, a Sobol-scan design, with elastic roots (the curved-bar stress of the beam's nodes)
     study = load_study(STUDIES / "optimize_printable_tpu.toml").replace_analysis(root_model="elastic")

@@ -1,0 +1,251 @@
+"""Fits of a CTE torque-deflection curve for the joint model and the controllers (cvxpy).
+
+The deflection ``e`` (rad) of seed 000 eqs 1-10 is measured in the CTE's working direction: with
+``direction = -1`` (clockwise, the stiffening side of the Table 2 spring) ``e = -theta`` and the
+CTE torque is ``psi(e) = -T(-e)``, so that psi and e have the same sign and psi' is the stiffness.
+
+- :func:`fit_quadratic`: psi(e) = a2 e^2 + a1 e (eq 4), least squares with psi'(e) >= floor on the
+  range (psi' is linear, so the two range ends bound it exactly).
+- :func:`fit_monotone_polynomial`: psi(e) = sum_k c_k e^k, k = 1..degree, with psi'(e) >= floor
+  enforced on a grid of the range, then checked on a finer one; where it dips, that point joins the
+  constraints and the fit is solved again (cutting planes).
+"""
+
+import threading
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import DesignError, SolverError
+from .cte_statics import TorqueCurve
+
+#: points of the grid on which a polynomial fit's stiffness floor is first enforced
+MONOTONE_GRID_POINTS = 201
+#: points of the finer grid on which the floor is checked; dips there become new constraints
+CHECK_GRID_POINTS = 4001
+MAX_CUTTING_PLANE_ROUNDS = 20
+#: the fitted slope may undershoot the floor by this fraction
+FLOOR_TOLERANCE = 1e-6
+#: default floor as a fraction of the mean simulated stiffness over the fit range
+DEFAULT_FLOOR_FRACTION = 0.05
+#: a floor above this multiple of the mean secant stiffness is refused (the fit would be the floor alone)
+MAX_FLOOR_RATIO = 100.0
+
+
+@dataclass(frozen=True)
+class PolynomialFit:
+    """psi(e) = sum_k coefficients[k-1] * e^k (N*mm, e in rad), trusted on ``range_rad``."""
+
+    coefficients: tuple[float, ...]
+    range_rad: tuple[float, float]
+    stiffness_floor_Nmm_per_rad: float
+    residual_rms_Nmm: float
+    residual_max_Nmm: float
+    floor_active: bool
+    direction: int
+
+    @property
+    def degree(self) -> int:
+        return len(self.coefficients)
+
+    @property
+    def a1_Nmm_per_rad(self) -> float:
+        return self.coefficients[0]
+
+    @property
+    def a2_Nmm_per_rad2(self) -> float:
+        return self.coefficients[1] if self.degree > 1 else 0.0
+
+    def torque_Nmm(self, deflection_rad):
+        e = np.asarray(deflection_rad, dtype=float)
+        return sum(c * e ** (k + 1) for k, c in enumerate(self.coefficients))
+
+    def stiffness_Nmm_per_rad(self, deflection_rad):
+        e = np.asarray(deflection_rad, dtype=float)
+        return sum((k + 1) * c * e**k for k, c in enumerate(self.coefficients))
+
+    def to_dict(self) -> dict:
+        out = {
+            "degree": self.degree,
+            "coefficients_Nmm_per_radk": list(self.coefficients),
+            "range_rad": list(self.range_rad),
+            "range_deg": [float(np.degrees(x)) for x in self.range_rad],
+            "direction": "clockwise" if self.direction < 0 else "counterclockwise",
+            "stiffness_floor_Nmm_per_rad": self.stiffness_floor_Nmm_per_rad,
+            "floor_active": self.floor_active,
+            "residual_rms_Nmm": self.residual_rms_Nmm,
+            "residual_max_Nmm": self.residual_max_Nmm,
+        }
+        if self.degree == 2:
+            out.update(a1_Nmm_per_rad=self.a1_Nmm_per_rad, a2_Nmm_per_rad2=self.a2_Nmm_per_rad2,
+                       a2_over_a1_per_rad=self.a2_Nmm_per_rad2 / self.a1_Nmm_per_rad)
+        return out
+
+
+def stiffening_direction(curve: TorqueCurve) -> int:
+    """-1 when the spring is stiffer clockwise (negative angles), +1 otherwise, comparing the
+    stiffness at the largest rotation that both directions reached with a finite stiffness."""
+    stiffness = curve.stiffness_Nmm_per_rad
+    finite = np.isfinite(stiffness)
+    clockwise = finite & (curve.angle_rad < 0)
+    counterclockwise = finite & (curve.angle_rad > 0)
+    if not (np.any(clockwise) and np.any(counterclockwise)):
+        raise DesignError("the torque curve needs converged points in both directions to tell its stiffening "
+                          "direction (give the direction explicitly)")
+    reach = min(-curve.angle_rad[clockwise].min(), curve.angle_rad[counterclockwise].max())
+    angles = curve.angle_rad[finite]
+    values = stiffness[finite]
+    return -1 if np.interp(-reach, angles, values) >= np.interp(reach, angles, values) else 1
+
+
+def working_curve(curve: TorqueCurve, direction: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Converged points as (deflection e rad ascending, psi N*mm) in the working direction."""
+    direction = stiffening_direction(curve) if direction is None else direction
+    ok = curve.converged
+    e = direction * curve.angle_rad[ok]
+    psi = direction * curve.torque_Nmm[ok]
+    order = np.argsort(e)
+    return e[order], psi[order]
+
+
+def fit_quadratic(deflection_rad, torque_Nmm, stiffness_floor_Nmm_per_rad=None, range_rad=None,
+                  direction: int = 1) -> PolynomialFit:
+    """The paper's psi = a2 e^2 + a1 e by constrained least squares (see module docstring)."""
+    return fit_monotone_polynomial(deflection_rad, torque_Nmm, 2, stiffness_floor_Nmm_per_rad,
+                                   range_rad, direction)
+
+
+def fit_monotone_polynomial(deflection_rad, torque_Nmm, degree: int, stiffness_floor_Nmm_per_rad=None,
+                            range_rad=None, direction: int = 1) -> PolynomialFit:
+    """Least-squares polynomial without constant term whose slope stays >= the floor on the range.
+
+    ``range_rad`` (lo, hi) selects the points used and the range where the fit is trusted; by
+    default all points. The default floor is DEFAULT_FLOOR_FRACTION of the mean secant stiffness.
+    """
+    if isinstance(degree, bool) or not isinstance(degree, int) or degree < 1:
+        raise DesignError(f"fit degree must be a whole number >= 1, got {degree!r}")
+    e = np.asarray(deflection_rad, dtype=float)
+    psi = np.asarray(torque_Nmm, dtype=float)
+    lo, hi = (float(e.min()), float(e.max())) if range_rad is None else map(float, range_rad)
+    if not lo < hi:
+        raise DesignError(f"fit range must have lo < hi, got {np.degrees(lo):g}..{np.degrees(hi):g} deg")
+    if lo < e.min() - 1e-9 or hi > e.max() + 1e-9:
+        raise DesignError(f"fit range {np.degrees(lo):.4g} .. {np.degrees(hi):.4g} deg reaches beyond the simulated "
+                          f"deflections {np.degrees(e.min()):.4g} .. {np.degrees(e.max()):.4g} deg (widen the "
+                          "analysis range, e.g. --max-angle, or narrow the fit range)")
+    inside = (e >= lo - 1e-12) & (e <= hi + 1e-12)
+    if np.count_nonzero(inside) < degree + 1:
+        raise DesignError(f"fit range {np.degrees(lo):g}..{np.degrees(hi):g} deg holds "
+                          f"{np.count_nonzero(inside)} points; a degree-{degree} fit needs {degree + 1}")
+    e, psi = e[inside], psi[inside]
+    scale_e = max(abs(lo), abs(hi))
+    nonzero = np.abs(e) > 1e-12
+    secant = float(np.mean(psi[nonzero] / e[nonzero])) if np.any(nonzero) else 1.0
+    scale_psi = max(float(np.abs(psi).max()), 1e-300)
+    floor = DEFAULT_FLOOR_FRACTION * abs(secant) if stiffness_floor_Nmm_per_rad is None else float(
+        stiffness_floor_Nmm_per_rad)
+    if not (np.isfinite(floor) and floor > 0):
+        raise DesignError(f"stiffness floor must be positive and finite, got {floor:.4g} N*mm/rad")
+    if floor > MAX_FLOOR_RATIO * abs(secant):
+        raise DesignError(f"stiffness floor {floor:.4g} N*mm/rad is more than {MAX_FLOOR_RATIO:g} times the mean "
+                          f"secant stiffness {abs(secant):.4g} N*mm/rad of the curve")
+
+    # scaled unknowns: psi/scale_psi = sum_k b_k (e/scale_e)^k, so b_k = c_k scale_e^k / scale_psi
+    powers = np.arange(1, degree + 1)
+    basis = (e[:, None] / scale_e) ** powers
+    floor_scaled = floor * scale_e / scale_psi
+    check = np.linspace(lo, hi, CHECK_GRID_POINTS) / scale_e
+    # a convex problem whose unconstrained minimiser is feasible has it as its solution: plain least
+    # squares then, and cvxpy (about 5 ms of set-up per fit, most of a sweep point's fit) only when
+    # the floor binds
+    b = np.linalg.lstsq(basis, psi / scale_psi, rcond=None)[0]
+    active = bool(np.min(_slope_basis(check, powers) @ b) < floor_scaled)
+    if active:
+        grid = np.linspace(lo, hi, 2 if degree <= 2 else MONOTONE_GRID_POINTS) / scale_e
+        b, active = _cutting_planes(basis, psi / scale_psi, powers, grid, check, floor_scaled, floor)
+    coefficients = b * scale_psi / scale_e**powers
+    residual = basis @ b * scale_psi - psi
+    return PolynomialFit(
+        coefficients=tuple(float(c) for c in coefficients),
+        range_rad=(lo, hi),
+        stiffness_floor_Nmm_per_rad=floor,
+        residual_rms_Nmm=float(np.sqrt(np.mean(residual**2))),
+        residual_max_Nmm=float(np.abs(residual).max()),
+        floor_active=active,
+        direction=direction,
+    )
+
+
+def _cutting_planes(basis, target, powers, grid, check, floor_scaled, floor):
+    """Least squares with the slope floor on ``grid``, the grid grown where the slope dips below
+    the floor on the finer ``check`` grid; (scaled coefficients, floor active)."""
+    for _ in range(MAX_CUTTING_PLANE_ROUNDS):
+        b, problem = _solve_floored_least_squares(basis, target, _slope_basis(grid, powers), floor_scaled)
+        slope = _slope_basis(check, powers) @ b
+        worst = int(np.argmin(slope))
+        if slope[worst] >= floor_scaled * (1 - FLOOR_TOLERANCE):
+            return b, bool(np.any(problem.constraints[0].dual_value > 1e-9))
+        grid = np.append(grid, check[worst])  # cutting plane: enforce the floor where it dipped
+    raise SolverError(f"torque fit cannot keep psi' above the floor {floor:g} N*mm/rad on its range")
+
+
+def _slope_basis(points, powers):
+    """Rows of d(sum_k b_k x^k)/dx at ``points``."""
+    return powers * points[:, None] ** (powers - 1)
+
+
+def _solve_floored_least_squares(basis, target, slope_rows, floor):
+    """min |basis b - target|^2 with slope_rows b >= floor by Clarabel through cvxpy; (b, problem).
+
+    The problem of each size is compiled once (cvxpy parameters; the compilation is most of a fit's
+    time) and the solver handed the same data as a problem built from these numbers: the zeros the
+    parameters leave in the matrices are dropped, as cvxpy drops zero constants."""
+    import cvxpy as cp  # here, not at the top: 0.7 s of import that most fits and commands never need
+
+    problem, parameters, b = _floored_problem(*basis.shape, len(slope_rows))
+    for parameter, value in zip(parameters, (basis, target, slope_rows, floor)):
+        parameter.value = value
+    options = {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12}
+    try:
+        data, chain, inverse = problem.get_problem_data(cp.CLARABEL, solver_opts=options)
+        for key in ("A", "P"):
+            data[key] = data[key].copy()
+            data[key].eliminate_zeros()
+        problem.unpack_results(chain.solve_via_data(problem, data, False, False, options), chain, inverse)
+    except cp.SolverError as error:
+        raise SolverError(f"torque fit failed: {error}") from None
+    if problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or b.value is None:
+        raise SolverError(f"torque fit failed: solver status {problem.status}")
+    return b.value, problem
+
+
+#: this thread's compiled floored problems by size (a problem holds the data it was last given)
+_floored_problems = threading.local()
+#: most sizes kept per thread (the cutting planes add a row at a time)
+MAX_COMPILED_FITS = 32
+
+
+def _floored_problem(points: int, unknowns: int, floors: int):
+    """This thread's floored least-squares problem of one size, its parameters (basis, target,
+    slope rows, floor) and its unknowns."""
+    import cvxpy as cp
+
+    compiled = getattr(_floored_problems, "by_size", None)
+    if compiled is None or len(compiled) >= MAX_COMPILED_FITS:
+        compiled = _floored_problems.by_size = {}
+    size = (points, unknowns, floors)
+    if size not in compiled:
+        basis, target = cp.Parameter((points, unknowns)), cp.Parameter(points)
+        slope_rows, floor = cp.Parameter((floors, unknowns)), cp.Parameter()
+        b = cp.Variable(unknowns)
+        problem = cp.Problem(cp.Minimize(cp.sum_squares(basis @ b - target)), [slope_rows @ b >= floor])
+        compiled[size] = problem, (basis, target, slope_rows, floor), b
+    return compiled[size]
+
+
+def fit_curve(curve: TorqueCurve, degree: int = 2, stiffness_floor_Nmm_per_rad=None, range_rad=None,
+              direction: int | None = None) -> PolynomialFit:
+    """Fit a simulated curve in its working direction (default: the stiffening one)."""
+    direction = stiffening_direction(curve) if direction is None else direction
+    e, psi = working_curve(curve, direction)
+    return fit_monotone_polynomial(e, psi, degree, stiffness_floor_Nmm_per_rad, range_rad, direction)

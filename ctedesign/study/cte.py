@@ -1,0 +1,700 @@
+"""Study files: TOML descriptions of a design, its material and what to compute.
+
+A study has the tables ``[study]`` (name, description), ``[cte]``, ``[material]``, ``[analysis]``,
+``[print]`` and ``[export]`` (what the printed part has besides the simulated rings and beams),
+optionally ``[requirements]``, ``[optimize]``, ``[sweep]``, ``[hysteresis]``, ``[elbow]`` and
+``[elbow_control]``. Keys carry their unit in the name (``thickness_mm``, ``max_angle_deg``); angles
+may be given in ``_deg`` or ``_rad``. Unknown tables or keys are rejected so that a typo never passes
+silently. Wrist studies have their own loader, :mod:`ctedesign.study.wrist`.
+"""
+
+import dataclasses
+import math
+import re
+import stat
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import CtedesignError, StudyError
+from ..units import check_magnitude
+from ..elbow.control import ElbowDevice
+from ..elbow.experiments import ElbowControlSettings
+from ..geometry.cte import SIZE_RANGE_MM, CTEDesign, PrintLimits
+from ..geometry.outline import BoltCircle, OutlineOptions, root_fillet_radius_mm
+from ..materials import Material, builtin_material
+from ..mechanics.cte_dynamics import HysteresisSettings
+from ..mechanics.cte_statics import ROOT_MODELS, STRESS_MODELS, AnalysisSettings, TorqueCurve, torque_curve
+from .optimize_settings import DESIGN_CHECKS, OBJECTIVES, OptimizeSettings
+from .sweep_settings import SweepParameter, SweepSettings
+from ..elbow.validation import Requirements
+
+KNOWN_TABLES = ("study", "cte", "material", "analysis", "print", "export", "requirements", "optimize",
+                "sweep", "hysteresis", "elbow", "elbow_control")
+
+_CTE_KEYS = ("beams", "width_mm", "thickness_mm", "control_points", "bore_radius_mm",
+             "inner_ring_radius_mm", "outer_ring_inner_radius_mm", "outer_ring_radius_mm")
+_MATERIAL_KEYS = ("name", "E_MPa", "nu", "stress_limit_MPa", "density_t_per_mm3", "damping_Ns_per_mm",
+                  "retardation_time_s")
+_ANALYSIS_ANGLES = ("max_angle", "min_angle", "step")
+_ANALYSIS_KEYS = tuple(f"{a}_{u}" for a in _ANALYSIS_ANGLES for u in ("deg", "rad")) + (
+    "elements", "bend_refinement_mm", "stress_model", "root_model")
+_PRINT_KEYS = ("nozzle_mm", "min_wall_mm", "min_gap_mm")
+_REQUIREMENT_KEYS = ("stiffness_range_Nmm_per_rad", "external_torque_Nmm", "motor_torque_limit_Nmm",
+                     "stress_safety_factor", "range_of_motion_deg", "range_of_motion_rad",
+                     "motor_travel_deg", "motor_travel_rad")
+_OPTIMIZE_KEYS = ("objective", "method", "variables", "design_deflection_deg", "design_deflection_rad",
+                  "target_a1_Nmm_per_rad", "target_a2_Nmm_per_rad2", "target_a2_over_a1_per_rad",
+                  "target_torque_Nmm", "seed", "max_iterations", "workers", "population", "design_checks",
+                  "min_bend_radius_per_thickness")
+_HYSTERESIS_KEYS = ("amplitude_deg", "amplitude_rad", "frequency_Hz", "ramp_cycles", "cycles", "steps_per_cycle",
+                    "elements")
+#: [elbow] key -> (ElbowDevice field, factor to internal units, unit)
+_ELBOW_KEYS = {
+    "forearm_mass_g": ("forearm_mass_t", 1e-6, "g"),
+    "forearm_length_mm": ("forearm_length_mm", 1.0, "mm"),
+    "payload_mass_g": ("payload_mass_t", 1e-6, "g"),
+    "payload_arm_mm": ("payload_arm_mm", 1.0, "mm"),
+    "motor_rotor_inertia_gcm2": ("motor_rotor_inertia_t_mm2", 1e-4, "g*cm^2"),
+    "motor_rated_torque_mNm": ("motor_rated_torque_Nmm", 1.0, "mN*m"),
+    "transmission_efficiency": ("transmission_efficiency", 1.0, ""),
+    "link_damping_Nmms_per_rad": ("link_damping_Nmms_per_rad", 1.0, "N*mm*s/rad"),
+    "gravity_mm_per_s2": ("gravity_mm_per_s2", 1.0, "mm/s^2"),
+}
+_ELBOW_RATIOS = ("gearbox_ratio", "bevel_ratio")
+_ELBOW_CONTROL_NUMBERS = {
+    "position_pole_rad_per_s": "rad/s", "stiffness_pole_rad_per_s": "rad/s", "step_s": "s", "duration_s": "s",
+    "sine_frequency_Hz": "Hz", "sine_ramp_s": "s", "stiffness_initial_Nmm_per_rad": "N*mm/rad",
+    "transition_s": "s", "velocity_noise_rad_per_s": "rad/s"}
+_ELBOW_CONTROL_KEYS = tuple(_ELBOW_CONTROL_NUMBERS) + (
+    "sample_rate_Hz", "sine_amplitude_deg", "sine_amplitude_rad", "position_steps_deg", "position_steps_rad",
+    "stiffness_steps_Nmm_per_rad", "position_noise_deg", "position_noise_rad", "seed")
+_SWEEP_KEYS = ("method", "samples", "seed", "parameters")
+_SWEEP_PARAMETER_KEYS = ("values", "range", "count", "bounds")
+#: a design path such as ``cte.thickness_mm`` or ``cte.control_points[2][0]``
+_PATH = re.compile(r"^(cte|material)\.([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\]\[(\d+)\])?$")
+_EXPORT_LENGTHS = ("tolerance_mm", "root_fillet_mm", "keyway_width_mm", "keyway_depth_mm",
+                   "protrusion_width_mm", "protrusion_height_mm")
+_EXPORT_ANGLES = ("keyway_angle", "protrusion_angle", "inner_bolt_angle", "outer_bolt_angle")
+_EXPORT_BOLT_LENGTHS = tuple(f"{ring}_bolt_{what}_mm" for ring in ("inner", "outer")
+                             for what in ("diameter", "radius"))
+_EXPORT_KEYS = (_EXPORT_LENGTHS + ("protrusions", "inner_bolts", "outer_bolts") + _EXPORT_BOLT_LENGTHS
+                + tuple(f"{a}_{u}" for a in _EXPORT_ANGLES for u in ("deg", "rad")))
+
+
+@dataclass(frozen=True)
+class Study:
+    """A validated study. Change one field with :meth:`replace_cte` and friends (re-validated)."""
+
+    name: str
+    cte: CTEDesign
+    material: Material
+    analysis: AnalysisSettings
+    description: str = ""
+    requirements: Requirements | None = None
+    optimize: OptimizeSettings | None = None
+    hysteresis: HysteresisSettings | None = None
+    elbow: ElbowDevice | None = None
+    elbow_control: ElbowControlSettings | None = None
+    sweep: SweepSettings | None = None
+    source_text: str = field(default="", repr=False, compare=False)
+    export: OutlineOptions = field(default_factory=OutlineOptions)
+
+    @property
+    def root_fillet_mm(self) -> float:
+        """Radius (mm) of the printed root fillets: what export builds and the stress model sees."""
+        return root_fillet_radius_mm(self.cte, self.export)
+
+    def torque_curve(self, analysis: AnalysisSettings | None = None, progress=None) -> TorqueCurve:
+        """The beam model's curve of this study (its analysis settings unless given), with the
+        stress concentration of the printed root fillets."""
+        analysis = analysis or self.analysis
+        return torque_curve(self.cte, self.material, analysis, progress, root_fillet_mm=self.root_fillet_mm,
+                            root_zones=self.root_zones() if analysis.root_model == "continuum" else None)
+
+    def root_zones(self):
+        """The hub's and the outer ring's root zones of the printed part (``root_model =
+        "continuum"``): the condensed plane-stress continuum, cached per design."""
+        from ..continuum.root_zones import root_zones  # gmsh and scikit-fem only when asked for
+
+        return root_zones(self.cte, self.export, self.material.E_MPa, self.material.nu)
+
+    def replace_cte(self, **changes) -> "Study":
+        return dataclasses.replace(self, cte=dataclasses.replace(self.cte, **changes))
+
+    def replace_analysis(self, **changes) -> "Study":
+        return dataclasses.replace(self, analysis=dataclasses.replace(self.analysis, **changes))
+
+    def replace_export(self, **changes) -> "Study":
+        return dataclasses.replace(self, export=dataclasses.replace(self.export, **changes))
+
+    def value(self, path: str):
+        """The value at a design path (see :func:`parse_path`)."""
+        table, key, i, j = parse_path(path, self)
+        if table == "material":
+            return getattr(self.material, key)
+        if key == "control_points":
+            return self.cte.control_points[i][j]
+        return getattr(self.cte, key)
+
+    def with_values(self, values: dict) -> "Study":
+        """A copy with several design paths changed at once, validated once."""
+        cte_changes, material = {}, self.material
+        points = [list(p) for p in self.cte.control_points]
+        # a material name replaces the whole material: apply it before any field of it
+        for path, value in sorted(values.items(), key=lambda item: item[0].strip() != "material.name"):
+            table, key, i, j = parse_path(path, self)
+            if table == "material":
+                material = (builtin_material(value) if key == "name"
+                            else dataclasses.replace(material, **{key: float(value)}))
+            elif key == "control_points":
+                points[i][j] = float(value)
+                cte_changes["control_points"] = tuple(map(tuple, points))
+            else:
+                cte_changes[key] = int(value) if key == "beams" else float(value)
+        cte = dataclasses.replace(self.cte, **cte_changes) if cte_changes else self.cte
+        return dataclasses.replace(self, cte=cte, material=material)
+
+
+def parse_path(path: str, study: "Study") -> tuple[str, str, int | None, int | None]:
+    """Split ``cte.<field>``, ``cte.control_points[i][j]`` (j = 0 for r_mm, 1 for phi_rad) or
+    ``material.<field>`` into its parts, checking that it names something that exists."""
+    match = _PATH.match(path.strip())
+    if not match:
+        raise StudyError(f"unknown design path {path!r} (write e.g. cte.thickness_mm or cte.control_points[2][0])")
+    table, key, i, j = match.group(1), match.group(2), match.group(3), match.group(4)
+    if table == "cte":
+        if key not in _CTE_KEYS:
+            raise StudyError(f"unknown design path {path!r}: cte has {', '.join(_CTE_KEYS)}")
+        if key == "control_points":
+            if i is None:
+                raise StudyError(f"design path {path!r} needs an index: cte.control_points[i][j]")
+            i, j = int(i), int(j)
+            if not (0 <= i < len(study.cte.control_points) and j in (0, 1)):
+                raise StudyError(f"design path {path!r}: index out of range "
+                                 f"(0..{len(study.cte.control_points) - 1}, then 0 for r_mm or 1 for phi_rad)")
+            return table, key, i, j
+    elif key not in _MATERIAL_KEYS:
+        raise StudyError(f"unknown design path {path!r}: material has {', '.join(_MATERIAL_KEYS)}")
+    if i is not None:
+        raise StudyError(f"design path {path!r} takes no index")
+    return table, key, None, None
+
+
+def load_study(path: str | Path) -> Study:
+    """Read and validate a study file; every error names the file and the offending key."""
+    return load_file(path, study_from_dict)
+
+
+def load_file(path: str | Path, build):
+    """``build(tables, default_name=stem)`` of a TOML file, keeping its text in ``source_text``;
+    every error is prefixed with the file's path."""
+    path = Path(path)
+    text, data = _read_toml(path)
+    try:
+        return dataclasses.replace(build(data, default_name=path.stem), source_text=text)
+    except CtedesignError as error:
+        raise type(error)(f"{path}: {error}") from None
+
+
+def study_from_dict(data: dict, default_name: str = "study") -> Study:
+    """Build a :class:`Study` from the parsed TOML tables."""
+    if "transmission" in data and "cte" not in data:
+        raise StudyError("this is a wrist study ([transmission], no [cte]): use the `ctedesign wrist` commands, "
+                         "`validate` or `optimize`")
+    _reject_unknown(data, KNOWN_TABLES, "")
+    meta = _table(data, "study", required=False)
+    _reject_unknown(meta, ("name", "description"), "study.")
+    print_table = _table(data, "print", required=False)
+    _reject_unknown(print_table, _PRINT_KEYS, "print.")
+    limits = PrintLimits(**{k: _number(print_table, k, "print.", "mm") for k in print_table})
+    study = Study(
+        name=str(meta.get("name", default_name)),
+        description=str(meta.get("description", "")),
+        cte=_cte(_table(data, "cte"), limits),
+        material=_material(_table(data, "material")),
+        analysis=_analysis(_table(data, "analysis", required=False)),
+        requirements=_requirements(data["requirements"]) if "requirements" in data else None,
+        export=_export(_table(data, "export", required=False)),
+        hysteresis=_hysteresis(_table(data, "hysteresis")) if "hysteresis" in data else None,
+        elbow=_elbow(_table(data, "elbow")) if "elbow" in data else None,
+        elbow_control=_elbow_control(_table(data, "elbow_control")) if "elbow_control" in data else None,
+    )
+    if "optimize" in data:
+        study = dataclasses.replace(study, optimize=_optimize(_table(data, "optimize"), study))
+    if "sweep" in data:
+        study = dataclasses.replace(study, sweep=_sweep(_table(data, "sweep"), study))
+    return study
+
+
+def _angle(table: dict, name: str, prefix: str):
+    """Value of ``name_deg`` or ``name_rad`` in radians (None when absent); a list stays a list."""
+    given = [u for u in ("deg", "rad") if f"{name}_{u}" in table]
+    if len(given) == 2:
+        raise StudyError(f"{prefix}: give {name}_deg or {name}_rad, not both")
+    if not given:
+        return None
+    key = f"{name}_{given[0]}"
+    value = table[key]
+    values = value if isinstance(value, list) else [value]
+    if not values or not all(_is_number(v) and math.isfinite(v) for v in values):
+        raise StudyError(f"{prefix}.{key} must be a finite number or a list of them in {given[0]}")
+    converted = [math.radians(v) if given[0] == "deg" else float(v) for v in values]
+    return converted if isinstance(value, list) else converted[0]
+
+
+def _pair(table: dict, key: str, prefix: str, unit: str):
+    value = table[key]
+    if not (isinstance(value, list) and len(value) == 2 and all(_is_number(v) for v in value)):
+        raise StudyError(f"{prefix}.{key} must be [low, high] in {unit}, got {value!r}")
+    return float(value[0]), float(value[1])
+
+
+def _requirements(table: dict) -> Requirements:
+    if not isinstance(table, dict):
+        raise StudyError("[requirements] must be a table")
+    _reject_unknown(table, _REQUIREMENT_KEYS, "requirements.")
+    values = {}
+    if "stiffness_range_Nmm_per_rad" in table:
+        values["stiffness_range_Nmm_per_rad"] = _pair(table, "stiffness_range_Nmm_per_rad", "requirements", "N*mm/rad")
+    for key, unit in (("external_torque_Nmm", "N*mm"), ("motor_torque_limit_Nmm", "N*mm"),
+                      ("stress_safety_factor", "")):
+        if key in table:
+            values[key] = _number(table, key, "requirements.", unit)
+    rom = _angle(table, "range_of_motion", "requirements")
+    if rom is not None:
+        if not (isinstance(rom, list) and len(rom) == 2):
+            raise StudyError("requirements.range_of_motion_deg must be [low, high]")
+        values["range_of_motion_rad"] = tuple(rom)
+    travel = _angle(table, "motor_travel", "requirements")
+    if travel is not None:
+        if isinstance(travel, list):
+            raise StudyError("requirements.motor_travel_deg must be one number")
+        values["motor_travel_rad"] = travel
+    return Requirements(**values)
+
+
+def _optimize(table: dict, study: Study) -> OptimizeSettings:
+    _reject_unknown(table, _OPTIMIZE_KEYS, "optimize.")
+    objective = table.get("objective", "max_torque")
+    if not isinstance(objective, str) or objective not in OBJECTIVES:
+        raise StudyError(f"optimize.objective: unknown {objective!r} (known: {', '.join(OBJECTIVES)})")
+
+    def check_path(path):
+        table_name, key, i, _ = parse_path(path, study)
+        if table_name != "cte" or key not in ("thickness_mm", "width_mm", "control_points"):
+            raise StudyError(f"optimize.variables: {path!r} cannot be optimised (thickness_mm, width_mm "
+                             "or an interior cte.control_points[i][j])")
+        if key == "control_points" and not 0 < i < len(study.cte.control_points) - 1:
+            raise StudyError(f"optimize.variables: {path!r} is an end point, fixed on its ring")
+
+    values = {"objective": objective, "bounds": optimize_bounds(table.get("variables"), check_path)}
+    cte = study.cte
+    for path, (low, high) in values["bounds"].items():
+        _, key, _, j = parse_path(path, study)
+        allowed = {("control_points", 0): (cte.inner_ring_radius_mm, cte.outer_ring_inner_radius_mm, "mm"),
+                   ("control_points", 1): (-2 * math.pi, 2 * math.pi, "rad")}.get((key, j), SIZE_RANGE_MM + ("mm",))
+        if not allowed[0] <= low < high <= allowed[1]:
+            raise StudyError(f"optimize.variables.{path}: bounds [{low:.4g}, {high:.4g}] reach outside "
+                             f"{allowed[0]:.4g} .. {allowed[1]:.4g} {allowed[2]} (the values the design may take)")
+    values.update(_angles(table, ("design_deflection",), "optimize."))
+    for key, unit in (("target_a1_Nmm_per_rad", "N*mm/rad"), ("target_a2_Nmm_per_rad2", "N*mm/rad^2"),
+                      ("target_a2_over_a1_per_rad", "1/rad")):
+        if key in table:
+            values[key] = _number(table, key, "optimize.", unit)
+    if "target_torque_Nmm" in table:
+        curve = table["target_torque_Nmm"]
+        if not (isinstance(curve, list) and len(curve) >= 2 and all(
+                isinstance(p, list) and len(p) == 2 and all(_is_number(v) for v in p) for p in curve)):
+            raise StudyError("optimize.target_torque_Nmm must be a list of [angle_deg, torque_Nmm] pairs")
+        values["target_torque_Nmm"] = tuple((math.radians(a), float(t)) for a, t in curve)
+    values.update(optimize_solver_options(table))
+    if "design_checks" in table:
+        checks = table["design_checks"]
+        if not (isinstance(checks, list) and all(isinstance(c, str) for c in checks)):
+            raise StudyError(f"optimize.design_checks must be a list of names ({', '.join(DESIGN_CHECKS)})")
+        values["design_checks"] = tuple(checks)
+    if "min_bend_radius_per_thickness" in table:
+        values["min_bend_radius_per_thickness"] = _number(table, "min_bend_radius_per_thickness", "optimize.", "")
+    low, high = study.analysis.min_angle_rad, study.analysis.max_angle_rad
+    angles = [values.get("design_deflection_rad")] + [a for a, _ in values.get("target_torque_Nmm", ())]
+    outside = [a for a in angles if a is not None and not low - 1e-12 <= a <= high + 1e-12]
+    if outside:
+        raise StudyError(f"optimize: the angle {math.degrees(outside[0]):g} deg lies outside the analysis range "
+                         f"{math.degrees(low):g} .. {math.degrees(high):g} deg (widen [analysis])")
+    return OptimizeSettings(**values)
+
+
+def optimize_solver_options(table: dict) -> dict:
+    """The solver keys of an ``[optimize]`` table (method, seed, max_iterations, workers,
+    population), shared by CTE and wrist studies."""
+    values = {}
+    if "method" in table:
+        values["method"] = table["method"]
+    for key in ("seed", "max_iterations", "workers", "population"):
+        if key in table:
+            values[key] = _whole(table, key, "optimize.")
+    return values
+
+
+def optimize_bounds(variables, check_path) -> dict:
+    """``[optimize.variables]`` as path -> (low, high); ``check_path(path)`` raises for a path that
+    cannot be optimised."""
+    if not isinstance(variables, dict) or not variables:
+        raise StudyError("optimize.variables must be a table of design paths with [low, high] bounds, "
+                         'e.g. "cte.thickness_mm" = [0.8, 10.0]')
+    bounds = {}
+    for path in variables:
+        check_path(path)
+        lo, hi = _pair(variables, path, "optimize.variables", "the path's unit")
+        if not lo < hi:
+            raise StudyError(f"optimize.variables.{path}: low must be below high, got [{lo}, {hi}]")
+        bounds[path] = (lo, hi)
+    return bounds
+
+
+def _sweep(table: dict, study: Study) -> SweepSettings:
+    _reject_unknown(table, _SWEEP_KEYS, "sweep.")
+    parameters = table.get("parameters")
+    if not isinstance(parameters, dict) or not parameters:
+        raise StudyError('sweep.parameters must be a table of design paths, e.g. "cte.thickness_mm" = '
+                         '{ range = [3.0, 6.0], count = 4 } or = [3.0, 4.5] or = { bounds = [3.0, 6.0] }')
+    method = table.get("method", "grid")
+    for key in ("samples", "seed"):
+        if key in table and (isinstance(table[key], bool) or not isinstance(table[key], int)):
+            raise StudyError(f"sweep.{key} must be a whole number, got {table[key]!r}")
+    return SweepSettings(parameters=tuple(_sweep_parameter(path.strip(), spec, study)
+                                          for path, spec in parameters.items()),
+                         method=method, samples=table.get("samples"), seed=table.get("seed", 0))
+
+
+def _sweep_parameter(path: str, spec, study: Study) -> SweepParameter:
+    """One ``[sweep.parameters]`` entry: a list, ``{ values }``, ``{ range, count }`` or ``{ bounds }``."""
+    prefix = f"sweep.parameters.{path}"
+    _, key, _, _ = parse_path(path, study)
+    if isinstance(spec, list):
+        spec = {"values": spec}
+    if not isinstance(spec, dict):
+        raise StudyError(f"{prefix} must be a list of values or a table with values, range and count, or bounds")
+    _reject_unknown(spec, _SWEEP_PARAMETER_KEYS, f"{prefix}.")
+    given = [k for k in ("values", "range", "bounds") if k in spec]
+    if len(given) != 1:
+        raise StudyError(f"{prefix}: give one of values, range (with count) or bounds")
+    if "count" in spec and given != ["range"]:
+        raise StudyError(f"{prefix}.count goes with range")
+    categorical = key in ("name", "beams")
+    if categorical and given != ["values"]:
+        raise StudyError(f"{prefix}: {'names' if key == 'name' else 'whole numbers'} cannot be ranged or sampled; "
+                         "give a list of values")
+    if "bounds" in spec:
+        return SweepParameter(path, bounds=_pair(spec, "bounds", prefix, "the path's unit"))
+    if "range" in spec:
+        low, high = _pair(spec, "range", prefix, "the path's unit")
+        count = spec.get("count")
+        if isinstance(count, bool) or not isinstance(count, int) or count < 2:
+            raise StudyError(f"{prefix}.count must be a whole number >= 2 with range, got {count!r}")
+        if not low < high:
+            raise StudyError(f"{prefix}: empty range [{low}, {high}] (low must be below high)")
+        step = (high - low) / (count - 1)
+        # 12 significant digits: 3.5, not 3.5000000000000004, in the results and their column
+        return SweepParameter(path, values=tuple(float(f"{low + i * step:.12g}") for i in range(count)))
+    values = spec["values"]
+    if not isinstance(values, list) or not values:
+        raise StudyError(f"{prefix}: empty list of values")
+    if key == "name":
+        if not all(isinstance(v, str) for v in values):
+            raise StudyError(f"{prefix} must list built-in material names, got {values!r}")
+        for name in values:
+            try:
+                builtin_material(name)
+            except StudyError as error:
+                raise StudyError(f"{prefix}: {str(error).removeprefix('material.name: ')}") from None
+        return SweepParameter(path, values=tuple(values))
+    if key == "beams":
+        if not all(isinstance(v, int) and not isinstance(v, bool) for v in values):
+            raise StudyError(f"{prefix} must list whole numbers, got {values!r}")
+        return SweepParameter(path, values=tuple(values))
+    if not all(_is_number(v) and math.isfinite(v) for v in values):
+        raise StudyError(f"{prefix} must list numbers in the path's unit, got {values!r}")
+    return SweepParameter(path, values=tuple(float(v) for v in values))
+
+
+def _cte(table: dict, limits: PrintLimits) -> CTEDesign:
+    _reject_unknown(table, _CTE_KEYS, "cte.")
+    for key in _CTE_KEYS:
+        if key not in table:
+            raise StudyError(f"missing key cte.{key}")
+    points = table["control_points"]
+    if not isinstance(points, list) or not all(
+        isinstance(p, list) and len(p) == 2 and all(_is_number(v) for v in p) for p in points
+    ):
+        raise StudyError("cte.control_points must be a list of [r_mm, phi_rad] number pairs")
+    beams = _whole(table, "beams", "cte.")
+    values = {k: _number(table, k, "cte.", "mm") for k in _CTE_KEYS if k.endswith("_mm")}
+    return CTEDesign(beams=beams, control_points=tuple(map(tuple, points)), print_limits=limits, **values)
+
+
+def _material(table: dict) -> Material:
+    _reject_unknown(table, _MATERIAL_KEYS, "material.")
+    units = {"E_MPa": "MPa", "nu": "", "stress_limit_MPa": "MPa", "density_t_per_mm3": "t/mm^3",
+             "damping_Ns_per_mm": "N*s/mm", "retardation_time_s": "s"}
+    overrides = {k: _number(table, k, "material.", units[k]) for k in table if k != "name"}
+    if "name" in table:
+        base = builtin_material(table["name"])
+        if not overrides:
+            return base
+        return dataclasses.replace(base, name=f"{base.name} (modified)", source="study file", **overrides)
+    for key in ("E_MPa", "nu", "stress_limit_MPa"):
+        if key not in overrides:
+            raise StudyError(f"material: give a built-in name or {key} (missing key material.{key})")
+    return Material(name="custom", source="study file", **overrides)
+
+
+def _analysis(table: dict) -> AnalysisSettings:
+    _reject_unknown(table, _ANALYSIS_KEYS, "analysis.")
+    values = _angles(table, _ANALYSIS_ANGLES, "analysis.")
+    if "elements" in table:
+        values["elements"] = _whole(table, "elements", "analysis.")
+    if "bend_refinement_mm" in table:
+        values["bend_refinement_mm"] = _number(table, "bend_refinement_mm", "analysis.", "mm")
+    for key, allowed in (("stress_model", STRESS_MODELS), ("root_model", ROOT_MODELS)):
+        if key in table:
+            if table[key] not in allowed:
+                raise StudyError(f"analysis.{key} must be one of {', '.join(repr(m) for m in allowed)}, "
+                                 f"got {table[key]!r}")
+            values[key] = table[key]
+    return AnalysisSettings(**values)
+
+
+def _export(table: dict) -> OutlineOptions:
+    _reject_unknown(table, _EXPORT_KEYS, "export.")
+    values = {k: _number(table, k, "export.", "mm") for k in _EXPORT_LENGTHS if k in table}
+    angles = _angles(table, _EXPORT_ANGLES, "export.")
+    for name in ("keyway_angle_rad", "protrusion_angle_rad"):
+        if name in angles:
+            values[name] = angles[name]
+    if "protrusions" in table:
+        values["protrusions"] = _whole(table, "protrusions", "export.")
+    for ring in ("inner", "outer"):
+        bolts = {}
+        if f"{ring}_bolts" in table:
+            bolts["count"] = _whole(table, f"{ring}_bolts", "export.")
+        for what in ("diameter", "radius"):
+            key = f"{ring}_bolt_{what}_mm"
+            if key in table:
+                bolts[f"{what}_mm"] = _number(table, key, "export.", "mm")
+        if f"{ring}_bolt_angle_rad" in angles:
+            bolts["angle_rad"] = angles[f"{ring}_bolt_angle_rad"]
+        values[f"{ring}_bolts"] = BoltCircle(**bolts)
+    return OutlineOptions(**values)
+
+
+def _angles(table: dict, names: tuple[str, ...], prefix: str) -> dict[str, float]:
+    """Single angles given as ``NAME_deg`` or ``NAME_rad`` (not both), as ``NAME_rad`` in radians."""
+    values = {}
+    for angle in names:
+        value = _angle(table, angle, prefix.rstrip("."))
+        if isinstance(value, list):
+            raise StudyError(f"{prefix}{angle}_deg must be one number")
+        if value is not None:
+            values[f"{angle}_rad"] = value
+    return values
+
+
+def _whole(table: dict, key: str, prefix: str) -> int:
+    value = table[key]
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise StudyError(f"{prefix}{key} must be a whole number, got {value!r}")
+    return value
+
+
+def _hysteresis(table: dict) -> HysteresisSettings:
+    _reject_unknown(table, _HYSTERESIS_KEYS, "hysteresis.")
+    values = {}
+    amplitude = _angle(table, "amplitude", "hysteresis")
+    if amplitude is not None:
+        if isinstance(amplitude, list):
+            raise StudyError("hysteresis.amplitude_deg must be one number")
+        values["amplitude_rad"] = amplitude
+    if "frequency_Hz" in table:
+        values["frequency_Hz"] = _number(table, "frequency_Hz", "hysteresis.", "Hz")
+    for key in ("ramp_cycles", "cycles", "steps_per_cycle", "elements"):
+        if key in table:
+            values[key] = _whole(table, key, "hysteresis.")
+    return HysteresisSettings(**values)
+
+
+def _elbow(table: dict) -> ElbowDevice:
+    _reject_unknown(table, tuple(_ELBOW_KEYS) + _ELBOW_RATIOS, "elbow.")
+    values = {}
+    for key, (name, factor, unit) in _ELBOW_KEYS.items():
+        if key in table:
+            values[name] = _number(table, key, "elbow.", unit) * factor
+    for key in ("forearm_mass_g", "forearm_length_mm", "motor_rotor_inertia_gcm2", "motor_rated_torque_mNm"):
+        if key not in table:
+            raise StudyError(f"missing key elbow.{key}")
+    ratio = 1.0
+    for key in _ELBOW_RATIOS:
+        if key in table:
+            ratio *= _number(table, key, "elbow.", "")
+    return ElbowDevice(gear_ratio=ratio, **values)
+
+
+def _elbow_control(table: dict) -> ElbowControlSettings:
+    _reject_unknown(table, _ELBOW_CONTROL_KEYS, "elbow_control.")
+    values = {key: _number(table, key, "elbow_control.", unit)
+              for key, unit in _ELBOW_CONTROL_NUMBERS.items() if key in table}
+    if "sample_rate_Hz" in table:
+        rate = _number(table, "sample_rate_Hz", "elbow_control.", "Hz")
+        values["sample_rate_Hz"] = None if rate == 0 else rate  # 0: continuous feedback
+    for name in ("sine_amplitude", "position_noise"):
+        value = _angle(table, name, "elbow_control")
+        if isinstance(value, list):
+            raise StudyError(f"elbow_control.{name}_deg must be one number")
+        if value is not None:
+            values[f"{name}_rad"] = value
+    given = [u for u in ("deg", "rad") if f"position_steps_{u}" in table]
+    if len(given) == 2:
+        raise StudyError("elbow_control: give position_steps_deg or position_steps_rad, not both")
+    if given:
+        steps = _pairs(table, f"position_steps_{given[0]}", "[time_s, angle]")
+        values["position_steps_rad"] = tuple((t, math.radians(a) if given[0] == "deg" else a) for t, a in steps)
+    if "stiffness_steps_Nmm_per_rad" in table:
+        values["stiffness_steps_Nmm_per_rad"] = _pairs(table, "stiffness_steps_Nmm_per_rad", "[time_s, N*mm/rad]")
+    if "seed" in table:
+        values["seed"] = _whole(table, "seed", "elbow_control.")
+    return ElbowControlSettings(**values)
+
+
+def _pairs(table: dict, key: str, what: str) -> tuple[tuple[float, float], ...]:
+    value = table[key]
+    if not (isinstance(value, list) and all(
+            isinstance(p, list) and len(p) == 2 and all(_is_number(v) for v in p) for p in value)):
+        raise StudyError(f"elbow_control.{key} must be a list of {what} pairs")
+    return tuple((float(a), float(b)) for a, b in value)
+
+
+def _table(data: dict, name: str, required: bool = True) -> dict:
+    if name not in data:
+        if required:
+            raise StudyError(f"missing table [{name}]")
+        return {}
+    table = data[name]
+    if not isinstance(table, dict):
+        raise StudyError(f"[{name}] must be a table")
+    return table
+
+
+def _reject_unknown(table: dict, known: tuple[str, ...], prefix: str):
+    for key in table:
+        if key not in known:
+            what = "table" if not prefix else "key"
+            raise StudyError(f"unknown {what} {prefix}{key} (known: {', '.join(known)})")
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _number(table: dict, key: str, prefix: str, unit: str) -> float:
+    value = table[key]
+    if not (_is_number(value) and math.isfinite(value)):
+        unit_text = f" in {unit}" if unit else ""
+        raise StudyError(f"{prefix}{key} must be a finite number{unit_text}, got {value!r}")
+    return float(value)
+
+
+def study_to_toml(study: Study, comment: str = "") -> str:
+    """The study's source text with its [cte] values replaced by ``study.cte`` (comments kept)."""
+    import tomlkit
+
+    document = tomlkit.parse(study.source_text) if study.source_text else tomlkit.document()
+    if "cte" not in document:
+        document["cte"] = tomlkit.table()
+    table = document["cte"]
+    cte = study.cte
+    for key in _CTE_KEYS:
+        value = getattr(cte, key)
+        if key == "control_points":
+            new = tomlkit.array()
+            new.multiline(True)
+            for r, phi in value:
+                new.append(tomlkit.array([r, phi]))
+        else:
+            new = tomlkit.item(value)
+        if key in table and table[key].trivia.comment:
+            new.comment(table[key].trivia.comment.lstrip("# "))
+        table[key] = new
+    text = tomlkit.dumps(document)
+    return "".join(f"# {line}\n" for line in comment.splitlines()) + text if comment else text
+
+
+#: hard bounds on a study file, named in their errors
+MAX_STUDY_BYTES = 1_000_000
+MAX_NESTING_DEPTH = 8  # tables and arrays inside one another (control_points is 3 deep)
+_INT64 = 2**63
+
+
+def _read_toml(path: Path) -> tuple[str, dict]:
+    """The file's text and its parsed tables, every number in it checked by :func:`check_numbers`;
+    errors name the file. Only a regular file of at most MAX_STUDY_BYTES is read."""
+    try:
+        info = path.stat()
+        if not stat.S_ISREG(info.st_mode):
+            raise StudyError(f"{path}: not a regular file (a study is a TOML text file)")
+        if info.st_size > MAX_STUDY_BYTES:
+            raise StudyError(f"{path}: {info.st_size} bytes, larger than a study may be "
+                             f"({MAX_STUDY_BYTES} bytes)")
+        with open(path, "rb") as handle:
+            raw = handle.read(MAX_STUDY_BYTES + 1)
+    except OSError as error:
+        raise StudyError(f"{path}: cannot read study file ({error.strerror or error})") from None
+    if len(raw) > MAX_STUDY_BYTES:
+        raise StudyError(f"{path}: larger than a study may be ({MAX_STUDY_BYTES} bytes)")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise StudyError(f"{path}: not a text (UTF-8) study file") from None
+    return text, parse_toml(text, str(path))
+
+
+def parse_toml(text: str, where: str = "study") -> dict:
+    """``tomllib.loads`` with its failures (malformed text, too deep nesting, integers of thousands
+    of digits) as one-line StudyErrors, then :func:`check_numbers`."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise StudyError(f"{where}: malformed TOML: {error}") from None
+    except RecursionError:
+        raise StudyError(f"{where}: tables or arrays nested deeper than {MAX_NESTING_DEPTH} levels") from None
+    except ValueError:  # int() refuses more than sys.get_int_max_str_digits() digits
+        raise StudyError(f"{where}: malformed TOML: an integer with thousands of digits "
+                         "(TOML integers are 64-bit)") from None
+    check_numbers(data, where)
+    return data
+
+
+def check_numbers(data: dict, where: str = "study"):
+    """Refuse, naming the key, nesting deeper than MAX_NESTING_DEPTH, integers beyond TOML's 64-bit
+    range, inf and NaN, and numbers other than 0 outside units.NUMBER_MAGNITUDE (keys named ``seed`` are
+    exempt from the magnitude): every loader can then convert any number to a float safely."""
+    stack = [("", data, 1)]
+    while stack:
+        name, value, depth = stack.pop()
+        if isinstance(value, (dict, list)):
+            if depth > MAX_NESTING_DEPTH:
+                raise StudyError(f"{where}: {name or 'the file'} nests tables or arrays deeper than "
+                                 f"{MAX_NESTING_DEPTH} levels")
+            if isinstance(value, dict):
+                stack.extend((f"{name}.{key}" if name else key, item, depth + 1) for key, item in value.items())
+            else:
+                stack.extend((f"{name}[{i}]", item, depth + 1) for i, item in enumerate(value))
+            continue
+        if not _is_number(value):
+            continue
+        if isinstance(value, int) and not -_INT64 <= value < _INT64:
+            raise StudyError(f"{where}: {name} is an integer of {len(str(abs(value)))} digits, beyond the "
+                             "64-bit range of TOML integers")
+        problem = check_magnitude(float(value))
+        if problem and not (name.rsplit(".", 1)[-1] == "seed" and math.isfinite(value)):
+            raise StudyError(f"{where}: {name} {problem}")
