@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 from skfem import Basis, ElementTriP2
 
-from ctedesign.continuum.verify import RIM_TOLERANCE_PER_CHORD, build_model, build_solid_model
+from ctedesign.spring.verify import RIM_TOLERANCE_PER_CHORD, build_model, build_solid_model
 from ctedesign.study.cte import load_study
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -14,7 +14,7 @@ import math
 import time
 from pathlib import Path
 
-from ctedesign.continuum.verify import verify_study
+from ctedesign.spring.verify import verify_study
 from ctedesign.study.cte import load_study
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"

@@ -11,10 +11,12 @@ its layer; tests/test_layout.py holds the code to this list.
                                               materials, smooth reference signals
   2  checks geometry                          a check's verdict and its table; the CTE's shape
   3  mechanics                                Exudyn statics and dynamics of a CTE, curve fits
-  4  elbow wrist                              the two joints (neither imports the other)
+  4  elbow wrist continuum                    the two joints (neither imports the other); the
+                                              plane-stress and 3D FE of a part (the beam
+                                              model's continuum roots, its oracles)
   5  study                                    TOML study files -> validated dataclasses
-  6  continuum spring                         a CTE study through the continuum; through the
-                                              beam chain, the export and the calibration
+  6  spring                                   a CTE study through the beam chain, the continuum
+                                              (verify), the export and the calibration
   7  optimize                                 the optimizer and its CTE and wrist problems
   8  sweep                                    parameter sweeps and their store
   9  report                                   text, JSON, plots and the study document

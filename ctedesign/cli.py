@@ -313,7 +313,7 @@ def validate(ctx, study, thickness, material, max_angle, step, elements, model, 
     simulated = _simulate(loaded)
     verification = None
     if with_verify:
-        from .continuum.verify import verify_study
+        from .spring.verify import verify_study
 
         verification = verify_study(loaded, _range_ends(loaded), tolerance=verify_tolerance / 100.0)
     result = validate_study(loaded, model, verification, simulated)
@@ -730,7 +730,7 @@ def verify(ctx, study, thickness, material, max_angle, step, elements, angles, m
            tolerance, json_path, plot_path, law, solid, layers, quiet):
     """FE of the printed outline (plane stress, or 3D with --3d) against the beam model; exit 1 if they disagree."""
     _check_writable(json_path, plot_path)
-    from .continuum.verify import verify_study
+    from .spring.verify import verify_study
     from .report.continuum import verification_plot_png, verification_text
 
     loaded = _load(study, thickness, material, max_angle, step, elements)

@@ -64,7 +64,7 @@ def test_nonlinear_solution_reduces_to_the_linear_one_at_small_angle_and_departs
 
 
 def test_table2_abs_spring_continuum_torque_within_5_percent_of_the_beam_model(abs_study):
-    from ctedesign.continuum.verify import FINE_SIZE_PER_THICKNESS, verify_study
+    from ctedesign.spring.verify import FINE_SIZE_PER_THICKNESS, verify_study
 
     # H/2 elements: the refinement study (ctedesign verify) shows < 0.3 % change beyond this size
     result = verify_study(abs_study, [-math.radians(15), math.radians(15)],
@@ -78,7 +78,7 @@ def test_table2_abs_spring_continuum_torque_within_5_percent_of_the_beam_model(a
 
 
 def test_refinement_stops_once_the_stiffness_settles():
-    from ctedesign.continuum.verify import MESH_TOLERANCE, verify_study
+    from ctedesign.spring.verify import MESH_TOLERANCE, verify_study
     from ctedesign.geometry import CTEDesign
     from ctedesign.materials import builtin_material
     from ctedesign.study.cte import Study
@@ -103,7 +103,7 @@ def test_refinement_stops_once_the_stiffness_settles():
 
 
 def test_verify_refuses_the_zero_angle(abs_study):
-    from ctedesign.continuum.verify import verify_study
+    from ctedesign.spring.verify import verify_study
     from ctedesign.errors import DesignError
 
     with pytest.raises(DesignError, match="non-zero angles"):

@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from ctedesign.continuum.verify import verify_study
+from ctedesign.spring.verify import verify_study
 
 #: CalculiX spring torques (N*mm) at -15 / -7.5 / +7.5 / +15 deg, neo-Hookean, rings elastic
 CALCULIX_PLANE_STRESS = {-15.0: -1982.0, -7.5: -862.0, 7.5: 644.0, 15.0: 1128.0}
@@ -66,7 +66,7 @@ def test_svk_without_the_check_reaches_an_inverted_state_one_element_per_beam(sh
     import numpy as np
 
     from ctedesign.continuum.laws import det
-    from ctedesign.continuum.verify import build_model
+    from ctedesign.spring.verify import build_model
 
     model = build_model(sharp_tpu, 0.544, law="svk")
     model._check_inversion = lambda u, angle: None

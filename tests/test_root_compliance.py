@@ -28,7 +28,7 @@ def hub_stiffness(design, root_model):
 
 
 def continuum_hub_stiffness(design, fine_per_thickness):
-    from ctedesign.continuum.verify import build_model
+    from ctedesign.spring.verify import build_model
 
     study = Study("radial", design, builtin_material("ABS"), AnalysisSettings(),
                   export=OutlineOptions(root_fillet_mm=0.0))

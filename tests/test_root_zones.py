@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from ctedesign.continuum import root_zones as zones_module
-from ctedesign.continuum.verify import verify_study
+from ctedesign.spring.verify import verify_study
 from ctedesign.mechanics.cte_statics import AnalysisSettings, torque_curve
 from ctedesign.mechanics.root_zone import RootZone
 from ctedesign.study.cte import load_study

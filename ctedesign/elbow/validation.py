@@ -202,7 +202,7 @@ def printability_check(printability, design) -> Check:
 
 
 def continuum_check(verification) -> Check:
-    """A validation row from a :class:`~ctedesign.continuum.verify.VerificationResult`: the largest
+    """A validation row from a :class:`~ctedesign.spring.verify.VerificationResult`: the largest
     torque difference between beam model and plane-stress continuum against its tolerance."""
     differences = [abs(a.torque_difference) for a in verification.angles if a.torque_difference is not None]
     worst = 100 * max(differences) if len(differences) == len(verification.angles) else math.nan

@@ -7,7 +7,7 @@ from .cte import stress_model_label
 
 
 def verification_text(result) -> str:
-    """Beam model against continuum, one row per angle, for :class:`~ctedesign.continuum.verify.VerificationResult`."""
+    """Beam model against continuum, one row per angle, for :class:`~ctedesign.spring.verify.VerificationResult`."""
     law = {"neo-hookean": "neo-Hookean", "svk": "St Venant-Kirchhoff"}.get(result.law, result.law)
     kind = "3D continuum (P2 tetrahedra" if result.model == "3D" else "plane-stress continuum (P2 triangles"
     lines = [f"{result.study}: {kind}, {law}, {result.elements} elements, {result.dofs} dofs, "

@@ -227,7 +227,7 @@ def cte_report(study, quick: bool = False, verify: bool = False, progress=None, 
     check = None
     if verify:
         _stage(progress, "continuum check")
-        from ..continuum.verify import verify_study
+        from ..spring.verify import verify_study
         from .continuum import verification_text
 
         limit = max(abs(study.analysis.min_angle_rad), abs(study.analysis.max_angle_rad))

@@ -28,10 +28,10 @@ from scipy.interpolate import CubicSpline
 from ..errors import DesignError
 from ..geometry.outline import cte_outline
 from ..study.cte import Study
-from .mesher import MeshSize, mesh_polygons
-from .laws import make_law
-from .plane_stress import PlaneStressModel
-from .solid import SolidModel
+from ..continuum.mesher import MeshSize, mesh_polygons
+from ..continuum.laws import make_law
+from ..continuum.plane_stress import PlaneStressModel
+from ..continuum.solid import SolidModel
 
 #: stop refining when the small-strain hub torque changes by less than this fraction
 MESH_TOLERANCE = 0.01
