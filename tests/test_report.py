@@ -112,9 +112,11 @@ def test_report_of_the_table2_tpu_spring_shows_every_caveat_before_its_verdict(t
     validity = markdown.index("beam model: OUTSIDE the beam model's validity domain: tightest bend R/(H/2) 0.242",
                               caveats)
     refusal = markdown.index("printable as exported: NO, export refuses it: gap of 0.08 mm", caveats)
+    roots = markdown.index("- roots: rigid clamps\n", caveats)
     verdict = markdown.index("Joint of two CTEs, with the caveats above as rows: **FAIL**")
     row = markdown.index("beam model validity: tightest bend R/(H/2)", verdict)
     assert caveats < bend < verdict and caveats < validity < verdict and caveats < refusal < verdict < row
+    assert caveats < roots < verdict
     assert "PASS**" not in markdown
 
 

@@ -220,6 +220,12 @@ def cte_report(study, quick: bool = False, verify: bool = False, progress=None, 
     caveats.append(f"- stress model: {curve.stress_model.replace('_', ' ')}"
                    + (f", root fillet {curve.root_fillet_mm:g} mm" if curve.stress_model == "curved_beam" else
                       " (tight bends and root fillets are not seen)"))
+    roots = {"rigid": "rigid clamps", "elastic": "elastic (a root spring at a right-angled root)",
+             "continuum": "continuum (the rings with their root zones, condensed from the printed part's "
+                          "plane-stress continuum)"}[curve.root_model]
+    if curve.root_model != "rigid" and material.retardation_time_s:
+        roots += "; the hysteresis run below holds the beam ends in rigid clamps"
+    caveats.append(f"- roots: {roots}")
     caveats.append("- printable as exported: " + ("yes" if printability.printable else
                                                    "NO, export refuses it: " + "; ".join(printability.problems)))
     out.text("\n".join(caveats))
