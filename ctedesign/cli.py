@@ -118,7 +118,16 @@ def _simulate(loaded):
     result = loaded.torque_curve()
     if not result.all_converged:
         raise SolverError(f"{result.failures[0]} (run `ctedesign curve` to see which points)")
+    _echo_model_warnings(loaded, result)
     return result
+
+
+def _echo_model_warnings(loaded, result):
+    """The curve's warnings beyond the design's own (those were shown when the study loaded)."""
+    shown = set(loaded.cte.warnings())
+    for warning in result.warnings:
+        if warning not in shown:
+            click.echo(f"warning: {warning}", err=True)
 
 
 #: output options whose file format is fixed: the name must end in this suffix
@@ -227,6 +236,7 @@ def curve(study, thickness, material, max_angle, step, elements, json_path, csv_
 
     loaded = _load(study, thickness, material, max_angle, step, elements)
     result = loaded.torque_curve()
+    _echo_model_warnings(loaded, result)
 
     if json_path:
         _emit_json(json_path, curve_json(result, loaded))

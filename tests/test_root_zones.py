@@ -92,3 +92,11 @@ def test_continuum_roots_agree_with_the_continuum_of_the_printed_spring(printabl
     elastic = printable.replace_analysis(root_model="elastic").torque_curve()
     misses = [row.continuum_torque_Nmm / elastic.torque_Nmm[elastic.at(row.angle_rad)] - 1 for row in result.angles]
     assert max(np.abs(misses)) > 0.08, misses  # what elastic roots (outside their root-angle bound) miss
+
+
+def test_sharp_continuum_roots_warn_that_their_corner_stress_depends_on_the_mesh(printable):
+    from ctedesign.mechanics.cte_statics import SHARP_CONTINUUM_ROOTS
+
+    sharp = printable.replace_export(root_fillet_mm=0.0).replace_analysis(step_rad=math.radians(5.0))
+    assert SHARP_CONTINUUM_ROOTS in sharp.torque_curve().warnings
+    assert SHARP_CONTINUUM_ROOTS not in printable.replace_analysis(step_rad=math.radians(5.0)).torque_curve().warnings

@@ -16,6 +16,7 @@ from functools import lru_cache
 import manifold3d
 import numpy as np
 
+from ..errors import DesignError
 from ..geometry.cte import CTEDesign
 from ..geometry.outline import OutlineOptions, _stroke, circle_segments, cte_outline, root_fillet_radius_mm
 from ..mechanics.root_zone import ROOT_SIDES, RootZone
@@ -70,7 +71,8 @@ def clean_section_arc_mm(design: CTEDesign, options: OutlineOptions, side: str, 
         if _section_width_mm(outline.cross_section, line.point(u), line.tangent(u), reach) <= clean:
             margin = CUT_MARGIN_PER_THICKNESS * H
             return float(s + margin if side == "hub" else s - margin)
-    raise ValueError(f"no clean section of beam 0 within half its length from the {side}")
+    raise DesignError(f"analysis.root_model = \"continuum\": beam 0 has no section of width H (= {H:g} mm) within "
+                      f"half its length from the {side} ring (the root zone would take the whole beam)")
 
 
 def _section_width_mm(part: manifold3d.CrossSection, point, tangent, reach_mm: float) -> float:

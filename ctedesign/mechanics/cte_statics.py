@@ -87,6 +87,9 @@ BEND_CURVATURE = 0.1
 #: a root without a fillet is a sharp inside corner; printed, its radius is about this fraction of
 #: the nozzle diameter (the extrusion's own rounding), so the concentration factor is taken there
 SHARP_ROOT_RADIUS_PER_NOZZLE = 0.5
+#: continuum roots without fillets have re-entrant corners, whose stress grows as the mesh is refined
+SHARP_CONTINUUM_ROOTS = ("continuum roots with sharp corners ([export] root_fillet_mm = 0): the root zones' peak "
+                         "stress sits in a re-entrant corner and depends on their mesh; give the roots a fillet")
 #: samples per element of the fillet's thickness profile
 FILLET_SAMPLES = 16
 
@@ -830,7 +833,7 @@ def torque_curve(design: CTEDesign, material: Material, settings: AnalysisSettin
         stress_limit_MPa=material.stress_limit_MPa,
         elements=settings.elements,
         failures=failures,
-        warnings=design.warnings(),
+        warnings=design.warnings() + ([SHARP_CONTINUUM_ROOTS] if root_zones is not None and root_fillet_mm <= 0 else []),
         max_stress_feature=feature,
         stress_model=settings.stress_model,
         root_model=settings.root_model,
