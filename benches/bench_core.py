@@ -45,6 +45,7 @@ from ctedesign.geometry.outline import cte_outline  # noqa: E402
 from ctedesign.geometry.printability import check_printability  # noqa: E402
 from ctedesign.elbow.joint import CTECharacteristic  # noqa: E402
 from ctedesign.elbow.validation import validate_joint  # noqa: E402
+from ctedesign.continuum import root_zones as root_zones_module  # noqa: E402
 from ctedesign.mechanics import cte_statics  # noqa: E402
 from ctedesign.mechanics.cte_statics import AnalysisSettings, BeamModel, BeamSection, torque_curve  # noqa: E402
 from ctedesign.optimize.cte import CTEProblem  # noqa: E402
@@ -59,7 +60,9 @@ def new_model_curve(study, settings=None):
     """A curve that builds its model (the first of a process, or of a new mesh)."""
     if hasattr(cte_statics, "_last_model"):  # (older versions build one every time)
         cte_statics._last_model.model = None
-    return torque_curve(study.cte, study.material, settings or study.analysis)
+    settings = settings or study.analysis
+    zones = study.root_zones() if settings.root_model == "continuum" else None  # cached per design
+    return torque_curve(study.cte, study.material, settings, root_zones=zones)
 
 
 def interleaved(functions: dict, repeat: int) -> dict:
@@ -198,6 +201,8 @@ def point_rows(repeat: int):
         print(f"{name:<46} {seconds * 1e3:8.2f} {seconds / cpu['curve']:8.2f}")
     for study_name in ("optimize_shape_tpu", "optimize_thickness_abs"):
         study = load_study(STUDIES / f"{study_name}.toml")
+        if study.analysis.root_model == "continuum":  # the overhead beside a curve; the zones: below
+            study = study.replace_analysis(root_model="elastic")
         problem = CTEProblem(study)
         z = np.clip(problem.start + 0.01, 0.0, 1.0)
         design = study.with_values(problem.values(z))
@@ -205,6 +210,16 @@ def point_rows(repeat: int):
                           repeat)
         print(f"{'optimisation evaluation, ' + study_name:<46} {cpu['evaluation'] * 1e3:8.2f} "
               f"{cpu['evaluation'] / cpu['curve']:8.2f}")
+    # continuum roots (the printable spring, its sweep and shape optimisation): a new design's zones
+    printable = load_study(STUDIES / "elbow_tpu_printable.toml")
+
+    def new_zones():
+        root_zones_module._cached_root_zones.cache_clear()
+        printable.root_zones()
+
+    cpu = interleaved({"zones": new_zones, "curve": lambda: new_model_curve(printable)}, repeat)
+    print(f"{'continuum root zones of a new design (printable)':<46} {cpu['zones'] * 1e3:8.2f} "
+          f"{cpu['zones'] / cpu['curve']:8.2f}  (x its curve, the zones cached)")
     # a local sweep worker: spawn, import, initialise, one point; minus the point measured warm here
     point = interleaved({"point": lambda: sweep.evaluate_point(without, 0, values)}, repeat)["point"]
     starts = []
