@@ -57,19 +57,32 @@ def test_the_cut_lies_past_the_oblique_filleted_root(printable, zones):
 
 def test_stiff_zones_at_the_roots_converge_to_the_rigid_clamps(printable):
     """Zones of stiffness k cut at the centre line's ends are clamps as k grows: the rigid model's
-    curve is approached as 1/k (checks the zones' frames, the turning hub zone and the torque's lever)."""
+    curve is approached as 1/k (the supports and the torque's lever; the frames: the next tests)."""
     design = printable.cte
     rigid = torque_curve(design, printable.material, AnalysisSettings(step_rad=math.radians(2.5), root_model="rigid"))
     errors = []
     for k in (1e6, 1e7):
         stiff = np.diag([k, k, 100 * k])  # N/mm, N/mm, N*mm/rad
-        clamps = tuple(RootZone(side, arc, design.centerline.point(0.0), stiff, np.zeros((0, 2)), np.zeros((3, 3, 0)), 0)
+        clamps = tuple(RootZone(side, arc, stiff, np.zeros((0, 2)), np.zeros((3, 3, 0)), 0)
                        for side, arc in (("hub", 0.0), ("outer", design.centerline.length_mm)))
         held = torque_curve(design, printable.material,
                             AnalysisSettings(step_rad=math.radians(2.5), root_model="continuum"), root_zones=clamps)
         errors.append(np.abs(held.torque_Nmm - rigid.torque_Nmm).max() / np.abs(rigid.torque_Nmm).max())
     assert errors[1] <= 2e-5
     assert 9.0 <= errors[0] / errors[1] <= 11.0
+
+
+def test_a_turned_part_has_the_same_curve(printable):
+    """The part turned by 0.3 rad (every control point's angle): the same zones in turned axes and the
+    same curve (the zones' frames of beam 0 and of the other beams), up to the meshes: gmsh and the
+    polygonised rings place their nodes differently on the turned part (1.4 % at +15 deg; a frame
+    error is tens of per cent)."""
+    points = tuple((r, phi + 0.3) for r, phi in printable.cte.control_points)
+    turned = printable.replace_cte(control_points=points)
+    settings = dict(step_rad=math.radians(5.0))
+    curve, turned_curve = printable.replace_analysis(**settings).torque_curve(), turned.replace_analysis(**settings).torque_curve()
+    assert np.allclose(turned_curve.torque_Nmm, curve.torque_Nmm, rtol=0.025, atol=1e-3 * np.abs(curve.torque_Nmm).max())
+    assert np.allclose(turned_curve.max_stress_MPa, curve.max_stress_MPa, rtol=0.05)
 
 
 def test_continuum_roots_keep_torque_the_derivative_of_strain_energy(printable):
@@ -81,13 +94,13 @@ def test_continuum_roots_keep_torque_the_derivative_of_strain_energy(printable):
 
 def test_continuum_roots_agree_with_the_continuum_of_the_printed_spring(printable):
     """The beam model with continuum roots against the neo-Hookean plane-stress continuum of the
-    whole printed part (fine size H/4): within 5 % in torque and 15 % in peak stress at +-7.5 and
-    +-15 deg, where elastic roots (its roots leave the rings 31 and 53 deg off radial, its hub wall
-    is 1.0 H) miss by about 10 %."""
+    whole printed part (fine size H/4): within 5 % in torque (the issue's bound; measured at most
+    4.4 %) and 10 % in peak stress (the issue's: 15 %) at +-7.5 and +-15 deg, where elastic roots
+    (its roots leave the rings 31 and 53 deg off radial, its hub wall is 1.0 H) miss by about 10 %."""
     result = verify_study(printable, ANGLES, fine_mm=printable.cte.thickness_mm / 4, refine=False)
     for row in result.angles:
         assert abs(row.torque_difference) <= 0.05, (row.angle_rad, row.torque_difference)
-        assert abs(row.continuum_von_mises_MPa / row.beam_stress_MPa - 1) <= 0.15, row.to_dict()
+        assert abs(row.continuum_von_mises_MPa / row.beam_stress_MPa - 1) <= 0.10, row.to_dict()
     assert result.agrees
     elastic = printable.replace_analysis(root_model="elastic").torque_curve()
     misses = [row.continuum_torque_Nmm / elastic.torque_Nmm[elastic.at(row.angle_rad)] - 1 for row in result.angles]

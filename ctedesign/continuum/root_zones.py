@@ -3,18 +3,23 @@
 For each ring, the outline is cut at every beam's first clean section (see :func:`clean_section_arc_mm`)
 and the part on the ring's side is meshed: the ring with the N root zones, fillets, oblique junctions,
 keyways and bolt holes as printed. It is held where the part is held (the bore turns with the shaft,
-the outer rim is clamped), and the N cut sections are moved as rigid lines, all alike (cyclic
-symmetry), by each of three unit motions in turn. The reactions at beam 0's cut give the zone's
-3 x 3 stiffness and the solutions its stress field per unit motion
-(:class:`ctedesign.mechanics.root_zone.RootZone`). Linear small-strain plane stress, quadratic
-triangles; the result is cached per design, outline options and material.
+the outer rim is clamped), and the N cut sections are loaded alike (cyclic symmetry) by the
+Saint-Venant tractions of a beam section (uniform axial stress, parabolic shear, linear bending
+stress) for each unit force and moment in turn. The work-conjugate motions of beam 0's cut give the
+zone's flexibility, whose inverse is its 3 x 3 stiffness, and the solutions its stress field per
+unit motion (:class:`ctedesign.mechanics.root_zone.RootZone`). Tractions, not a cut held as a rigid
+line: a rigid line puts a stress peak in its corners that grows with the mesh. Linear small-strain
+plane stress, quadratic triangles; the result is cached per design, outline options and material
+(built under a lock: gmsh is one process-wide state).
 """
 
 import math
+import threading
 from functools import lru_cache
 
 import manifold3d
 import numpy as np
+from skfem import FacetBasis, LinearForm, asm, condense
 
 from ..errors import DesignError
 from ..geometry.cte import CTEDesign
@@ -37,9 +42,6 @@ SEARCH_STEP_PER_THICKNESS = 0.05
 WIDTH_ROUND_OFF_MM = 1e-3
 #: thickness of the probe strip that measures a section's width (mm)
 PROBE_MM = 0.01
-#: stress samples closer to a cut than this fraction of H are left out (the rigid-line cut is the
-#: model's, not the part's; the beam's own nodal stress covers the section)
-CUT_STRESS_EXCLUSION_PER_THICKNESS = 0.125
 
 
 def root_zones(design: CTEDesign, options: OutlineOptions, E_MPa: float, nu: float) -> tuple[RootZone, RootZone]:
@@ -48,10 +50,15 @@ def root_zones(design: CTEDesign, options: OutlineOptions, E_MPa: float, nu: flo
     return _cached_root_zones(design, options, float(E_MPa), float(nu))
 
 
+#: gmsh keeps one state per process: zones are built one at a time (sweep threads, dask workers)
+_BUILD_LOCK = threading.Lock()
+
+
 @lru_cache(maxsize=16)
 def _cached_root_zones(design, options, E_MPa, nu):
-    outline = cte_outline(design, options)
-    return tuple(_root_zone(design, options, outline, side, E_MPa, nu) for side in ROOT_SIDES)
+    with _BUILD_LOCK:
+        outline = cte_outline(design, options)
+        return tuple(_root_zone(design, options, outline, side, E_MPa, nu) for side in ROOT_SIDES)
 
 
 def clean_section_arc_mm(design: CTEDesign, options: OutlineOptions, side: str, outline=None) -> float:
@@ -106,16 +113,10 @@ def _root_zone(design, options, outline, side, E_MPa, nu) -> RootZone:
                                       MeshSize(fine, max(fine, min(COARSE_PER_FINE * fine, wall)), 2.0 * H), seeds)
     held_radius = design.bore_radius_mm if side == "hub" else design.outer_ring_radius_mm
     model = _ZoneModel(points, triangles, E_MPa, nu, design.width_mm, held_radius,
-                       2.0 * options.tolerance_mm, cuts, H)
+                       2.0 * options.tolerance_mm, cuts, H, 1.0 if side == "hub" else -1.0)
     stiffness, modes = model.condense()
-    x, y = model.stress_points_mm
-    keep = np.ones(x.shape, dtype=bool)
-    for c, t in cuts:
-        along = (x - c[0]) * t[0] + (y - c[1]) * t[1]
-        keep &= ~((np.abs(along) < CUT_STRESS_EXCLUSION_PER_THICKNESS * H) & (np.hypot(x - c[0], y - c[1]) < H))
-    return RootZone(side=side, arc_mm=arc, point_mm=np.asarray(point, dtype=float), stiffness=stiffness,
-                    stress_points_mm=np.column_stack((x[keep], y[keep])),
-                    stress_modes_MPa=modes[:, :, keep], dofs=model.dofs)
+    return RootZone(side=side, arc_mm=arc, stiffness=stiffness, stress_points_mm=model.stress_points_mm.T,
+                    stress_modes_MPa=modes, dofs=model.dofs)
 
 
 def _zone_outline(design, options, outline, side, arc, cuts) -> manifold3d.CrossSection:
@@ -126,7 +127,8 @@ def _zone_outline(design, options, outline, side, arc, cuts) -> manifold3d.Cross
     middle = 0.5 * (design.inner_ring_radius_mm + design.outer_ring_inner_radius_mm)
     tolerance = options.tolerance_mm
     ring = _disk(middle, tolerance)
-    keep = ring if side == "hub" else _disk(design.outer_ring_radius_mm + 1.0, tolerance) - ring
+    outside = design.outer_ring_radius_mm + options.protrusion_height_mm + 1.0  # beyond any tab
+    keep = ring if side == "hub" else _disk(outside, tolerance) - ring
     # the rest of each beam: a stroke a little wider than the beam from the cut on, whose round cap
     # at the cut is trimmed off behind the cut line (so the cut is a straight section)
     width = 0.5 * H + min(0.5, 0.25 * H)
@@ -147,59 +149,79 @@ def _zone_outline(design, options, outline, side, arc, cuts) -> manifold3d.Cross
 
 
 class _ZoneModel(PlaneStressModel):
-    """Linear plane-stress model of a root zone: held on the circle ``held_radius_mm``, its N cut
-    sections moved as rigid lines."""
+    """Linear plane-stress model of a root zone, held on the circle ``held_radius_mm``; its N cut
+    sections (points and centre-line tangents ``cuts``, ``outward`` +1 when the beam continues
+    along the tangent, -1 against it) are loaded by a beam's section tractions."""
 
-    def __init__(self, points, triangles, E_MPa, nu, width_mm, held_radius_mm, rim_tolerance_mm, cuts, thickness_mm):
+    def __init__(self, points, triangles, E_MPa, nu, width_mm, held_radius_mm, rim_tolerance_mm, cuts,
+                 thickness_mm, outward):
         self._cuts = cuts
         self._thickness = thickness_mm
+        self._outward = outward
         super().__init__(points, triangles, E_MPa, nu, width_mm, hub_radius_mm=held_radius_mm,
                          clamp_radius_mm=held_radius_mm, order=2, rim_tolerance_mm=rim_tolerance_mm, law="svk")
 
-    def _rim_dofs(self, radius_mm, tolerance_mm, label):
-        if label == "hub":  # the held rim
-            return super()._rim_dofs(radius_mm, tolerance_mm, label)
-        dofs = []
-        for c, t in self._cuts:
-            facets = self.mesh.facets_satisfying(
-                lambda x, c=c, t=t: (np.abs((x[0] - c[0]) * t[0] + (x[1] - c[1]) * t[1]) < 1e-6)
-                & (np.hypot(x[0] - c[0], x[1] - c[1]) < self._thickness), boundaries_only=True)
-            dofs.append(self.basis.get_dofs(facets).all())
-        return np.concatenate(dofs)
-
     @property
     def stress_points_mm(self) -> np.ndarray:
+        """(2, P) quadrature points (mm) where :meth:`condense` samples the stress."""
         return self.basis.mapping.F(self.basis.X).reshape(2, -1)
 
+    def _cut_facets(self, c, t) -> np.ndarray:
+        return self.mesh.facets_satisfying(
+            lambda x: (np.abs((x[0] - c[0]) * t[0] + (x[1] - c[1]) * t[1]) < 1e-6)
+            & (np.hypot(x[0] - c[0], x[1] - c[1]) < self._thickness), boundaries_only=True)
+
+    def _section_load(self, beam: int, case: int) -> np.ndarray:
+        """Nodal forces (N) of the Saint-Venant tractions of a unit force x, force y (N) or moment
+        (N*mm) (``case`` 0, 1, 2, in beam 0's axes turned to ``beam``) on that beam's cut:
+        uniform axial stress, parabolic shear, linear bending stress."""
+        c, t = self._cuts[beam]
+        out = self._outward * np.asarray(t)
+        n = np.array([-t[1], t[0]])
+        H, B = self._thickness, self.thickness_mm
+        area, inertia = H * B, B * H**3 / 12.0
+        force = np.zeros(2) if case == 2 else _turn(math.atan2(t[1], t[0]) - math.atan2(
+            self._cuts[0][1][1], self._cuts[0][1][0])) @ np.eye(2)[case]
+        sense = n[0] * out[1] - n[1] * out[0]  # (n x out)_z: the moment of a tension at +y
+
+        def traction(v, w):
+            y = (w.x[0] - c[0]) * n[0] + (w.x[1] - c[1]) * n[1]
+            normal = force @ out / area + (sense * y / inertia if case == 2 else 0.0)
+            shear = 1.5 * (force @ n) / area * (1.0 - (2.0 * y / H) ** 2)
+            return (normal * out[0] + shear * n[0]) * v[0] + (normal * out[1] + shear * n[1]) * v[1]
+
+        facets = FacetBasis(self.mesh, self.basis.elem, facets=self._cut_facets(c, t), intorder=4)
+        return asm(LinearForm(traction), facets) * B
+
     def condense(self) -> tuple[np.ndarray, np.ndarray]:
-        """(3 x 3 stiffness at beam 0's cut, (3, 3, P) stress per unit motion)."""
+        """(3 x 3 stiffness at beam 0's cut, (3, 3, P) stress per unit motion of the cut).
+
+        Every cut is loaded alike (cyclic symmetry) by each unit generalised force in turn; the
+        cut's generalised motion is the one work-conjugate to it (the load vector of beam 0 times
+        the displacements: mean displacement, rotation of the section), so the flexibility is
+        symmetric and its inverse the stiffness."""
         K = self._linear_stiffness_matrix()
-        x, y = self.locations[:2]
-        cut = self.clamp_dofs
-        owner = np.argmin([np.hypot(x[cut] - c[0], y[cut] - c[1]) for c, _ in self._cuts], axis=0)
-        stiffness, modes = np.zeros((3, 3)), []
-        for j in range(3):
-            motion = np.zeros(3)
-            motion[j] = 1.0
-            u = np.zeros(self.dofs)
-            for beam, (c, _) in enumerate(self._cuts):
-                dofs = cut[owner == beam]
-                angle = math.atan2(self._cuts[beam][1][1], self._cuts[beam][1][0]) - math.atan2(
-                    self._cuts[0][1][1], self._cuts[0][1][0])
-                shift = _turn(angle) @ motion[:2]
-                ux = shift[0] - motion[2] * (y[dofs] - c[1])
-                uy = shift[1] + motion[2] * (x[dofs] - c[0])
-                u[dofs] = np.where(self.component[dofs] == 0, ux, uy)
-            u = self._solve_condensed(K, u)
-            reaction = K @ u
-            dofs = cut[owner == 0]
-            c = self._cuts[0][0]
-            fx = reaction[dofs] * (self.component[dofs] == 0)
-            fy = reaction[dofs] * (self.component[dofs] == 1)
-            stiffness[:, j] = (fx.sum(), fy.sum(), np.sum((x[dofs] - c[0]) * fy - (y[dofs] - c[1]) * fx))
+        loads = [[self._section_load(beam, case) for beam in range(len(self._cuts))] for case in range(3)]
+        solutions, fields = [], []
+        for case in range(3):
+            u = self._solve_condensed_load(K, sum(loads[case]))
+            solutions.append(u)
             sigma = self._cauchy(u, nonlinear=False)
-            modes.append(np.stack([sigma[0, 0], sigma[1, 1], sigma[0, 1]]).reshape(3, -1))
-        return 0.5 * (stiffness + stiffness.T), np.stack(modes)
+            fields.append(np.stack([sigma[0, 0], sigma[1, 1], sigma[0, 1]]).reshape(3, -1))
+        # each beam's cut motion in its own turned axes; their mean keeps the zone's energy when a
+        # feature (a keyway, bolts, tabs) is not N-fold symmetric
+        beams = len(self._cuts)
+        flexibility = np.array([[np.mean([loads[i][b] @ solutions[j] for b in range(beams)])
+                                 for j in range(3)] for i in range(3)])
+        stiffness = np.linalg.inv(0.5 * (flexibility + flexibility.T))
+        modes = np.einsum("jcp,jm->mcp", np.stack(fields), stiffness)
+        return 0.5 * (stiffness + stiffness.T), modes
+
+    def _solve_condensed_load(self, K, load):
+        A, b, x, interior = condense(K, load, D=self.hub_dofs)
+        out = x.copy()
+        out[interior] = self._solve(A, b)
+        return out
 
 
 def _turn(angle_rad: float) -> np.ndarray:

@@ -5,8 +5,8 @@ spring describes it: the ring wall bends and stretches under the beam's pull, an
 material on the acute side of an oblique root carries load. The ``"continuum"`` root model of the
 beam statics replaces each root by what the plane-stress continuum of the printed part says about
 it (built by :mod:`ctedesign.continuum.root_zones`): the ring with every beam's root zone cut at
-its first clean section (the width across the beam back to H), condensed to that section moving
-as a rigid line. That gives, at the cut, a 3 x 3 stiffness for the beam's force and moment, and
+its first clean section (the width across the beam back to H), condensed to that section loaded
+by a beam's section tractions. That gives, at the cut, a 3 x 3 stiffness for the beam's force and moment, and
 the linear stress field in the zone for each of the three unit motions of the cut, from which the
 peak root stress of any state follows.
 
@@ -30,7 +30,6 @@ class RootZone:
         side: ``"hub"`` or ``"outer"``.
         arc_mm: arc length along the centre line (from its start on the inner ring) of the cut
             section where the beam model takes over.
-        point_mm: the cut's centre-line point (x, y) of beam 0 in the unloaded part.
         stiffness: 3 x 3 stiffness of the zone at the cut for the generalised motion (ux mm, uy mm,
             rotation rad) of the cut section relative to its ring, in the part's x, y axes: rows
             force x (N), force y (N), moment about the cut point (N*mm). Symmetric.
@@ -42,7 +41,6 @@ class RootZone:
 
     side: str
     arc_mm: float
-    point_mm: np.ndarray
     stiffness: np.ndarray
     stress_points_mm: np.ndarray
     stress_modes_MPa: np.ndarray

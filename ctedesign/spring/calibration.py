@@ -711,7 +711,6 @@ def joint_reach(study, values: dict | None = None, span_deg: float = JOINT_SPAN_
     calibration ``values`` (parameter name -> value) applied; the curve is simulated to +-``span_deg``.
     ``limit_Nmm``: the motor torque limit (default :func:`motor_limit_Nmm`; ``math.inf``: none)."""
     from ..elbow.joint import PRELOAD_GRID_POINTS, CTECharacteristic
-    from ..mechanics import torque_curve
 
     values = dict(values or {})
     candidate = _with(study, values).replace_analysis(max_angle_rad=math.radians(span_deg),
@@ -719,7 +718,7 @@ def joint_reach(study, values: dict | None = None, span_deg: float = JOINT_SPAN_
     limit = motor_limit_Nmm(study)[0] if limit_Nmm is None else limit_Nmm
     factor = study.requirements.stress_safety_factor if study.requirements is not None else 1.0
     allowed_stress = candidate.material.stress_limit_MPa / factor
-    curve = torque_curve(candidate.cte, candidate.material, candidate.analysis)
+    curve = candidate.torque_curve()
     cte = CTECharacteristic.from_curve(curve)
     # the converged run around 0 only (a failed far end leaves the rest usable)
     preload = np.linspace(*cte.range_rad, 4 * PRELOAD_GRID_POINTS)
