@@ -113,3 +113,18 @@ def test_sharp_continuum_roots_warn_that_their_corner_stress_depends_on_the_mesh
     sharp = printable.replace_export(root_fillet_mm=0.0).replace_analysis(step_rad=math.radians(5.0))
     assert SHARP_CONTINUUM_ROOTS in sharp.torque_curve().warnings
     assert SHARP_CONTINUUM_ROOTS not in printable.replace_analysis(step_rad=math.radians(5.0)).torque_curve().warnings
+
+
+def test_zones_build_from_several_threads_at_once(printable):
+    """gmsh is one state per process: four threads building four designs' zones at once (as a sweep's
+    threads do) get what one thread gets, one design after another."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    designs = [printable.replace_cte(thickness_mm=h) for h in (3.1, 3.2, 3.3, 3.4)]
+    zones_module._cached_root_zones.cache_clear()
+    with ThreadPoolExecutor(4) as pool:
+        parallel = list(pool.map(lambda study: study.root_zones(), designs))
+    zones_module._cached_root_zones.cache_clear()
+    for study, zones in zip(designs, parallel):
+        for zone, alone in zip(zones, study.root_zones()):
+            assert np.allclose(zone.stiffness, alone.stiffness, rtol=1e-9)
