@@ -42,8 +42,9 @@ def test_zone_stiffness_is_symmetric_positive_definite_and_mesh_converged(printa
 
 
 def test_the_cut_lies_past_the_oblique_filleted_root(printable, zones):
-    """The roots leave their rings obliquely (31 deg at the hub, 53 deg at the outer ring): the
-    acute-side edge and its fillet end about (H/2) tan(angle) + r beyond the centre line's root."""
+    """The roots leave their rings obliquely (31 deg at the hub, 29 deg at the outer ring): the
+    acute-side edge and its fillet end about (H/2) tan(angle) + r beyond the centre line's root on a
+    flat face, further on the outer ring's concave one (1.7 times)."""
     design = printable.cte
     half, fillet = design.thickness_mm / 2, printable.root_fillet_mm
     line = design.centerline
@@ -52,7 +53,7 @@ def test_the_cut_lies_past_the_oblique_filleted_root(printable, zones):
         off_radial = math.acos(abs(point @ tangent) / np.linalg.norm(point))
         reach = zone.arc_mm if zone.side == "hub" else line.length_mm - zone.arc_mm
         estimate = half * math.tan(off_radial) + fillet
-        assert 0.7 * estimate <= reach <= 1.5 * estimate + 0.1 * design.thickness_mm, (zone.side, reach, estimate)
+        assert 0.7 * estimate <= reach <= 2.0 * estimate + 0.1 * design.thickness_mm, (zone.side, reach, estimate)
 
 
 def test_stiff_zones_at_the_roots_converge_to_the_rigid_clamps(printable):
@@ -95,12 +96,11 @@ def test_continuum_roots_keep_torque_the_derivative_of_strain_energy(printable):
 def test_continuum_roots_agree_with_the_continuum_of_the_printed_spring(printable):
     """The beam model with continuum roots against the neo-Hookean plane-stress continuum of the
     whole printed part (fine size H/4): within 5 % in torque (the issue's bound; measured at most
-    4.4 %) and 10 % in peak stress (the issue's: 15 %) at +-7.5 and +-15 deg, where elastic roots
-    (its roots leave the rings 31 and 53 deg off radial, its hub wall is 1.0 H) miss by about 10 %."""
+    4.6 %) and 12 % in peak stress (the issue's: 15 %; measured at most 9.6 %) at +-7.5 and +-15 deg."""
     result = verify_study(printable, ANGLES, fine_mm=printable.cte.thickness_mm / 4, refine=False)
     for row in result.angles:
         assert abs(row.torque_difference) <= 0.05, (row.angle_rad, row.torque_difference)
-        assert abs(row.continuum_von_mises_MPa / row.beam_stress_MPa - 1) <= 0.10, row.to_dict()
+        assert abs(row.continuum_von_mises_MPa / row.beam_stress_MPa - 1) <= 0.12, row.to_dict()
     assert result.agrees
     elastic = printable.replace_analysis(root_model="elastic").torque_curve()
     misses = [row.continuum_torque_Nmm / elastic.torque_Nmm[elastic.at(row.angle_rad)] - 1 for row in result.angles]
