@@ -22,8 +22,9 @@ import numpy as np
 from skfem import FacetBasis, LinearForm, asm, condense
 
 from ..errors import DesignError
+from ..geometry.centerline import rotation_matrix
 from ..geometry.cte import CTEDesign
-from ..geometry.outline import OutlineOptions, _stroke, circle_segments, cte_outline, root_fillet_radius_mm
+from ..geometry.outline import OutlineOptions, _circle, _stroke, circle_segments, cte_outline, root_fillet_radius_mm
 from ..mechanics.root_zone import ROOT_SIDES, RootZone
 from .mesher import MeshSize, mesh_polygons
 from .plane_stress import PlaneStressModel
@@ -102,7 +103,7 @@ def _root_zone(design, options, outline, side, E_MPa, nu) -> RootZone:
     arc = clean_section_arc_mm(design, options, side, outline)
     u_cut = line.parameter_at_arc(arc)
     point, tangent = line.point(u_cut), line.tangent(u_cut)
-    turns = [_turn(design.beam_angle(i)) for i in range(design.beams)]
+    turns = [rotation_matrix(design.beam_angle(i)) for i in range(design.beams)]
     cuts = [(turn @ point, turn @ tangent) for turn in turns]
     part = _zone_outline(design, options, outline, side, arc, cuts)
     fine = FINE_PER_THICKNESS * H
@@ -120,15 +121,15 @@ def _root_zone(design, options, outline, side, E_MPa, nu) -> RootZone:
 
 
 def _zone_outline(design, options, outline, side, arc, cuts) -> manifold3d.CrossSection:
-    """The printed outline on the ``side`` of every beam's cut: the other ring and the rest of
-    each beam are cut away."""
+    """The printed outline on the ``side`` of every beam's cut (``cuts``: point and tangent per
+    beam, beam 0 first, at arc length ``arc``): the other ring and the rest of each beam are cut away."""
     line = design.centerline
     H = design.thickness_mm
     middle = 0.5 * (design.inner_ring_radius_mm + design.outer_ring_inner_radius_mm)
     tolerance = options.tolerance_mm
-    ring = _disk(middle, tolerance)
+    ring = manifold3d.CrossSection([_circle(middle, tolerance)])
     outside = design.outer_ring_radius_mm + options.protrusion_height_mm + 1.0  # beyond any tab
-    keep = ring if side == "hub" else _disk(outside, tolerance) - ring
+    keep = ring if side == "hub" else manifold3d.CrossSection([_circle(outside, tolerance)]) - ring
     # the rest of each beam: a stroke a little wider than the beam from the cut on, whose round cap
     # at the cut is trimmed off behind the cut line (so the cut is a straight section)
     width = 0.5 * H + min(0.5, 0.25 * H)
@@ -137,7 +138,7 @@ def _zone_outline(design, options, outline, side, arc, cuts) -> manifold3d.Cross
     if side == "outer":
         beam = beam[::-1]
     rest = _stroke(beam, width, circle_segments(width, tolerance))
-    c, t = line.point(line.parameter_at_arc(arc)), line.tangent(line.parameter_at_arc(arc))
+    c, t = cuts[0]
     direction = t if side == "hub" else -t  # from the cut towards the rest of the beam
     n = np.array([-direction[1], direction[0]])
     span = 2.0 * width
@@ -180,7 +181,7 @@ class _ZoneModel(PlaneStressModel):
         n = np.array([-t[1], t[0]])
         H, B = self._thickness, self.thickness_mm
         area, inertia = H * B, B * H**3 / 12.0
-        force = np.zeros(2) if case == 2 else _turn(math.atan2(t[1], t[0]) - math.atan2(
+        force = np.zeros(2) if case == 2 else rotation_matrix(math.atan2(t[1], t[0]) - math.atan2(
             self._cuts[0][1][1], self._cuts[0][1][0])) @ np.eye(2)[case]
         sense = n[0] * out[1] - n[1] * out[0]  # (n x out)_z: the moment of a tension at +y
 
@@ -222,17 +223,6 @@ class _ZoneModel(PlaneStressModel):
         out = x.copy()
         out[interior] = self._solve(A, b)
         return out
-
-
-def _turn(angle_rad: float) -> np.ndarray:
-    c, s = math.cos(angle_rad), math.sin(angle_rad)
-    return np.array([[c, -s], [s, c]])
-
-
-def _disk(radius_mm: float, tolerance_mm: float) -> manifold3d.CrossSection:
-    count = circle_segments(radius_mm, tolerance_mm)
-    angle = np.linspace(0.0, 2.0 * math.pi, count, endpoint=False)
-    return manifold3d.CrossSection([np.column_stack((radius_mm * np.cos(angle), radius_mm * np.sin(angle)))])
 
 
 def _polygon(corners: np.ndarray) -> manifold3d.CrossSection:
