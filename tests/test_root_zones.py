@@ -1,6 +1,8 @@
-"""Continuum roots (`[analysis] root_model = "continuum"`): each ring with its root zones is the
-condensed plane-stress continuum of the printed part. Oracles: the full continuum of the part
-(neo-Hookean, plane stress), energy consistency, the rigid-clamp limit, mesh convergence of the zones."""
+"""Continuum roots (`[analysis] root_model = "continuum"` / `"continuum_3d"`): each ring with its
+root zones is the condensed plane-stress (or 3D) continuum of the printed part. Oracles: the full
+continuum of the part (neo-Hookean, plane stress and 3D), energy consistency, the rigid-clamp limit,
+mesh convergence of the zones, the plane-stress and plane-strain bounds of the 3D zones and their
+thin-part limit."""
 
 import math
 
@@ -39,6 +41,55 @@ def test_zone_stiffness_is_symmetric_positive_definite_and_mesh_converged(printa
     for coarse, fine in zip(zones, finer):
         assert fine.dofs > 1.5 * coarse.dofs
         assert np.abs(coarse.stiffness - fine.stiffness).max() <= 0.01 * np.abs(fine.stiffness).max()
+
+
+def plane_strain_zones(study):
+    """The plane-stress zones with the plane-strain substitution E / (1 - nu^2), nu / (1 - nu)."""
+    E, nu = study.material.E_MPa, study.material.nu
+    return zones_module.root_zones(study.cte, study.export, E / (1 - nu**2), nu / (1 - nu))
+
+
+def assert_stiffer(stiff, soft, margin=0.0):
+    """stiff - soft is positive semidefinite (to round-off), its smallest eigenvalue above margin
+    times the largest entry of soft."""
+    scale = np.abs(soft).max()
+    assert np.linalg.eigvalsh(stiff - soft).min() >= margin * scale - 1e-9 * scale
+
+
+def test_3d_zones_lie_between_their_plane_stress_and_plane_strain_bounds(printable, zones):
+    """The plane-stress stress field is statically admissible in 3D (complementary energy: the 3D
+    zone is at least as stiff); plane strain adds the constraint eps_zz = 0 (at least as stiff as 3D).
+    At B = 2.9 H and nu = 0.45 the 3D zone is 4-8 % stiffer than plane stress (measured 4.0-7.6 %
+    on the diagonal); that is what closes the printable spring's 3D gap."""
+    solid = printable.root_zones("continuum_3d")
+    for plane, three_d, strain in zip(zones, solid, plane_strain_zones(printable)):
+        assert three_d.arc_mm == plane.arc_mm
+        assert np.allclose(three_d.stiffness, three_d.stiffness.T)
+        assert_stiffer(three_d.stiffness, plane.stiffness, margin=1e-3)
+        assert_stiffer(strain.stiffness, three_d.stiffness, margin=1e-3)
+        ratio = np.diag(three_d.stiffness) / np.diag(plane.stiffness)
+        assert np.all((1.03 < ratio) & (ratio < 1.10)), ratio
+
+
+def test_3d_zones_of_a_thin_part_are_its_plane_stress_zones(printable):
+    """B = 1 mm (H / 3.5): the width no longer restrains the ring and 3D tends to plane stress
+    (measured within 0.74 % on the diagonal, 1.5 % with the plane-strain bound 8-37 % above)."""
+    thin = printable.replace_cte(width_mm=1.0)
+    for plane, three_d in zip(thin.root_zones("continuum"), thin.root_zones("continuum_3d")):
+        assert_stiffer(three_d.stiffness, plane.stiffness)
+        assert np.abs(three_d.stiffness - plane.stiffness).max() <= 0.01 * np.abs(plane.stiffness).max()
+
+
+@pytest.mark.slow
+def test_3d_zones_converge_through_the_width(printable, monkeypatch):
+    """2 layers of P2 tetrahedra over B/2 (the default for this spring) against 4: 0.1 % in torque."""
+    coarse = printable.replace_analysis(root_model="continuum_3d", step_rad=math.radians(5.0)).torque_curve()
+    monkeypatch.setattr(zones_module, "MIN_SOLID_LAYERS", 4)
+    zones_module._cached_root_zones.cache_clear()
+    fine = printable.replace_analysis(root_model="continuum_3d", step_rad=math.radians(5.0)).torque_curve()
+    zones_module._cached_root_zones.cache_clear()
+    assert np.allclose(coarse.torque_Nmm, fine.torque_Nmm, rtol=2e-3, atol=1e-3)
+    assert np.allclose(coarse.max_stress_MPa, fine.max_stress_MPa, rtol=5e-3)
 
 
 def test_the_cut_lies_past_the_oblique_filleted_root(printable, zones):

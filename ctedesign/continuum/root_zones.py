@@ -1,4 +1,4 @@
-"""The root zones of a CTE from the plane-stress continuum of its printed outline.
+"""The root zones of a CTE from the continuum of its printed outline: plane stress, or 3D.
 
 For each ring, the outline is cut at every beam's first clean section (see :func:`clean_section_arc_mm`)
 and the part on the ring's side is meshed: the ring with the N root zones, fillets, oblique junctions,
@@ -8,9 +8,17 @@ Saint-Venant tractions of a beam section (uniform axial stress, parabolic shear,
 stress) for each unit force and moment in turn. The work-conjugate motions of beam 0's cut give the
 zone's flexibility, whose inverse is its 3 x 3 stiffness, and the solutions its stress field per
 unit motion (:class:`ctedesign.mechanics.root_zone.RootZone`). Tractions, not a cut held as a rigid
-line: a rigid line puts a stress peak in its corners that grows with the mesh. Linear small-strain
-plane stress, quadratic triangles; the result is cached per design, outline options and material
-(built under a lock: gmsh is one process-wide state).
+line: a rigid line puts a stress peak in its corners that grows with the mesh.
+
+Linear small strain, quadratic elements: plane stress on triangles (``root_model = "continuum"``,
+about 0.5 s a design), or the zone's outline extruded through the width (``"continuum_3d"``: half
+the width with a symmetry plane, P2 tetrahedra, tractions uniform through the width; about 15 s).
+Plane stress leaves the width free to contract; where a root's stress varies over lengths shorter
+than the width B, the middle of the width is held close to plane strain, and the printed ring is
+stiffer than its plane-stress model: 4-8 % in the three stiffness entries of the printable TPU spring
+(B = 10 mm, H = 3.5 mm, nu = 0.45), which is most of what the 3D continuum of the whole part adds
+over plane stress. The result is cached per design, outline options, material and model (built under
+a lock: gmsh is one process-wide state).
 """
 
 import math
@@ -20,6 +28,7 @@ from functools import lru_cache
 import manifold3d
 import numpy as np
 from skfem import FacetBasis, LinearForm, asm, condense
+from skfem.models.elasticity import linear_elasticity
 
 from ..errors import DesignError
 from ..geometry.centerline import rotation_matrix
@@ -28,6 +37,7 @@ from ..geometry.outline import OutlineOptions, _circle, _stroke, circle_segments
 from ..mechanics.root_zone import ROOT_SIDES, RootZone
 from .mesher import MeshSize, mesh_polygons
 from .plane_stress import PlaneStressModel
+from .solid import SolidModel
 
 #: element size in the zone over the beam thickness (the zone's stiffness changes by 0.1 % from
 #: H/3 to H/6 on the printable TPU spring)
@@ -43,12 +53,18 @@ SEARCH_STEP_PER_THICKNESS = 0.05
 WIDTH_ROUND_OFF_MM = 1e-3
 #: thickness of the probe strip that measures a section's width (mm)
 PROBE_MM = 0.01
+#: 3D zones: the largest layer of tetrahedra through the half width, over H (at least
+#: MIN_SOLID_LAYERS; the printable TPU spring's zone stiffness changes by 0.4 % from 2 to 4 layers)
+SOLID_LAYER_PER_THICKNESS = 1.5
+MIN_SOLID_LAYERS = 2
 
 
-def root_zones(design: CTEDesign, options: OutlineOptions, E_MPa: float, nu: float) -> tuple[RootZone, RootZone]:
+def root_zones(design: CTEDesign, options: OutlineOptions, E_MPa: float, nu: float,
+               solid: bool = False) -> tuple[RootZone, RootZone]:
     """The hub's and the outer ring's root zones of ``design`` printed with ``options`` in a
-    material of Young's modulus ``E_MPa`` and Poisson's ratio ``nu``."""
-    return _cached_root_zones(design, options, float(E_MPa), float(nu))
+    material of Young's modulus ``E_MPa`` and Poisson's ratio ``nu``: plane stress, or with
+    ``solid`` the 3D continuum over the width."""
+    return _cached_root_zones(design, options, float(E_MPa), float(nu), bool(solid))
 
 
 #: gmsh keeps one state per process: zones are built one at a time (sweep threads, dask workers)
@@ -56,10 +72,10 @@ _BUILD_LOCK = threading.Lock()
 
 
 @lru_cache(maxsize=16)
-def _cached_root_zones(design, options, E_MPa, nu):
+def _cached_root_zones(design, options, E_MPa, nu, solid):
     with _BUILD_LOCK:
         outline = cte_outline(design, options)
-        return tuple(_root_zone(design, options, outline, side, E_MPa, nu) for side in ROOT_SIDES)
+        return tuple(_root_zone(design, options, outline, side, E_MPa, nu, solid) for side in ROOT_SIDES)
 
 
 def clean_section_arc_mm(design: CTEDesign, options: OutlineOptions, side: str, outline=None) -> float:
@@ -97,7 +113,7 @@ def _section_width_mm(part: manifold3d.CrossSection, point, tangent, reach_mm: f
     return 0.0
 
 
-def _root_zone(design, options, outline, side, E_MPa, nu) -> RootZone:
+def _root_zone(design, options, outline, side, E_MPa, nu, solid) -> RootZone:
     line = design.centerline
     H = design.thickness_mm
     arc = clean_section_arc_mm(design, options, side, outline)
@@ -113,8 +129,13 @@ def _root_zone(design, options, outline, side, E_MPa, nu) -> RootZone:
     points, triangles = mesh_polygons([np.asarray(c, dtype=float) for c in part.to_polygons()],
                                       MeshSize(fine, max(fine, min(COARSE_PER_FINE * fine, wall)), 2.0 * H), seeds)
     held_radius = design.bore_radius_mm if side == "hub" else design.outer_ring_radius_mm
-    model = _ZoneModel(points, triangles, E_MPa, nu, design.width_mm, held_radius,
-                       2.0 * options.tolerance_mm, cuts, H, 1.0 if side == "hub" else -1.0)
+    arguments = (points, triangles, E_MPa, nu, design.width_mm, held_radius, 2.0 * options.tolerance_mm,
+                 cuts, H, 1.0 if side == "hub" else -1.0)
+    if solid:
+        layers = max(MIN_SOLID_LAYERS, math.ceil(0.5 * design.width_mm / (SOLID_LAYER_PER_THICKNESS * H)))
+        model = _SolidZoneModel(*arguments, layers=layers)
+    else:
+        model = _ZoneModel(*arguments)
     stiffness, modes = model.condense()
     return RootZone(side=side, arc_mm=arc, stiffness=stiffness, stress_points_mm=model.stress_points_mm.T,
                     stress_modes_MPa=modes, dofs=model.dofs)
@@ -149,23 +170,22 @@ def _zone_outline(design, options, outline, side, arc, cuts) -> manifold3d.Cross
     return (outline.cross_section ^ keep) - manifold3d.CrossSection.batch_boolean(cutters, manifold3d.OpType.Add)
 
 
-class _ZoneModel(PlaneStressModel):
-    """Linear plane-stress model of a root zone, held on the circle ``held_radius_mm``; its N cut
-    sections (points and centre-line tangents ``cuts``, ``outward`` +1 when the beam continues
-    along the tangent, -1 against it) are loaded by a beam's section tractions."""
+class _CutLoads:
+    """The zone's N cut sections (points and centre-line tangents ``cuts``; ``outward`` +1 when the
+    beam continues along the tangent, -1 against it) loaded by a beam's section tractions, and the
+    condensation to beam 0's cut; mixed into the plane-stress and the 3D zone model."""
 
-    def __init__(self, points, triangles, E_MPa, nu, width_mm, held_radius_mm, rim_tolerance_mm, cuts,
-                 thickness_mm, outward):
+    def _init_cuts(self, cuts, thickness_mm: float, outward: float, width_mm: float):
         self._cuts = cuts
         self._thickness = thickness_mm
         self._outward = outward
-        super().__init__(points, triangles, E_MPa, nu, width_mm, hub_radius_mm=held_radius_mm,
-                         clamp_radius_mm=held_radius_mm, order=2, rim_tolerance_mm=rim_tolerance_mm, law="svk")
+        self._width = width_mm
 
     @property
     def stress_points_mm(self) -> np.ndarray:
-        """(2, P) quadrature points (mm) where :meth:`condense` samples the stress."""
-        return self.basis.mapping.F(self.basis.X).reshape(2, -1)
+        """(2, P) in-plane coordinates (mm) of the quadrature points where :meth:`condense` samples
+        the stress."""
+        return self.basis.mapping.F(self.basis.X).reshape(self.dim, -1)[:2]
 
     def _cut_facets(self, c, t) -> np.ndarray:
         return self.mesh.facets_satisfying(
@@ -175,11 +195,11 @@ class _ZoneModel(PlaneStressModel):
     def _section_load(self, beam: int, case: int) -> np.ndarray:
         """Nodal forces (N) of the Saint-Venant tractions of a unit force x, force y (N) or moment
         (N*mm) (``case`` 0, 1, 2, in beam 0's axes turned to ``beam``) on that beam's cut:
-        uniform axial stress, parabolic shear, linear bending stress."""
+        uniform axial stress, parabolic shear, linear bending stress, uniform through the width."""
         c, t = self._cuts[beam]
         out = self._outward * np.asarray(t)
         n = np.array([-t[1], t[0]])
-        H, B = self._thickness, self.thickness_mm
+        H, B = self._thickness, self._width
         area, inertia = H * B, B * H**3 / 12.0
         force = np.zeros(2) if case == 2 else rotation_matrix(math.atan2(t[1], t[0]) - math.atan2(
             self._cuts[0][1][1], self._cuts[0][1][0])) @ np.eye(2)[case]
@@ -192,10 +212,23 @@ class _ZoneModel(PlaneStressModel):
             return (normal * out[0] + shear * n[0]) * v[0] + (normal * out[1] + shear * n[1]) * v[1]
 
         facets = FacetBasis(self.mesh, self.basis.elem, facets=self._cut_facets(c, t), intorder=4)
-        return asm(LinearForm(traction), facets) * B
+        return asm(LinearForm(traction), facets) * self.scale
+
+    def _linear_stiffness_matrix(self):
+        """Hooke's law with the model's Lame parameters (plane-stress ones in plane stress), times
+        the model's scale (N/mm): scikit-fem's linear elasticity form, a third of the time of the
+        finite-strain tangent at rest that the nonlinear models use (the same matrix to 1e-15)."""
+        return asm(linear_elasticity(self.lam, self.mu), self.basis) * self.scale
+
+    def _stress_components(self, u) -> np.ndarray:
+        """(C, P) linear stress of ``u`` at the quadrature points: sigma_xx, sigma_yy, sigma_xy in
+        plane stress, sigma_xx, yy, zz, xy, yz, zx in 3D (MPa)."""
+        sigma = self._cauchy(u, nonlinear=False)
+        pairs = ((0, 0), (1, 1), (0, 1)) if self.dim == 2 else ((0, 0), (1, 1), (2, 2), (0, 1), (1, 2), (2, 0))
+        return np.stack([sigma[i, j] for i, j in pairs]).reshape(len(pairs), -1)
 
     def condense(self) -> tuple[np.ndarray, np.ndarray]:
-        """(3 x 3 stiffness at beam 0's cut, (3, 3, P) stress per unit motion of the cut).
+        """(3 x 3 stiffness at beam 0's cut, (3, C, P) stress per unit motion of the cut).
 
         Every cut is loaded alike (cyclic symmetry) by each unit generalised force in turn; the
         cut's generalised motion is the one work-conjugate to it (the load vector of beam 0 times
@@ -203,12 +236,14 @@ class _ZoneModel(PlaneStressModel):
         symmetric and its inverse the stiffness."""
         K = self._linear_stiffness_matrix()
         loads = [[self._section_load(beam, case) for beam in range(len(self._cuts))] for case in range(3)]
+        held = np.concatenate((self.hub_dofs, self.extra_fixed))
         solutions, fields = [], []
         for case in range(3):
-            u = self._solve_condensed_load(K, sum(loads[case]))
+            A, b, x, interior = condense(K, sum(loads[case]), D=held)
+            u = x.copy()
+            u[interior] = self._solve(A, b)
             solutions.append(u)
-            sigma = self._cauchy(u, nonlinear=False)
-            fields.append(np.stack([sigma[0, 0], sigma[1, 1], sigma[0, 1]]).reshape(3, -1))
+            fields.append(self._stress_components(u))
         # each beam's cut motion in its own turned axes; their mean keeps the zone's energy when a
         # feature (a keyway, bolts, tabs) is not N-fold symmetric
         beams = len(self._cuts)
@@ -218,11 +253,28 @@ class _ZoneModel(PlaneStressModel):
         modes = np.einsum("jcp,jm->mcp", np.stack(fields), stiffness)
         return 0.5 * (stiffness + stiffness.T), modes
 
-    def _solve_condensed_load(self, K, load):
-        A, b, x, interior = condense(K, load, D=self.hub_dofs)
-        out = x.copy()
-        out[interior] = self._solve(A, b)
-        return out
+
+class _ZoneModel(_CutLoads, PlaneStressModel):
+    """Linear plane-stress model of a root zone of width ``width_mm``, held on the circle
+    ``held_radius_mm``, loaded on its cuts (:class:`_CutLoads`)."""
+
+    def __init__(self, points, triangles, E_MPa, nu, width_mm, held_radius_mm, rim_tolerance_mm, cuts,
+                 thickness_mm, outward):
+        self._init_cuts(cuts, thickness_mm, outward, width_mm)
+        super().__init__(points, triangles, E_MPa, nu, width_mm, hub_radius_mm=held_radius_mm,
+                         clamp_radius_mm=held_radius_mm, order=2, rim_tolerance_mm=rim_tolerance_mm, law="svk")
+
+
+class _SolidZoneModel(_CutLoads, SolidModel):
+    """Linear 3D model of a root zone: its plane mesh extruded over half the width in ``layers``
+    layers (symmetry plane z = 0; forces are those of the whole width), held on the cylinder
+    ``held_radius_mm``, loaded on its cut faces (:class:`_CutLoads`)."""
+
+    def __init__(self, points, triangles, E_MPa, nu, width_mm, held_radius_mm, rim_tolerance_mm, cuts,
+                 thickness_mm, outward, layers: int):
+        self._init_cuts(cuts, thickness_mm, outward, width_mm)
+        super().__init__(points, triangles, 0.5 * width_mm, layers, E_MPa, nu, held_radius_mm, held_radius_mm,
+                         rim_tolerance_mm, law="svk")
 
 
 def _polygon(corners: np.ndarray) -> manifold3d.CrossSection:

@@ -20,7 +20,7 @@ The beam ends are clamped to the hub and the outer ring either rigidly or, by de
 (``[analysis] root_model = "elastic"``), through a rotational spring for the compliance of the ring
 material around the root (O'Donnell's closed form, see ROOT_STIFFNESS_FACTOR). With
 ``root_model = "continuum"`` each ring with its root zones is the condensed plane-stress continuum
-of the printed part (:mod:`.root_zone`): the beam runs between the two cut sections, each end held
+of the printed part (:mod:`.root_zone`; ``"continuum_3d"``: its 3D continuum through the width): the beam runs between the two cut sections, each end held
 by its zone's 3 x 3 stiffness (an Exudyn ``GenericODE2`` between the end node and a node that turns
 with its ring), the hub torque is the moment about the centre of the zone's force at the end node's
 position (the derivative of the total energy), and the root stress is the zone's own peak.
@@ -46,7 +46,7 @@ from ..errors import DesignError, SolverError
 from ..geometry.centerline import rotation_matrix
 from ..geometry.cte import CTEDesign
 from ..materials import Material
-from .root_zone import RootZone
+from .root_zone import CONTINUUM_ROOT_MODELS, RootZone
 from .section_stress import peak_fibre_stress_MPa, root_stress_concentration, root_tension_concentration
 from .validity import BeamValidity, beam_validity
 
@@ -73,7 +73,7 @@ MIN_STEP_FRACTION = 1.0 / 64.0
 STRESS_MODELS = ("curved_beam", "straight_beam")
 #: how the beam ends are held: clamped in rigid rings, or through the rotational compliance of the
 #: ring material around an elastic root (see :func:`root_rotational_stiffness_Nmm_per_rad`)
-ROOT_MODELS = ("rigid", "elastic", "continuum")
+ROOT_MODELS = ("rigid", "elastic") + CONTINUUM_ROOT_MODELS
 #: root rotational stiffness k = ROOT_STIFFNESS_FACTOR * E * B * H^2 (N*mm/rad) of a beam built into
 #: the ring material: O'Donnell's root rotation of a cantilever on an elastic support (W. J.
 #: O'Donnell, "The additional deflection of a cantilever due to the elasticity of the support",
@@ -349,9 +349,9 @@ class BeamModel:
         self.elements = elements
         self.bend_refinement_mm = bend_refinement_mm
         self.root_model = root_model
-        if (root_model == "continuum") != (root_zones is not None):
-            raise DesignError('analysis.root_model = "continuum" needs the root zones of the printed part '
-                              "(and only it takes them)")
+        if (root_model in CONTINUUM_ROOT_MODELS) != (root_zones is not None):
+            raise DesignError(f'analysis.root_model = "{root_model}": the continuum root models need the root '
+                              "zones of the printed part (and only they take them)")
         self.root_zones = root_zones
         self._place_nodes(design, section, stress_model, root_fillet_mm)
         self._build()
@@ -773,7 +773,7 @@ def torque_curve(design: CTEDesign, material: Material, settings: AnalysisSettin
     with ``converged=False`` and every later point of its direction is marked as not reached.
     ``progress(done, total)`` is called after each output angle. ``root_fillet_mm`` is the radius of
     the printed root fillets (0: sharp roots) for the curved-beam stress model; ``root_zones`` the
-    hub's and the outer ring's zones that ``root_model = "continuum"`` needs.
+    hub's and the outer ring's zones that the continuum root models need.
     """
     settings = settings or AnalysisSettings()
     section = BeamSection.of(design, material, **section_overrides)

@@ -3,8 +3,8 @@
 Where a thick beam meets a soft ring obliquely and through fillets, neither a clamp nor a root
 spring describes it: the ring wall bends and stretches under the beam's pull, and the wedge of
 material on the acute side of an oblique root carries load. The ``"continuum"`` root model of the
-beam statics replaces each root by what the plane-stress continuum of the printed part says about
-it (built by :mod:`ctedesign.continuum.root_zones`): the ring with every beam's root zone cut at
+beam statics replaces each root by what the continuum of the printed part (plane stress, or 3D
+with ``"continuum_3d"``) says about it (built by :mod:`ctedesign.continuum.root_zones`): the ring with every beam's root zone cut at
 its first clean section (the width across the beam back to H), condensed to that section loaded
 by a beam's section tractions. That gives, at the cut, a 3 x 3 stiffness for the beam's force and moment, and
 the linear stress field in the zone for each of the three unit motions of the cut, from which the
@@ -18,6 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+#: the ``[analysis] root_model`` values whose roots are zones of the printed part's continuum:
+#: plane stress, or 3D through the width
+CONTINUUM_ROOT_MODELS = ("continuum", "continuum_3d")
 #: sides of a beam: the hub (inner ring, turned by the drive) and the outer ring (held)
 ROOT_SIDES = ("hub", "outer")
 
@@ -33,9 +36,10 @@ class RootZone:
         stiffness: 3 x 3 stiffness of the zone at the cut for the generalised motion (ux mm, uy mm,
             rotation rad) of the cut section relative to its ring, in the part's x, y axes: rows
             force x (N), force y (N), moment about the cut point (N*mm). Symmetric.
-        stress_points_mm: (P, 2) points of the zone where the stress is sampled.
-        stress_modes_MPa: (3, 3, P) plane stress (sigma_xx, sigma_yy, sigma_xy) at the points for
-            a unit of each generalised motion (per mm, per mm, per rad).
+        stress_points_mm: (P, 2) points of the zone (in-plane coordinates) where the stress is sampled.
+        stress_modes_MPa: (3, C, P) stress at the points for a unit of each generalised motion (per
+            mm, per mm, per rad): plane stress (C = 3: sigma_xx, sigma_yy, sigma_xy) or 3D (C = 6:
+            sigma_xx, sigma_yy, sigma_zz, sigma_xy, sigma_yz, sigma_zx).
         dofs: degrees of freedom of the continuum model it was condensed from.
     """
 
@@ -50,8 +54,14 @@ class RootZone:
         """Largest von Mises stress (MPa) in the zone for cut motions ``motion`` (..., 3) in the
         zone's frame (mm, mm, rad)."""
         sigma = np.tensordot(np.asarray(motion, dtype=float), self.stress_modes_MPa, axes=(-1, 0))
-        sxx, syy, sxy = sigma[..., 0, :], sigma[..., 1, :], sigma[..., 2, :]
-        return np.sqrt(sxx**2 - sxx * syy + syy**2 + 3.0 * sxy**2).max(axis=-1, initial=0.0)
+        if sigma.shape[-2] == 3:
+            sxx, syy, sxy = sigma[..., 0, :], sigma[..., 1, :], sigma[..., 2, :]
+            von_mises = np.sqrt(sxx**2 - sxx * syy + syy**2 + 3.0 * sxy**2)
+        else:
+            sxx, syy, szz, sxy, syz, szx = (sigma[..., c, :] for c in range(6))
+            von_mises = np.sqrt(0.5 * ((sxx - syy) ** 2 + (syy - szz) ** 2 + (szz - sxx) ** 2)
+                                + 3.0 * (sxy**2 + syz**2 + szx**2))
+        return von_mises.max(axis=-1, initial=0.0)
 
     def energy_Nmm(self, motion: np.ndarray) -> np.ndarray:
         """Strain energy (N*mm) stored in the zone for cut motions ``motion`` (..., 3)."""

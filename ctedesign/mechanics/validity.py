@@ -26,18 +26,20 @@ the closed-form roots (elastic or rigid; continuum roots are the printed part's 
   oracle's fillets at 25 deg already had a Kt 7-12 % above the formula (unsafe), and a printable TPU
   spring whose hub root left its 3.5 mm wall 50 deg off radial differed from its neo-Hookean
   continuum by -17 % (at -15 deg) to +33 % (at +15 deg) with elastic roots, by less than 4 % with
-  continuum roots (``root_model = "continuum"``, which the check does not apply to).
+  continuum roots (``root_model = "continuum"`` or ``"continuum_3d"``, which the check does not
+  apply to).
 """
 
 import math
 from dataclasses import dataclass
 
 from ..geometry.cte import CTEDesign
+from .root_zone import CONTINUUM_ROOT_MODELS
 
 #: smallest centre-line radius over the half thickness, R / (H/2)
 MIN_BEND_RADIUS_PER_HALF_THICKNESS = 1.5
 #: smallest centre-line length over the thickness, with elastic roots and with rigid clamps
-MIN_SLENDERNESS = {"elastic": 8.0, "continuum": 8.0, "rigid": 40.0}
+MIN_SLENDERNESS = {"elastic": 8.0, "continuum": 8.0, "continuum_3d": 8.0, "rigid": 40.0}
 #: smallest ring wall over the beam thickness
 MIN_RING_WALL_PER_THICKNESS = 1.0
 #: largest axial (membrane) strain |N| / EA over the simulated range
@@ -131,7 +133,7 @@ def beam_validity(design: CTEDesign, root_model: str = "elastic",
     rings = ValidityCheck("ring wall / H", wall / design.thickness_mm, MIN_RING_WALL_PER_THICKNESS,
                           f"{which} wall {wall:.3g} mm, H = {design.thickness_mm:g} mm")
     checks = [bend, slender, rings]
-    if root_model != "continuum":
+    if root_model not in CONTINUUM_ROOT_MODELS:
         checks.append(_root_angle_check(design, root_model))
     if max_axial_strain is not None:
         checks.append(ValidityCheck("axial strain |N|/EA", max_axial_strain, MAX_AXIAL_STRAIN,

@@ -222,7 +222,9 @@ def cte_report(study, quick: bool = False, verify: bool = False, progress=None, 
                       " (tight bends and root fillets are not seen)"))
     roots = {"rigid": "rigid clamps", "elastic": "elastic (a root spring at a right-angled root)",
              "continuum": "continuum (the rings with their root zones, condensed from the printed part's "
-                          "plane-stress continuum)"}[curve.root_model]
+                          "plane-stress continuum)",
+             "continuum_3d": "continuum 3D (the rings with their root zones, condensed from the printed "
+                             "part's 3D continuum through the width)"}[curve.root_model]
     if curve.root_model != "rigid" and material.retardation_time_s:
         roots += "; the hysteresis run below holds the beam ends in rigid clamps"
     caveats.append(f"- roots: {roots}")

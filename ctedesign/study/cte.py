@@ -25,6 +25,7 @@ from ..geometry.outline import BoltCircle, OutlineOptions, root_fillet_radius_mm
 from ..materials import Material, builtin_material
 from ..mechanics.cte_dynamics import HysteresisSettings
 from ..mechanics.cte_statics import ROOT_MODELS, STRESS_MODELS, AnalysisSettings, TorqueCurve, torque_curve
+from ..mechanics.root_zone import CONTINUUM_ROOT_MODELS
 from .optimize_settings import DESIGN_CHECKS, OBJECTIVES, OptimizeSettings
 from .sweep_settings import SweepParameter, SweepSettings
 from ..elbow.validation import Requirements
@@ -110,14 +111,17 @@ class Study:
         stress concentration of the printed root fillets."""
         analysis = analysis or self.analysis
         return torque_curve(self.cte, self.material, analysis, progress, root_fillet_mm=self.root_fillet_mm,
-                            root_zones=self.root_zones() if analysis.root_model == "continuum" else None)
+                            root_zones=(self.root_zones(analysis.root_model)
+                                        if analysis.root_model in CONTINUUM_ROOT_MODELS else None))
 
-    def root_zones(self):
-        """The hub's and the outer ring's root zones of the printed part (``root_model =
-        "continuum"``): the condensed plane-stress continuum, cached per design."""
+    def root_zones(self, root_model: str | None = None):
+        """The hub's and the outer ring's root zones of the printed part for a continuum root model
+        (the study's unless given): the condensed plane-stress (``"continuum"``) or 3D
+        (``"continuum_3d"``) continuum, cached per design."""
         from ..continuum.root_zones import root_zones  # gmsh and scikit-fem only when asked for
 
-        return root_zones(self.cte, self.export, self.material.E_MPa, self.material.nu)
+        solid = (root_model or self.analysis.root_model) == "continuum_3d"
+        return root_zones(self.cte, self.export, self.material.E_MPa, self.material.nu, solid=solid)
 
     def replace_cte(self, **changes) -> "Study":
         return dataclasses.replace(self, cte=dataclasses.replace(self.cte, **changes))
