@@ -38,7 +38,7 @@ def test_the_printable_spring_keeps_the_paper_envelope_and_the_product_models(pr
     for ring in ("bore_radius_mm", "inner_ring_radius_mm", "outer_ring_inner_radius_mm", "outer_ring_radius_mm"):
         assert getattr(design, ring) == getattr(paper, ring)
     assert printable.material.name == "TPU" and printable.material.stress_limit_MPa == 8.0
-    assert printable.analysis.stress_model == "curved_beam" and printable.analysis.root_model == "continuum"
+    assert printable.analysis.stress_model == "curved_beam" and printable.analysis.root_model == "continuum_3d"
     assert printable.root_fillet_mm > 0
 
 
@@ -65,7 +65,7 @@ def test_the_printable_spring_beside_table2(printable_curve, tpu_study):
 
 @pytest.mark.reproduce
 def test_the_shipped_optimisation_produces_the_printable_spring(request, printable):
-    """About 1200 evaluations, minutes on 2 cores: run with -m reproduce."""
+    """164 evaluations with 3D root zones, 26 min on 2 cores: run with -m reproduce."""
     if "reproduce" not in (request.config.getoption("markexpr") or ""):
         pytest.skip("the printable spring's optimisation runs with -m reproduce")
     result = optimize_study(load_study(STUDIES / "optimize_printable_tpu.toml"))

@@ -158,6 +158,24 @@ def test_continuum_roots_agree_with_the_continuum_of_the_printed_spring(printabl
     assert max(np.abs(misses)) > 0.08, misses  # what elastic roots (outside their root-angle bound) miss
 
 
+@pytest.mark.slow
+def test_3d_roots_agree_with_the_3d_continuum_of_the_printed_spring():
+    """The shipped spring (3D roots) against the neo-Hookean 3D continuum of the whole part, 2
+    layers over B/2 on a 3.5 mm plane mesh (54k dofs, 4 min): within 5 % in torque at +-15 deg
+    (measured +3.6 / +4.2 % on the previous design, the same mesh; the 1.75 mm plane mesh is lower,
+    see the README). With plane-stress roots the same mesh misses by 6.3 / 7.4 %."""
+    study = load_study(STUDIES / "elbow_tpu_printable.toml")
+    assert study.analysis.root_model == "continuum_3d"
+    result = verify_study(study, [-math.radians(15), math.radians(15)], fine_mm=study.cte.thickness_mm / 4,
+                          refine=False, solid=True)
+    assert result.model == "3D" and result.law == "neo-hookean"
+    for row in result.angles:
+        assert 0.0 < row.torque_difference <= 0.05, (row.angle_rad, row.torque_difference)
+    plane = study.replace_analysis(root_model="continuum").torque_curve()
+    misses = [row.continuum_torque_Nmm / plane.torque_Nmm[plane.at(row.angle_rad)] - 1 for row in result.angles]
+    assert min(misses) > 0.055, misses
+
+
 def test_sharp_continuum_roots_warn_that_their_corner_stress_depends_on_the_mesh(printable):
     from ctedesign.mechanics.cte_statics import SHARP_CONTINUUM_ROOTS
 
