@@ -162,8 +162,8 @@ def test_continuum_roots_agree_with_the_continuum_of_the_printed_spring(printabl
 def test_3d_roots_agree_with_the_3d_continuum_of_the_printed_spring():
     """The shipped spring (3D roots) against the neo-Hookean 3D continuum of the whole part, 2
     layers over B/2 on a 3.5 mm plane mesh (54k dofs, 4 min): within 5 % in torque at +-15 deg
-    (measured +3.6 / +4.2 % on the previous design, the same mesh; the 1.75 mm plane mesh is lower,
-    see the README). With plane-stress roots the same mesh misses by 6.3 / 7.4 %."""
+    (about +3.5 / +4.2 %; the 1.75 mm plane mesh gives +3.2 / +3.3 %, see the README). With
+    plane-stress roots the same mesh misses by 6.3 / 7.4 %."""
     study = load_study(STUDIES / "elbow_tpu_printable.toml")
     assert study.analysis.root_model == "continuum_3d"
     result = verify_study(study, [-math.radians(15), math.radians(15)], fine_mm=study.cte.thickness_mm / 4,
