@@ -11,14 +11,14 @@ unit motion (:class:`ctedesign.mechanics.root_zone.RootZone`). Tractions, not a 
 line: a rigid line puts a stress peak in its corners that grows with the mesh.
 
 Linear small strain, quadratic elements: plane stress on triangles (``root_model = "continuum"``,
-about 0.5 s a design), or the zone's outline extruded through the width (``"continuum_3d"``: half
-the width with a symmetry plane, P2 tetrahedra, tractions uniform through the width; about 15 s).
-Plane stress leaves the width free to contract; where a root's stress varies over lengths shorter
-than the width B, the middle of the width is held close to plane strain, and the printed ring is
-stiffer than its plane-stress model: 4-8 % in the three stiffness entries of the printable TPU spring
-(B = 10 mm, H = 3.5 mm, nu = 0.45), which is most of what the 3D continuum of the whole part adds
-over plane stress. The result is cached per design, outline options, material and model (built under
-a lock: gmsh is one process-wide state).
+about 0.3 s of CPU a design), or the zone's outline extruded through the width (``"continuum_3d"``:
+half the width with a symmetry plane, P2 tetrahedra, tractions uniform through the width; about 13
+s). Plane stress leaves the width free to contract; where a root's stress varies over lengths
+shorter than the width B, the middle of the width is held close to plane strain, and the printed
+ring is stiffer than its plane-stress model: 4-8 % in the three stiffness entries of the printable
+TPU spring (B = 10 mm, H = 3.5 mm, nu = 0.45), which is most of what the 3D continuum of the whole
+part adds over plane stress. The result is cached per design, outline options, material and model
+(built under a lock: gmsh is one process-wide state).
 """
 
 import math

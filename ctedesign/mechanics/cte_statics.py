@@ -16,14 +16,15 @@ M(x) = M0 + (x - x0) x F from the hub reaction (F, M0). This is exact for the di
 (it reproduces the elements' own Gauss-point moments at their midpoints, see the tests) and gives the
 peak stress at the nodes, where the clamped roots put it, instead of half an element inside.
 
-The beam ends are clamped to the hub and the outer ring either rigidly or, by default
-(``[analysis] root_model = "elastic"``), through a rotational spring for the compliance of the ring
-material around the root (O'Donnell's closed form, see ROOT_STIFFNESS_FACTOR). With
-``root_model = "continuum"`` each ring with its root zones is the condensed plane-stress continuum
-of the printed part (:mod:`.root_zone`; ``"continuum_3d"``: its 3D continuum through the width): the beam runs between the two cut sections, each end held
-by its zone's 3 x 3 stiffness (an Exudyn ``GenericODE2`` between the end node and a node that turns
-with its ring), the hub torque is the moment about the centre of the zone's force at the end node's
-position (the derivative of the total energy), and the root stress is the zone's own peak.
+The beam ends are clamped to the hub and the outer ring either rigidly or, by default (``[analysis]
+root_model = "elastic"``), through a rotational spring for the compliance of the ring material
+around the root (O'Donnell's closed form, see ROOT_STIFFNESS_FACTOR). With ``root_model =
+"continuum"`` each ring with its root zones is the condensed plane-stress continuum of the printed
+part (:mod:`.root_zone`; ``"continuum_3d"``: its 3D continuum through the width): the beam runs
+between the two cut sections, each end held by its zone's 3 x 3 stiffness (an Exudyn ``GenericODE2``
+between the end node and a node that turns with its ring), the hub torque is the moment about the
+centre of the zone's force at the end node's position (the derivative of the total energy), and the
+root stress is the zone's own peak.
 
 The stress at a node is read from its section forces by one of two models (``[analysis]
 stress_model``): ``"curved_beam"`` (default) uses Winkler-Bach for the stress-free centre line's

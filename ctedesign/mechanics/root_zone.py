@@ -3,12 +3,12 @@
 Where a thick beam meets a soft ring obliquely and through fillets, neither a clamp nor a root
 spring describes it: the ring wall bends and stretches under the beam's pull, and the wedge of
 material on the acute side of an oblique root carries load. The ``"continuum"`` root model of the
-beam statics replaces each root by what the continuum of the printed part (plane stress, or 3D
-with ``"continuum_3d"``) says about it (built by :mod:`ctedesign.continuum.root_zones`): the ring with every beam's root zone cut at
-its first clean section (the width across the beam back to H), condensed to that section loaded
-by a beam's section tractions. That gives, at the cut, a 3 x 3 stiffness for the beam's force and moment, and
-the linear stress field in the zone for each of the three unit motions of the cut, from which the
-peak root stress of any state follows.
+beam statics replaces each root by what the continuum of the printed part (plane stress, or 3D with
+``"continuum_3d"``) says about it (built by :mod:`ctedesign.continuum.root_zones`): the ring with
+every beam's root zone cut at its first clean section (the width across the beam back to H),
+condensed to that section loaded by a beam's section tractions. That gives, at the cut, a 3 x 3
+stiffness for the beam's force and moment, and the linear stress field in the zone for each of the
+three unit motions of the cut, from which the peak root stress of any state follows.
 
 The zone is linear and small-strain in its own frame; the hub's zone turns rigidly with the hub.
 All N roots of a ring move alike (cyclic symmetry: the beams are identical up to a rotation).
