@@ -10,6 +10,7 @@ tells a wall or gap from a corner: in a corner of angle a the ratio is 1 / sin(a
 sharper than 60 deg (spikes, slivers, notches) count as thin.
 """
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -136,30 +137,31 @@ def measure_features(contours: list[np.ndarray], design: CTEDesign, symmetric: b
     if symmetric and design.beams > 1:
         polar = np.arctan2(points[:, 1], points[:, 0]) % (2.0 * math.pi)
         queried = np.flatnonzero(polar < 2.0 * math.pi / design.beams)
-    tree = cKDTree(points)
-    padded_arc, padded_contour = np.append(arc, 0.0), np.append(contour_id, -1)
+    tree = cKDTree(points, balanced_tree=False)  # (any tree gives the same pairs and distances)
+
+    @functools.cache
+    def ordered_tree():  # the tree whose k-nearest query orders equal distances as the search's rule
+        return cKDTree(points)
+
+    def order(row: int) -> np.ndarray:
+        return ordered_tree().query(points[row], k=neighbours, distance_upper_bound=search)[1]
+
     best = {"wall": (math.inf, 0, 0), "gap": (math.inf, 0, 0)}
     chunk = max(1, PAIRS_PER_CHUNK // neighbours)
     for start in range(0, len(queried), chunk):
         rows = queried[start:start + chunk]
-        distance, index = tree.query(points[rows], k=neighbours, distance_upper_bound=search)
-        # (a neighbour not found has index len(points) and distance inf: the padded arrays give it
-        # contour -1, the mask below drops it)
-        along = np.abs(padded_arc[index] - arc[rows][:, None])
-        along = np.minimum(along, lengths[contour_id[rows]][:, None] - along)
-        apart = (padded_contour[index] != contour_id[rows][:, None]) | (along > FEATURE_ARC_FACTOR * distance)
-        # the pairs apart, in the order of the query's rows (row by row, nearest first)
-        apart = np.flatnonzero(apart & np.isfinite(distance))
-        p, q, size = rows[apart // neighbours], index.reshape(-1)[apart], distance.reshape(-1)[apart]
+        p, q, size = _nearest_pairs(tree, points, rows, neighbours, search, ordered_tree)
+        along = np.abs(arc[q] - arc[p])
+        along = np.minimum(along, lengths[contour_id[p]] - along)
+        apart = np.flatnonzero((contour_id[q] != contour_id[p]) | (along > FEATURE_ARC_FACTOR * size))
+        p, q, size = p[apart], q[apart], size[apart]
         delta = points[q] - points[p]
         ahead_p = delta[:, 0] * normals[p, 0] + delta[:, 1] * normals[p, 1]  # > 0: q lies inside from p
         ahead_q = -(delta[:, 0] * normals[q, 0] + delta[:, 1] * normals[q, 1])  # > 0: p lies inside from q
         for kind, facing in (("wall", (ahead_p > 0) & (ahead_q > 0)), ("gap", (ahead_p < 0) & (ahead_q < 0))):
             facing = np.flatnonzero(facing)
-            if len(facing):
-                k = facing[int(np.argmin(size[facing]))]  # the first of the smallest, as over all rows
-                if size[k] < best[kind][0]:
-                    best[kind] = (float(size[k]), int(p[k]), int(q[k]))
+            if len(facing) and size[facing].min() < best[kind][0]:
+                best[kind] = _first_smallest(p[facing], q[facing], size[facing], order)
     features = {}
     for kind, (size, i, j) in best.items():
         if not np.isfinite(size):
@@ -170,6 +172,50 @@ def measure_features(contours: list[np.ndarray], design: CTEDesign, symmetric: b
         where = describe_place(middle, design) if kind == "wall" else _describe_gap(p, q, design)
         features[kind] = Feature(kind, size, (float(middle[0]), float(middle[1])), where)
     return FeatureSizes(features["wall"], features["gap"], search)
+
+
+def _nearest_pairs(tree: cKDTree, points: np.ndarray, rows: np.ndarray, neighbours: int, search_mm: float,
+                   ordered_tree) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(p, q, distance) of every probe q among the ``neighbours`` nearest to each probe p of ``rows``
+    (itself included) and closer than ``search_mm``: the pairs that a k-nearest query of ``rows``
+    lists, the same distances to the bit, in no particular order. One sparse distance matrix finds
+    them (a k-nearest query costs a few times more: it orders every neighbour, most of which lie on
+    p's own contour and are dropped); a row with more than ``neighbours`` probes that close keeps its
+    nearest, and asks the k-nearest query of ``ordered_tree()`` only if a tie decides which."""
+    found = tree.sparse_distance_matrix(cKDTree(points[rows], balanced_tree=False), search_mm,
+                                        output_type="ndarray")
+    size = found["v"]
+    close = size < search_mm  # (the query keeps distances below its bound)
+    q, row, size = found["i"][close], found["j"][close], size[close]
+    crowded = np.flatnonzero(np.bincount(row, minlength=len(rows)) > neighbours)
+    if len(crowded):
+        keep = ~np.isin(row, crowded)
+        extra = np.flatnonzero(~keep)
+        extra = extra[np.lexsort((size[extra], row[extra]))]  # by row, nearest first
+        first = np.searchsorted(row[extra], crowded)
+        rank = np.arange(len(extra)) - np.repeat(first, np.diff(np.append(first, len(extra))))
+        ties = crowded[size[extra[first + neighbours - 1]] == size[extra[first + neighbours]]]
+        keep[extra[(rank < neighbours) & ~np.isin(row[extra], ties)]] = True
+        q, row, size = q[keep], row[keep], size[keep]
+        if len(ties):
+            distance, index = ordered_tree().query(points[rows[ties]], k=neighbours, distance_upper_bound=search_mm)
+            listed = np.isfinite(distance)
+            q, size = np.concatenate((q, index[listed])), np.concatenate((size, distance[listed]))
+            row = np.concatenate((row, np.repeat(ties, neighbours)[listed.reshape(-1)]))
+    return rows[row], q, size
+
+
+def _first_smallest(p: np.ndarray, q: np.ndarray, size: np.ndarray, order) -> tuple[float, int, int]:
+    """(size, p, q) of the smallest of the pairs: among equal sizes the first row's (the lowest p),
+    and in that row the first in the order ``order(row)`` (a k-nearest query) lists equal distances."""
+    smallest = size.min()
+    tied = np.flatnonzero(size == smallest)
+    row = p[tied].min()
+    partners = q[tied][p[tied] == row]
+    if len(partners) > 1:
+        index = order(row)
+        partners = index[np.isin(index, partners)]
+    return float(smallest), int(row), int(partners[0])
 
 
 def describe_place(point: np.ndarray, design: CTEDesign) -> str:

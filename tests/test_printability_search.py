@@ -1,0 +1,154 @@
+"""The wall and gap search against its definition: the k nearest probes of every probe, within the
+search radius, by a k-nearest query (the search's rule, written out here as the oracle). The
+product finds the same pairs by a sparse distance matrix; the two must report the same features
+to the bit: sizes, points and places, on the bundled springs, seeded variations, outlines with a
+keyway and bolt holes (no symmetry) and polygons with exact ties and crowded probes."""
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from ctedesign.errors import DesignError
+from ctedesign.geometry import printability
+from ctedesign.geometry.outline import BoltCircle, OutlineOptions, cte_outline
+from ctedesign.study.cte import load_study
+
+STUDIES = Path(__file__).resolve().parent.parent / "studies"
+
+
+def reference_features(contours, design, symmetric=False, search_mm=None) -> printability.FeatureSizes:
+    """The search by its definition: a k-nearest query of every probe, the pairs apart along the
+    outline and facing each other, the first of the smallest in (probe, nearest first) order."""
+    total_length = sum(float(np.linalg.norm(np.diff(np.vstack((c, c[:1])), axis=0), axis=1).sum()) for c in contours)
+    spacing = max(printability.PROBE_SPACING_MM, total_length / printability.MAX_PROBES)
+    points, normals, arc, contour_id, lengths = printability._probes(contours, spacing)
+    rings = max(design.inner_ring_radius_mm - design.bore_radius_mm,
+                design.outer_ring_radius_mm - design.outer_ring_inner_radius_mm)
+    search = (printability.SEARCH_MARGIN * max(design.thickness_mm, min(rings, printability.MAX_RING_SEARCH_MM))
+              if search_mm is None else search_mm)
+    neighbours = min(len(points), int(math.ceil(2.5 * search / spacing)) + 8)
+    rows = np.arange(len(points))
+    if symmetric and design.beams > 1:
+        rows = np.flatnonzero(np.arctan2(points[:, 1], points[:, 0]) % (2 * math.pi) < 2 * math.pi / design.beams)
+    distance, index = cKDTree(points).query(points[rows], k=neighbours, distance_upper_bound=search)
+    best = {"wall": (math.inf, 0, 0), "gap": (math.inf, 0, 0)}
+    found = np.isfinite(distance)
+    p, q, d = np.repeat(rows, neighbours)[found.reshape(-1)], index[found], distance[found]  # row by row, nearest first
+    along = np.abs(arc[q] - arc[p])
+    along = np.minimum(along, lengths[contour_id[p]] - along)
+    apart = (contour_id[q] != contour_id[p]) | (along > printability.FEATURE_ARC_FACTOR * d)
+    p, q, d = p[apart], q[apart], d[apart]
+    delta = points[q] - points[p]
+    ahead_p = delta[:, 0] * normals[p, 0] + delta[:, 1] * normals[p, 1]
+    ahead_q = -(delta[:, 0] * normals[q, 0] + delta[:, 1] * normals[q, 1])
+    for kind, facing in (("wall", (ahead_p > 0) & (ahead_q > 0)), ("gap", (ahead_p < 0) & (ahead_q < 0))):
+        if facing.any():
+            k = np.flatnonzero(facing)[int(np.argmin(d[facing]))]  # the first of the smallest
+            best[kind] = (float(d[k]), int(p[k]), int(q[k]))
+    features = {}
+    for kind, (size, i, j) in best.items():
+        features[kind] = None
+        if np.isfinite(size):
+            middle = 0.5 * (points[i] + points[j])
+            where = (printability.describe_place(middle, design) if kind == "wall"
+                     else printability._describe_gap(points[i], points[j], design))
+            features[kind] = printability.Feature(kind, size, (float(middle[0]), float(middle[1])), where)
+    return printability.FeatureSizes(features["wall"], features["gap"], search)
+
+
+def _cases():
+    tpu = load_study(STUDIES / "elbow_tpu.toml")
+    designs = [load_study(STUDIES / f"{name}.toml") for name in ("elbow_tpu", "elbow_abs", "elbow_tpu_printable")]
+    rng = np.random.default_rng(29)
+    while len(designs) < 6:  # seeded variations, thin walls and tight gaps among them
+        values = {"cte.thickness_mm": float(rng.uniform(1.0, 5.5))}
+        for i in range(1, len(tpu.cte.control_points) - 1):
+            values[f"cte.control_points[{i}][0]"] = tpu.cte.control_points[i][0] * float(rng.uniform(0.9, 1.1))
+            values[f"cte.control_points[{i}][1]"] = tpu.cte.control_points[i][1] + float(rng.uniform(-0.08, 0.08))
+        try:
+            designs.append(tpu.with_values(values))
+        except DesignError:
+            continue
+    return designs
+
+
+@pytest.mark.parametrize("case", range(6))
+def test_search_matches_its_definition_on_springs(case):
+    study = _cases()[case]
+    outline = cte_outline(study.cte, study.export)
+    limits = study.cte.print_limits
+    for symmetric, search in ((True, None), (True, printability.VERDICT_SEARCH_PER_LIMIT * limits.min_wall_mm),
+                              (False, 1.5)):
+        found = printability.measure_features(outline.contours, study.cte, symmetric, search)
+        assert found == reference_features(outline.contours, study.cte, symmetric, search)
+
+
+def test_search_matches_its_definition_without_symmetry():
+    """A keyway and bolt holes: every probe searched, holes close to the bore and the ring edge."""
+    study = load_study(STUDIES / "elbow_abs.toml")
+    options = dataclasses.replace(study.export, keyway_width_mm=2.0, keyway_depth_mm=1.0,
+                                  inner_bolts=BoltCircle(3, 1.2, angle_rad=0.3))
+    outline = cte_outline(study.cte, options)
+    found = printability.measure_features(outline.contours, study.cte)
+    assert found == reference_features(outline.contours, study.cte)
+    assert found.gap is not None and found.wall is not None
+
+
+@pytest.mark.parametrize("search_mm", [0.35, 0.75, 2.0])
+def test_search_matches_its_definition_on_axis_aligned_shapes(abs_design, search_mm):
+    """Axis-aligned bars, a square and a slot: thin walls leave more probes in reach than the
+    query keeps once the search is wide."""
+    square = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]])
+    bar = np.array([[0.0, 0.0], [5.0, 0.0], [5.0, 0.6], [0.0, 0.6]]) + [0.0, 2.3]
+    slot = np.array([[0.0, 0.0], [0.0, 0.25], [3.0, 0.25], [3.0, 0.0]]) + [3.0, 0.5]  # a hole (clockwise)
+    contours = [square, bar, np.array([[3.0, 0.0], [6.0, 0.0], [6.0, 1.2], [3.0, 1.2]]), slot]
+    found = printability.measure_features(contours, abs_design, search_mm=search_mm)
+    assert found == reference_features(contours, abs_design, search_mm=search_mm)
+    assert found.wall is not None and found.gap is not None
+
+
+#: a wall whose thinnest place joins one probe, the peak (0, 0), to two at exactly equal distances,
+#: (-0.5, 0.9) and (0.5, 0.9): which of the two is reported is the query's order of equal distances
+TIED_WALL = np.array([(-4, -1.5), (-1, -1.5), (0, 0), (1, -1.5), (4, -1.5), (4, 2), (1.5, 2), (0.5, 0.9),
+                      (0, 1.2), (-0.5, 0.9), (-1.5, 2), (-4, 2)], dtype=float)
+
+
+@pytest.mark.parametrize("search_mm", [1.2, 2.0])
+def test_equal_partners_follow_the_query_order(abs_design, search_mm):
+    found = printability.measure_features([TIED_WALL], abs_design, search_mm=search_mm)
+    assert found == reference_features([TIED_WALL], abs_design, search_mm=search_mm)
+    assert found.wall.size_mm == math.hypot(0.5, 0.9)
+    assert abs(found.wall.point_mm[0]) == 0.25  # one of the two, the one the query lists first
+
+
+GRID = np.array([(x, y) for x in range(20) for y in range(20)], dtype=float)  # equal distances everywhere
+
+
+@pytest.mark.parametrize("points, rows, neighbours, search_mm, crowded", [
+    (printability._probes([np.array([[0.0, 0.0], [5.0, 0.0], [5.0, 0.6], [0.0, 0.6]])], 0.1)[0], None, 58, 2.0, True),
+    (printability._probes([TIED_WALL], 0.1)[0], None, 58, 2.0, True),
+    (GRID, np.arange(0, 400, 3), 10, 3.5, True),  # ties at the last neighbour the query keeps
+    (GRID, np.arange(0, 400, 3), 30, 3.0, False),  # probes at the search radius itself (not kept)
+])
+def test_pairs_are_those_of_the_nearest_neighbour_query(points, rows, neighbours, search_mm, crowded):
+    """Every (p, q, distance) of a k-nearest query and no other, the crowded rows (more probes in
+    reach than the query keeps) and ties at the last one kept included."""
+    rows = np.arange(len(points)) if rows is None else rows
+    tree = cKDTree(points)
+    distance, index = tree.query(points[rows], k=neighbours, distance_upper_bound=search_mm)
+    listed = np.isfinite(distance)
+    expected = sorted(zip(np.repeat(rows, neighbours)[listed.reshape(-1)].tolist(), index[listed].tolist(),
+                          distance[listed].tolist()))
+    assert (tree.query_ball_point(points[rows], search_mm, return_length=True) > neighbours).any() == crowded
+    p, q, size = printability._nearest_pairs(cKDTree(points, balanced_tree=False), points, rows, neighbours,
+                                             search_mm, lambda: tree)
+    assert sorted(zip(p.tolist(), q.tolist(), size.tolist())) == expected
+
+
+@pytest.fixture
+def abs_design():
+    return load_study(STUDIES / "elbow_abs.toml").cte
