@@ -134,19 +134,65 @@ GRID = np.array([(x, y) for x in range(20) for y in range(20)], dtype=float)  # 
     (GRID, np.arange(0, 400, 3), 10, 3.5, True),  # ties at the last neighbour the query keeps
     (GRID, np.arange(0, 400, 3), 30, 3.0, False),  # probes at the search radius itself (not kept)
 ])
-def test_pairs_are_those_of_the_nearest_neighbour_query(points, rows, neighbours, search_mm, crowded):
-    """Every (p, q, distance) of a k-nearest query and no other, the crowded rows (more probes in
-    reach than the query keeps) and ties at the last one kept included."""
+@pytest.mark.parametrize("report_share", [1.0, 0.6])
+def test_pairs_are_those_of_the_nearest_neighbour_query(points, rows, neighbours, search_mm, crowded, report_share):
+    """Every (p, q, distance) of a k-nearest query closer than the report radius and no other, the
+    crowded rows (more probes in reach than the query keeps) and ties at the last one kept included."""
     rows = np.arange(len(points)) if rows is None else rows
     tree = cKDTree(points)
     distance, index = tree.query(points[rows], k=neighbours, distance_upper_bound=search_mm)
-    listed = np.isfinite(distance)
+    report = report_share * search_mm
+    listed = distance < report
     expected = sorted(zip(np.repeat(rows, neighbours)[listed.reshape(-1)].tolist(), index[listed].tolist(),
                           distance[listed].tolist()))
     assert (tree.query_ball_point(points[rows], search_mm, return_length=True) > neighbours).any() == crowded
-    p, q, size = printability._nearest_pairs(cKDTree(points, balanced_tree=False), points, rows, neighbours,
-                                             search_mm, lambda: tree)
+
+    def nearest(some):
+        return tree.query(points[some], k=neighbours, distance_upper_bound=search_mm)
+
+    everything = np.arange(len(points))
+    p, q, size = printability._nearest_pairs(cKDTree(points, balanced_tree=False), everything, points, rows,
+                                             neighbours, report, nearest)
     assert sorted(zip(p.tolist(), q.tolist(), size.tolist())) == expected
+
+
+@pytest.mark.parametrize("case", range(6))
+def test_verdict_without_margin_is_the_verdict(case):
+    """margin=False: the problems of sizes=False, and its wall and gap wherever they are below the
+    larger limit (the search reaching one beam's sector and the probes near it only)."""
+    study = _cases()[case]
+    limits = study.cte.print_limits
+    full = printability.check_printability(study.cte, study.export, sizes=False)
+    verdict = printability.check_printability(study.cte, study.export, sizes=False, margin=False)
+    assert verdict.problems == full.problems
+    larger = max(limits.min_wall_mm, limits.min_gap_mm)
+    for kind in ("wall", "gap"):
+        feature = getattr(full.features, kind)
+        assert getattr(verdict.features, kind) == (feature if feature and feature.size_mm < larger else None)
+    assert verdict.features.searched_mm == larger
+
+
+@pytest.mark.parametrize("case", range(3))
+def test_sector_probes_hold_every_partner(case):
+    """Every probe within the reach of one in beam 0's sector is among those the search holds."""
+    study = _cases()[case]
+    points = printability._probes(cte_outline(study.cte, study.export).contours, printability.PROBE_SPACING_MM)[0]
+    for reach in (0.8, 1.76, 5.0):
+        queried, reached = printability._sector_probes(points, study.cte.beams, reach)
+        close = cKDTree(points[queried]).query(points, distance_upper_bound=reach)[0] < reach
+        assert set(np.flatnonzero(close)) <= set(reached) and len(reached) < len(points)
+
+
+def test_sector_distance_against_brute_force():
+    rng = np.random.default_rng(3)
+    points = rng.uniform(-30, 30, (400, 2))
+    for beams in (2, 3, 4, 7):
+        angle = 2 * math.pi / beams
+        rays = np.linspace(0, 50, 20001)[:, None] * np.array([[math.cos(0), math.sin(0)]]), \
+            np.linspace(0, 50, 20001)[:, None] * np.array([[math.cos(angle), math.sin(angle)]])
+        polar = np.arctan2(points[:, 1], points[:, 0]) % (2 * math.pi)
+        brute = np.where(polar <= angle, 0.0, np.min([cKDTree(r).query(points)[0] for r in rays], axis=0))
+        assert printability._sector_distance(points, angle) == pytest.approx(brute, abs=3e-3)
 
 
 @pytest.fixture

@@ -38,6 +38,11 @@ MAX_RING_SEARCH_MM = 10.0
 MAX_PROBES = 50_000
 #: most neighbour pairs held in memory at once
 PAIRS_PER_CHUNK = 500_000
+#: the search lists its pairs by a sparse distance matrix unless a sample of this many probes has,
+#: on average, more than CROWDED_SHARE times the neighbours it keeps in reach (then by its k-nearest
+#: query, cheaper there: a wide search, thin walls; the pairs are the same either way)
+CROWDING_SAMPLE = 64
+CROWDED_SHARE = 0.8
 
 
 @dataclass(frozen=True)
@@ -83,19 +88,23 @@ class Printability:
 
 
 def check_printability(design: CTEDesign, options: OutlineOptions, outline: CTEOutline | None = None,
-                       sizes: bool = True) -> Printability:
+                       sizes: bool = True, margin: bool = True) -> Printability:
     """Printability of ``design`` printed with ``options`` (the outline is built unless given).
 
     ``sizes=False`` searches walls and gaps only up to VERDICT_SEARCH_PER_LIMIT times the larger
     limit: the problems and :meth:`Printability.margin` are the same (a feature that far above its
     limit caps the margin anyway), the thinnest wall and narrowest gap beyond are not reported. The
-    optimizer and the sweep use it (about 3 times less work a design)."""
+    optimizer uses it (about 3 times less work a design). ``margin=False`` (with ``sizes=False``)
+    reports walls and gaps only below the larger limit, found by the same rule: the problems, and
+    the features that break a limit, are those of ``sizes=False``; the margin is not (the sweep:
+    about a third less work again)."""
     outline = outline if outline is not None else cte_outline(design, options)
     symmetric = not (options.keyway_width_mm or options.inner_bolts.count or options.outer_bolts.count
                      or options.protrusions)
     limits = design.print_limits
-    search = None if sizes else VERDICT_SEARCH_PER_LIMIT * max(limits.min_wall_mm, limits.min_gap_mm)
-    features = measure_features(outline.contours, design, symmetric, search)
+    larger = max(limits.min_wall_mm, limits.min_gap_mm)
+    search = None if sizes else VERDICT_SEARCH_PER_LIMIT * larger
+    features = measure_features(outline.contours, design, symmetric, search, None if sizes or margin else larger)
     return Printability(features, tuple(_problems(design, options, features)))
 
 
@@ -120,24 +129,25 @@ def _problems(design: CTEDesign, options: OutlineOptions, features: FeatureSizes
 
 
 def measure_features(contours: list[np.ndarray], design: CTEDesign, symmetric: bool = False,
-                     search_mm: float | None = None) -> FeatureSizes:
+                     search_mm: float | None = None, report_mm: float | None = None) -> FeatureSizes:
     """Thinnest wall and narrowest gap of the outline ``contours`` (solid on the left of each).
 
     ``symmetric``: the outline repeats with the beams (no keyway, bolt holes or tabs), so only the
     probes of one beam's sector need a search (every feature has a copy there). ``search_mm``: how
-    far to search (default: a little beyond the largest wall the design has)."""
+    far to search (default: a little beyond the largest wall the design has). ``report_mm`` (at most
+    ``search_mm``): walls and gaps from this size up are left out; those below are the same as
+    without it (the search's neighbours and order are those of ``search_mm``)."""
     total_length = sum(float(np.linalg.norm(np.diff(np.vstack((c, c[:1])), axis=0), axis=1).sum()) for c in contours)
     spacing = max(PROBE_SPACING_MM, total_length / MAX_PROBES)
     points, normals, arc, contour_id, lengths = _probes(contours, spacing)
     rings = max(design.inner_ring_radius_mm - design.bore_radius_mm,
                 design.outer_ring_radius_mm - design.outer_ring_inner_radius_mm)
     search = SEARCH_MARGIN * max(design.thickness_mm, min(rings, MAX_RING_SEARCH_MM)) if search_mm is None else search_mm
+    report = search if report_mm is None else min(report_mm, search)
     neighbours = min(len(points), int(math.ceil(2.5 * search / spacing)) + 8)
-    queried = np.arange(len(points))
+    queried, reached = np.arange(len(points)), np.arange(len(points))
     if symmetric and design.beams > 1:
-        polar = np.arctan2(points[:, 1], points[:, 0]) % (2.0 * math.pi)
-        queried = np.flatnonzero(polar < 2.0 * math.pi / design.beams)
-    tree = cKDTree(points, balanced_tree=False)  # (any tree gives the same pairs and distances)
+        queried, reached = _sector_probes(points, design.beams, report)
 
     @functools.cache
     def ordered_tree():  # the tree whose k-nearest query orders equal distances as the search's rule
@@ -146,15 +156,31 @@ def measure_features(contours: list[np.ndarray], design: CTEDesign, symmetric: b
     def order(row: int) -> np.ndarray:
         return ordered_tree().query(points[row], k=neighbours, distance_upper_bound=search)[1]
 
+    def nearest(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # the search's own k-nearest query
+        return ordered_tree().query(points[rows], k=neighbours, distance_upper_bound=search)
+
+    tree = cKDTree(points[reached], balanced_tree=False)  # every probe a queried one can pair with
+    sample = queried[::max(1, len(queried) // CROWDING_SAMPLE)]
+    crowded = tree.query_ball_point(points[sample], report, return_length=True).mean() > CROWDED_SHARE * neighbours
     best = {"wall": (math.inf, 0, 0), "gap": (math.inf, 0, 0)}
     chunk = max(1, PAIRS_PER_CHUNK // neighbours)
     for start in range(0, len(queried), chunk):
         rows = queried[start:start + chunk]
-        p, q, size = _nearest_pairs(tree, points, rows, neighbours, search, ordered_tree)
-        along = np.abs(arc[q] - arc[p])
-        along = np.minimum(along, lengths[contour_id[p]] - along)
-        apart = np.flatnonzero((contour_id[q] != contour_id[p]) | (along > FEATURE_ARC_FACTOR * size))
-        p, q, size = p[apart], q[apart], size[apart]
+        if crowded:  # most probes have more neighbours in reach than the search keeps: the query itself
+            distance, index = nearest(rows)
+            # (a neighbour not found has index len(points) and distance inf: the padded arrays give it
+            # contour -1, the mask below drops it)
+            along = np.abs(np.append(arc, 0.0)[index] - arc[rows][:, None])
+            along = np.minimum(along, lengths[contour_id[rows]][:, None] - along)
+            apart = (np.append(contour_id, -1)[index] != contour_id[rows][:, None]) | (along > FEATURE_ARC_FACTOR * distance)
+            apart = np.flatnonzero(apart & (distance < report))
+            p, q, size = rows[apart // neighbours], index.reshape(-1)[apart], distance.reshape(-1)[apart]
+        else:
+            p, q, size = _nearest_pairs(tree, reached, points, rows, neighbours, report, nearest)
+            along = np.abs(arc[q] - arc[p])
+            along = np.minimum(along, lengths[contour_id[p]] - along)
+            apart = np.flatnonzero((contour_id[q] != contour_id[p]) | (along > FEATURE_ARC_FACTOR * size))
+            p, q, size = p[apart], q[apart], size[apart]
         delta = points[q] - points[p]
         ahead_p = delta[:, 0] * normals[p, 0] + delta[:, 1] * normals[p, 1]  # > 0: q lies inside from p
         ahead_q = -(delta[:, 0] * normals[q, 0] + delta[:, 1] * normals[q, 1])  # > 0: p lies inside from q
@@ -171,22 +197,45 @@ def measure_features(contours: list[np.ndarray], design: CTEDesign, symmetric: b
         middle = 0.5 * (p + q)
         where = describe_place(middle, design) if kind == "wall" else _describe_gap(p, q, design)
         features[kind] = Feature(kind, size, (float(middle[0]), float(middle[1])), where)
-    return FeatureSizes(features["wall"], features["gap"], search)
+    return FeatureSizes(features["wall"], features["gap"], report)
 
 
-def _nearest_pairs(tree: cKDTree, points: np.ndarray, rows: np.ndarray, neighbours: int, search_mm: float,
-                   ordered_tree) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _sector_probes(points: np.ndarray, beams: int, reach_mm: float) -> tuple[np.ndarray, np.ndarray]:
+    """The probes of beam 0's sector (polar angle below 2 pi / beams) and those that lie closer than
+    ``reach_mm`` to it (indices)."""
+    polar = np.arctan2(points[:, 1], points[:, 0]) % (2.0 * math.pi)
+    queried = np.flatnonzero(polar < 2.0 * math.pi / beams)
+    return queried, np.flatnonzero(_sector_distance(points, 2.0 * math.pi / beams) < reach_mm + 1e-6)
+
+
+def _sector_distance(points: np.ndarray, angle_rad: float) -> np.ndarray:
+    """Distance (mm) of each point to the sector between polar angles 0 and ``angle_rad`` (<= pi)."""
+    polar = np.arctan2(points[:, 1], points[:, 0]) % (2.0 * math.pi)
+    distance = np.zeros(len(points))
+    outside = polar > angle_rad
+    for edge in (0.0, angle_rad):  # the two bounding rays
+        direction = np.array([math.cos(edge), math.sin(edge)])
+        along = points[outside] @ direction
+        across = np.abs(points[outside] @ np.array([-direction[1], direction[0]]))
+        to_ray = np.where(along > 0, across, np.hypot(points[outside, 0], points[outside, 1]))
+        distance[outside] = to_ray if edge == 0.0 else np.minimum(distance[outside], to_ray)
+    return distance
+
+
+def _nearest_pairs(tree: cKDTree, reached: np.ndarray, points: np.ndarray, rows: np.ndarray, neighbours: int,
+                   report_mm: float, nearest) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(p, q, distance) of every probe q among the ``neighbours`` nearest to each probe p of ``rows``
-    (itself included) and closer than ``search_mm``: the pairs that a k-nearest query of ``rows``
-    lists, the same distances to the bit, in no particular order. One sparse distance matrix finds
-    them (a k-nearest query costs a few times more: it orders every neighbour, most of which lie on
-    p's own contour and are dropped); a row with more than ``neighbours`` probes that close keeps its
-    nearest, and asks the k-nearest query of ``ordered_tree()`` only if a tie decides which."""
-    found = tree.sparse_distance_matrix(cKDTree(points[rows], balanced_tree=False), search_mm,
+    (itself included) and closer than ``report_mm``: the pairs that the search's k-nearest query
+    ``nearest(rows)`` lists that close, the same distances to the bit, in no particular order.
+    ``tree`` holds the probes ``reached`` (all that lie that close to a row). One sparse distance
+    matrix finds them (the k-nearest query costs a few times more: it orders every neighbour, most
+    of which lie on p's own contour and are dropped); a row with more than ``neighbours`` probes
+    that close keeps its nearest, and asks the query only if a tie decides which."""
+    found = tree.sparse_distance_matrix(cKDTree(points[rows], balanced_tree=False), report_mm,
                                         output_type="ndarray")
     size = found["v"]
-    close = size < search_mm  # (the query keeps distances below its bound)
-    q, row, size = found["i"][close], found["j"][close], size[close]
+    close = size < report_mm  # (the query keeps distances below its bound)
+    q, row, size = reached[found["i"][close]], found["j"][close], size[close]
     crowded = np.flatnonzero(np.bincount(row, minlength=len(rows)) > neighbours)
     if len(crowded):
         keep = ~np.isin(row, crowded)
@@ -198,8 +247,8 @@ def _nearest_pairs(tree: cKDTree, points: np.ndarray, rows: np.ndarray, neighbou
         keep[extra[(rank < neighbours) & ~np.isin(row[extra], ties)]] = True
         q, row, size = q[keep], row[keep], size[keep]
         if len(ties):
-            distance, index = ordered_tree().query(points[rows[ties]], k=neighbours, distance_upper_bound=search_mm)
-            listed = np.isfinite(distance)
+            distance, index = nearest(rows[ties])
+            listed = distance < report_mm
             q, size = np.concatenate((q, index[listed])), np.concatenate((size, distance[listed]))
             row = np.concatenate((row, np.repeat(ties, neighbours)[listed.reshape(-1)]))
     return rows[row], q, size

@@ -186,7 +186,7 @@ def evaluate_point(study: Study, point_id: int, values: dict) -> dict:
             fit_residual_rms_Nmm=fit.residual_rms_Nmm, peak_stress_MPa=peak, allowed_stress_MPa=allowed,
             stress_margin_MPa=allowed - peak, in_validity_domain=curve.validity.inside,
             validity="; ".join(c.text() for c in curve.validity.failed) or None)
-        printability = check_printability(candidate.cte, candidate.export, sizes=False)
+        printability = check_printability(candidate.cte, candidate.export, sizes=False, margin=False)
         row.update(printable=printability.printable, printability="; ".join(printability.problems) or None)
         if requirements is None:
             row["passed"] = peak <= allowed and curve.validity.inside and printability.printable
