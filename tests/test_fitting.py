@@ -117,3 +117,23 @@ def test_each_thread_fits_on_its_own_compiled_problem():
     thread.start()
     thread.join()
     assert theirs[0] is not mine and theirs[0][0] is not mine[0]
+
+
+def test_cached_check_grid_gives_the_fits_of_a_fresh_one():
+    """The check grid is computed once per range: fits in a row (ranges, degrees, the floor binding
+    or not) equal those computed with the cache emptied before each, and no grid serves another range."""
+    from ctedesign.mechanics import fitting
+
+    e = np.linspace(-0.26, 0.26, 31)
+    cases = [(e, 4264.6 * e**2 + 6275.6 * e, 2, None), (e, -30000 * e**2 + 6000 * e, 2, 300.0),
+             (e[10:], (4264.6 * e**2 + 6275.6 * e)[10:], 3, None), (e, -30000 * e**2 + 6000 * e, 3, 300.0),
+             (e * 0.5, (-30000 * e**2 + 6000 * e) * 0.5, 2, 300.0)]
+    warm = [fit_monotone_polynomial(x, y, degree, floor) for x, y, degree, floor in cases + cases]
+    fresh = []
+    for x, y, degree, floor in cases + cases:
+        fitting._check_grid.cache_clear()
+        fresh.append(fit_monotone_polynomial(x, y, degree, floor))
+    assert warm == fresh
+    assert any(f.floor_active for f in fresh) and not all(f.floor_active for f in fresh)
+    check, slopes = fitting._check_grid(-0.1, 0.2, 0.2, 2)
+    assert check[0] == -0.5 and check[-1] == 1.0 and not slopes.flags.writeable

@@ -192,7 +192,7 @@ def test_sector_distance_against_brute_force():
             np.linspace(0, 50, 20001)[:, None] * np.array([[math.cos(angle), math.sin(angle)]])
         polar = np.arctan2(points[:, 1], points[:, 0]) % (2 * math.pi)
         brute = np.where(polar <= angle, 0.0, np.min([cKDTree(r).query(points)[0] for r in rays], axis=0))
-        assert printability._sector_distance(points, angle) == pytest.approx(brute, abs=3e-3)
+        assert printability._sector_distance(points, angle, polar) == pytest.approx(brute, abs=3e-3)
 
 
 @pytest.fixture

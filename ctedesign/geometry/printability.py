@@ -203,23 +203,20 @@ def measure_features(contours: list[np.ndarray], design: CTEDesign, symmetric: b
 def _sector_probes(points: np.ndarray, beams: int, reach_mm: float) -> tuple[np.ndarray, np.ndarray]:
     """The probes of beam 0's sector (polar angle below 2 pi / beams) and those that lie closer than
     ``reach_mm`` to it (indices)."""
+    angle = 2.0 * math.pi / beams
     polar = np.arctan2(points[:, 1], points[:, 0]) % (2.0 * math.pi)
-    queried = np.flatnonzero(polar < 2.0 * math.pi / beams)
-    return queried, np.flatnonzero(_sector_distance(points, 2.0 * math.pi / beams) < reach_mm + 1e-6)
+    return np.flatnonzero(polar < angle), np.flatnonzero(_sector_distance(points, angle, polar) < reach_mm + 1e-6)
 
 
-def _sector_distance(points: np.ndarray, angle_rad: float) -> np.ndarray:
-    """Distance (mm) of each point to the sector between polar angles 0 and ``angle_rad`` (<= pi)."""
-    polar = np.arctan2(points[:, 1], points[:, 0]) % (2.0 * math.pi)
-    distance = np.zeros(len(points))
-    outside = polar > angle_rad
-    for edge in (0.0, angle_rad):  # the two bounding rays
-        direction = np.array([math.cos(edge), math.sin(edge)])
-        along = points[outside] @ direction
-        across = np.abs(points[outside] @ np.array([-direction[1], direction[0]]))
-        to_ray = np.where(along > 0, across, np.hypot(points[outside, 0], points[outside, 1]))
-        distance[outside] = to_ray if edge == 0.0 else np.minimum(distance[outside], to_ray)
-    return distance
+def _sector_distance(points: np.ndarray, angle_rad: float, polar: np.ndarray) -> np.ndarray:
+    """Distance (mm) of each point (polar angle ``polar``, 0..2 pi) to the sector between polar
+    angles 0 and ``angle_rad`` (<= pi): 0 inside, else to the nearer of its two bounding rays."""
+    x, y = points[:, 0], points[:, 1]
+    radius = np.hypot(x, y)
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    to_first = np.where(x > 0, np.abs(y), radius)
+    to_second = np.where(x * c + y * s > 0, np.abs(y * c - x * s), radius)
+    return np.where(polar <= angle_rad, 0.0, np.minimum(to_first, to_second))
 
 
 def _nearest_pairs(tree: cKDTree, reached: np.ndarray, points: np.ndarray, rows: np.ndarray, neighbours: int,

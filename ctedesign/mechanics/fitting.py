@@ -11,6 +11,7 @@ CTE torque is ``psi(e) = -T(-e)``, so that psi and e have the same sign and psi'
   constraints and the fit is solved again (cutting planes).
 """
 
+import functools
 import threading
 from dataclasses import dataclass
 
@@ -154,15 +155,16 @@ def fit_monotone_polynomial(deflection_rad, torque_Nmm, degree: int, stiffness_f
     powers = np.arange(1, degree + 1)
     basis = (e[:, None] / scale_e) ** powers
     floor_scaled = floor * scale_e / scale_psi
-    check = np.linspace(lo, hi, CHECK_GRID_POINTS) / scale_e
+    check, check_slopes = _check_grid(lo, hi, scale_e, degree)
     # a convex problem whose unconstrained minimiser is feasible has it as its solution: plain least
     # squares then, and cvxpy (about 5 ms of set-up per fit, most of a sweep point's fit) only when
     # the floor binds
     b = np.linalg.lstsq(basis, psi / scale_psi, rcond=None)[0]
-    active = bool(np.min(_slope_basis(check, powers) @ b) < floor_scaled)
+    active = bool(np.min(check_slopes @ b) < floor_scaled)
     if active:
         grid = np.linspace(lo, hi, 2 if degree <= 2 else MONOTONE_GRID_POINTS) / scale_e
-        b, active = _cutting_planes(basis, psi / scale_psi, powers, grid, check, floor_scaled, floor)
+        b, active = _cutting_planes(basis, psi / scale_psi, powers, grid, check, check_slopes, floor_scaled,
+                                    floor)
     coefficients = b * scale_psi / scale_e**powers
     residual = basis @ b * scale_psi - psi
     return PolynomialFit(
@@ -176,17 +178,28 @@ def fit_monotone_polynomial(deflection_rad, torque_Nmm, degree: int, stiffness_f
     )
 
 
-def _cutting_planes(basis, target, powers, grid, check, floor_scaled, floor):
+def _cutting_planes(basis, target, powers, grid, check, check_slopes, floor_scaled, floor):
     """Least squares with the slope floor on ``grid``, the grid grown where the slope dips below
-    the floor on the finer ``check`` grid; (scaled coefficients, floor active)."""
+    the floor on the finer ``check`` grid (``check_slopes``: its slope rows); (scaled coefficients,
+    floor active)."""
     for _ in range(MAX_CUTTING_PLANE_ROUNDS):
         b, problem = _solve_floored_least_squares(basis, target, _slope_basis(grid, powers), floor_scaled)
-        slope = _slope_basis(check, powers) @ b
+        slope = check_slopes @ b
         worst = int(np.argmin(slope))
         if slope[worst] >= floor_scaled * (1 - FLOOR_TOLERANCE):
             return b, bool(np.any(problem.constraints[0].dual_value > 1e-9))
         grid = np.append(grid, check[worst])  # cutting plane: enforce the floor where it dipped
     raise SolverError(f"torque fit cannot keep psi' above the floor {floor:g} N*mm/rad on its range")
+
+
+@functools.lru_cache(maxsize=16)
+def _check_grid(lo: float, hi: float, scale_e: float, degree: int) -> tuple[np.ndarray, np.ndarray]:
+    """The check grid of a fit over lo..hi (rad), scaled by ``scale_e``, and its slope rows (read
+    only): the same for every curve of a sweep or an optimisation, so computed once."""
+    check = np.linspace(lo, hi, CHECK_GRID_POINTS) / scale_e
+    slopes = _slope_basis(check, np.arange(1, degree + 1))
+    check.flags.writeable = slopes.flags.writeable = False
+    return check, slopes
 
 
 def _slope_basis(points, powers):
