@@ -14,8 +14,9 @@ Run: python benches/bench_core.py [--repeat N] [--random N] [--quick]
    both with this interpreter, CPU time of the child processes.
 3. A sweep point (``evaluate_point``) and an optimisation evaluation (``CTEProblem.evaluate``)
    against the curve of the same design, with what a sweep point spends beside the curve (the
-   design's checks, the printability verdict and its outline, the joint checks); a sweep worker's
-   start-up on its own.
+   design's checks, the printability verdict and its outline, the joint checks), each point a new
+   design (the printability results a process keeps forgotten), and a point whose geometry the
+   process met before (a sweep over materials or loads); a sweep worker's start-up on its own.
 
 "curve" / "product" is a curve that builds its Exudyn model; "reused" a curve of the same mesh
 after another (what sweeps and optimisations do: the model is updated, not rebuilt).
@@ -24,6 +25,7 @@ after another (what sweeps and optimisations do: the model is updated, not rebui
 import argparse
 import concurrent.futures
 import dataclasses
+import inspect
 import math
 import multiprocessing
 import os
@@ -42,6 +44,7 @@ import newton_bound  # noqa: E402
 
 from ctedesign.errors import DesignError  # noqa: E402
 from ctedesign.geometry.outline import cte_outline  # noqa: E402
+from ctedesign.geometry import printability as printability_module  # noqa: E402
 from ctedesign.geometry.printability import check_printability  # noqa: E402
 from ctedesign.elbow.joint import CTECharacteristic  # noqa: E402
 from ctedesign.elbow.validation import validate_joint  # noqa: E402
@@ -63,6 +66,19 @@ def new_model_curve(study, settings=None):
     settings = settings or study.analysis
     zones = study.root_zones() if settings.root_model == "continuum" else None  # cached per design
     return torque_curve(study.cte, study.material, settings, root_zones=zones)
+
+
+#: the sweep's verdict (older versions: the optimizer's, all they had)
+SWEEP_VERDICT = {"margin": False} if "margin" in inspect.signature(check_printability).parameters else {}
+
+
+def fresh(function):
+    """``function`` run as on a design met for the first time: no printability kept from before
+    (a sweep over geometry; older versions keep none)."""
+    def call():
+        getattr(printability_module, "clear_cache", lambda: None)()
+        return function()
+    return call
 
 
 def interleaved(functions: dict, repeat: int) -> dict:
@@ -187,15 +203,20 @@ def point_rows(repeat: int):
     cpu = interleaved({
         "curve": lambda: new_model_curve(candidate),
         "curve, model reused": lambda: torque_curve(candidate.cte, candidate.material, candidate.analysis),
-        "sweep point": lambda: sweep.evaluate_point(without, 0, values),
-        "sweep point with [requirements]": lambda: sweep.evaluate_point(tpu, 0, values),
+        "sweep point": fresh(lambda: sweep.evaluate_point(without, 0, values)),
+        "sweep point with [requirements]": fresh(lambda: sweep.evaluate_point(tpu, 0, values)),
         "  of which: the design and its checks": lambda: tpu.with_values(values),
-        "  the printability verdict (outline, search)": lambda: check_printability(
-            candidate.cte, candidate.export, sizes=False),
+        "  the printability verdict (outline, search)": fresh(lambda: check_printability(
+            candidate.cte, candidate.export, sizes=False, **SWEEP_VERDICT)),
+        "  (the optimizer's, with its margin)": fresh(lambda: check_printability(candidate.cte, candidate.export,
+                                                                                sizes=False)),
         "  the outline alone": lambda: cte_outline(candidate.cte, candidate.export),
         "  the joint checks (validate_joint)": lambda: validate_joint(characteristic, candidate.material,
                                                                      candidate.requirements),
     }, repeat)
+    # (on its own: the others forget what the process keeps)
+    cpu.update(interleaved({"sweep point, its geometry met before": lambda: sweep.evaluate_point(without, 0, values)},
+                           repeat))
     print(f"\n{'per design (elbow_tpu, 40 elements, 31 angles)':<46} {'CPU ms':>8} {'x curve':>8}")
     for name, seconds in cpu.items():
         print(f"{name:<46} {seconds * 1e3:8.2f} {seconds / cpu['curve']:8.2f}")
@@ -206,7 +227,7 @@ def point_rows(repeat: int):
         problem = CTEProblem(study)
         z = np.clip(problem.start + 0.01, 0.0, 1.0)
         design = study.with_values(problem.values(z))
-        cpu = interleaved({"curve": lambda: new_model_curve(design), "evaluation": lambda: problem.evaluate(z)},
+        cpu = interleaved({"curve": lambda: new_model_curve(design), "evaluation": fresh(lambda: problem.evaluate(z))},
                           repeat)
         print(f"{'optimisation evaluation, ' + study_name:<46} {cpu['evaluation'] * 1e3:8.2f} "
               f"{cpu['evaluation'] / cpu['curve']:8.2f}")
@@ -221,7 +242,7 @@ def point_rows(repeat: int):
     print(f"{'continuum root zones of a new design (printable)':<46} {cpu['zones'] * 1e3:8.2f} "
           f"{cpu['zones'] / cpu['curve']:8.2f}  (x its curve, the zones cached)")
     # a local sweep worker: spawn, import, initialise, one point; minus the point measured warm here
-    point = interleaved({"point": lambda: sweep.evaluate_point(without, 0, values)}, repeat)["point"]
+    point = interleaved({"point": fresh(lambda: sweep.evaluate_point(without, 0, values))}, repeat)["point"]
     starts = []
     for _ in range(max(2, repeat // 4)):
         before = resource.getrusage(resource.RUSAGE_CHILDREN)

@@ -198,3 +198,28 @@ def test_sector_distance_against_brute_force():
 @pytest.fixture
 def abs_design():
     return load_study(STUDIES / "elbow_abs.toml").cte
+
+
+def test_kept_results_are_those_of_a_fresh_check_and_never_another_designs():
+    """check_printability keeps its last results by design, options and search: each equals the
+    result computed on the outline afresh, a design or option changed by a hair gets its own, and
+    no more than CACHED_CHECKS are kept."""
+    tpu = load_study(STUDIES / "elbow_tpu.toml")
+    designs = [tpu.cte, tpu.with_values({"cte.thickness_mm": tpu.cte.thickness_mm + 1e-9}).cte,
+               tpu.with_values({"cte.thickness_mm": 2.0}).cte]
+    options = [tpu.export, dataclasses.replace(tpu.export, tolerance_mm=0.04)]
+    printability.clear_cache()
+    for _ in range(2):  # the second round from the cache
+        for design in designs:
+            for option in options:
+                for sizes, margin in ((True, True), (False, True), (False, False)):
+                    kept = printability.check_printability(design, option, sizes=sizes, margin=margin)
+                    fresh = printability.check_printability(design, option, cte_outline(design, option), sizes, margin)
+                    assert kept == fresh
+    assert len(printability._cache) == len(designs) * len(options) * 3
+    assert printability.check_printability(designs[2], options[0]) != printability.check_printability(
+        designs[0], options[0])
+    for k in range(printability.CACHED_CHECKS + 5):
+        printability.check_printability(tpu.with_values({"cte.thickness_mm": 3.0 + 1e-3 * k}).cte, tpu.export,
+                                        sizes=False, margin=False)
+    assert len(printability._cache) == printability.CACHED_CHECKS

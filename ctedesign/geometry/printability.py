@@ -10,8 +10,10 @@ tells a wall or gap from a corner: in a corner of angle a the ratio is 1 / sin(a
 sharper than 60 deg (spikes, slivers, notches) count as thin.
 """
 
+import collections
 import functools
 import math
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -89,7 +91,9 @@ class Printability:
 
 def check_printability(design: CTEDesign, options: OutlineOptions, outline: CTEOutline | None = None,
                        sizes: bool = True, margin: bool = True) -> Printability:
-    """Printability of ``design`` printed with ``options`` (the outline is built unless given).
+    """Printability of ``design`` printed with ``options`` (the outline is built unless given; the
+    last CACHED_CHECKS results of this process without a given outline are kept, by design,
+    options and search: a sweep over materials or loads meets each geometry many times).
 
     ``sizes=False`` searches walls and gaps only up to VERDICT_SEARCH_PER_LIMIT times the larger
     limit: the problems and :meth:`Printability.margin` are the same (a feature that far above its
@@ -98,7 +102,19 @@ def check_printability(design: CTEDesign, options: OutlineOptions, outline: CTEO
     reports walls and gaps only below the larger limit, found by the same rule: the problems, and
     the features that break a limit, are those of ``sizes=False``; the margin is not (the sweep:
     about a third less work again)."""
-    outline = outline if outline is not None else cte_outline(design, options)
+    if outline is None:
+        key = (repr(design), repr(options), sizes, margin)  # (repr: 0.0 and -0.0 differ, as in the outline)
+        with _cache_lock:
+            found = _cache.get(key)
+            if found is not None:
+                _cache.move_to_end(key)
+                return found
+        found = check_printability(design, options, cte_outline(design, options), sizes, margin)
+        with _cache_lock:
+            _cache[key] = found
+            while len(_cache) > CACHED_CHECKS:
+                _cache.popitem(last=False)
+        return found
     symmetric = not (options.keyway_width_mm or options.inner_bolts.count or options.outer_bolts.count
                      or options.protrusions)
     limits = design.print_limits
@@ -106,6 +122,18 @@ def check_printability(design: CTEDesign, options: OutlineOptions, outline: CTEO
     search = None if sizes else VERDICT_SEARCH_PER_LIMIT * larger
     features = measure_features(outline.contours, design, symmetric, search, None if sizes or margin else larger)
     return Printability(features, tuple(_problems(design, options, features)))
+
+
+#: printability results kept per process (most recent first out last), see :func:`check_printability`
+CACHED_CHECKS = 64
+_cache: "collections.OrderedDict[tuple, Printability]" = collections.OrderedDict()
+_cache_lock = threading.Lock()
+
+
+def clear_cache() -> None:
+    """Forget the kept printability results (benchmarks: to time a new design)."""
+    with _cache_lock:
+        _cache.clear()
 
 
 def _problems(design: CTEDesign, options: OutlineOptions, features: FeatureSizes) -> list[str]:
