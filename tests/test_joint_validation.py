@@ -121,3 +121,58 @@ def test_validation_on_the_simulated_tpu_curve(tpu_study):
     assert result.passed
     k0 = 2 * curve.stiffness_Nmm_per_rad[curve.at(0.0)]
     assert result.reachable_stiffness_Nmm_per_rad[0] < k0 < result.reachable_stiffness_Nmm_per_rad[1]
+
+
+def test_loaded_table_verdicts_are_those_of_its_states():
+    """What validate_joint reads from the arrays (the larger stress, the larger motor torque) is
+    what each LoadedState holds, NaN and ties included (Python's max keeps the first unless the
+    second is larger)."""
+    from ctedesign.elbow.joint import LoadedTable
+
+    joint = AntagonisticJoint(quadratic_cte())
+    table = joint.loaded_table(np.linspace(-0.32, 0.32, 41), 300.0)
+    states = table.states()
+    for i, state in enumerate(states):
+        if state is not None:
+            assert table.max_stress_MPa[i] == state.max_stress_MPa
+            assert table.max_motor_torque_Nmm[i] == max(abs(state.torque_alpha_Nmm), abs(state.torque_beta_Nmm))
+    nan = math.nan
+    alpha, beta = np.array([nan, 1.0, 2.0, -0.0, 3.0]), np.array([1.0, nan, 2.0, 0.0, -4.0])
+    ones = np.ones(5)
+    odd = LoadedTable(joint, 0.0, ones, ones, ones, ones, alpha, beta, ones, ones, alpha, beta,
+                      np.zeros(5, dtype=bool), np.ones(5, dtype=bool))
+    python = [max(a, b) for a, b in zip(alpha.tolist(), beta.tolist())]
+    assert [repr(v) for v in odd.max_stress_MPa.tolist()] == [repr(v) for v in python]
+    motor = [max(abs(a), abs(b)) for a, b in zip(alpha.tolist(), beta.tolist())]
+    assert [repr(v) for v in odd.max_motor_torque_Nmm.tolist()] == [repr(v) for v in motor]
+    assert [s.max_stress_MPa for s in odd.states()][2:] == python[2:]
+
+
+@pytest.mark.parametrize("motor_limit", [None, "bites"])
+@pytest.mark.parametrize("load", [0.0, 300.0])
+def test_validate_joint_grid_verdicts_match_the_states(tpu_study, motor_limit, load):
+    """The reachable stiffness validate_joint reports equals the one read off each state (the
+    stress or the motor torque limiting it)."""
+    from ctedesign.elbow.joint import PRELOAD_GRID_POINTS
+    from ctedesign.mechanics import torque_curve
+
+    curve = torque_curve(tpu_study.cte, tpu_study.material, tpu_study.analysis)
+    cte = CTECharacteristic.from_curve(curve)
+    joint = AntagonisticJoint(cte)
+    grid = np.linspace(*cte.range_rad, PRELOAD_GRID_POINTS)
+    factor = tpu_study.material.stress_limit_MPa / float(np.median(cte.stress(grid)))  # half the grid too stressed
+    if motor_limit == "bites":  # the motors, not the stress, too weak for the upper third
+        motor_limit, factor = float(np.quantile(np.abs(cte.torque(grid)), 0.66)), 1.0
+    requirements = Requirements(stiffness_range_Nmm_per_rad=(8000.0, 14000.0), external_torque_Nmm=load,
+                                motor_torque_limit_Nmm=motor_limit, stress_safety_factor=factor)
+    result = validate_joint(cte, tpu_study.material, requirements)
+    allowed_stress = tpu_study.material.stress_limit_MPa / requirements.stress_safety_factor
+    ok = []
+    for preload in grid:
+        states = [joint.loaded(float(preload), sign * load) for sign in ((1, -1) if load else (1,))]
+        ok.append(all(s is not None and s.max_stress_MPa <= allowed_stress and (
+            motor_limit is None or max(abs(s.torque_alpha_Nmm), abs(s.torque_beta_Nmm)) <= motor_limit)
+            for s in states))
+    stiffness = joint.unloaded_stiffness_Nmm_per_rad(grid)[np.array(ok)]
+    assert 0 < len(stiffness) < len(grid)
+    assert result.reachable_stiffness_Nmm_per_rad == (float(stiffness.min()), float(stiffness.max()))

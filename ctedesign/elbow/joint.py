@@ -78,6 +78,60 @@ class LoadedState:
     max_stress_MPa: float
 
 
+@dataclass(frozen=True)
+class LoadedTable:
+    """:meth:`AntagonisticJoint.loaded` at many preloads, as arrays (one entry per preload; rad,
+    N*mm, N*mm/rad, MPa). ``scalar``: preloads the arrays do not hold (ask ``loaded``);
+    ``found``: preloads whose equilibrium the arrays hold (the rest: None)."""
+
+    joint: "AntagonisticJoint"
+    external_torque_Nmm: float
+    preload_rad: np.ndarray
+    link_deflection_rad: np.ndarray
+    deflection_alpha_rad: np.ndarray
+    deflection_beta_rad: np.ndarray
+    torque_alpha_Nmm: np.ndarray
+    torque_beta_Nmm: np.ndarray
+    stiffness_alpha_Nmm_per_rad: np.ndarray
+    stiffness_beta_Nmm_per_rad: np.ndarray
+    stress_alpha_MPa: np.ndarray
+    stress_beta_MPa: np.ndarray
+    scalar: np.ndarray
+    found: np.ndarray
+
+    @property
+    def max_stress_MPa(self) -> np.ndarray:
+        """The larger CTE peak stress, as LoadedState holds it (Python's max: the first unless the
+        second is larger)."""
+        return np.where(self.stress_beta_MPa > self.stress_alpha_MPa, self.stress_beta_MPa, self.stress_alpha_MPa)
+
+    @property
+    def max_motor_torque_Nmm(self) -> np.ndarray:
+        """max(|torque_alpha|, |torque_beta|) as Python's max gives it for a LoadedState."""
+        alpha, beta = np.abs(self.torque_alpha_Nmm), np.abs(self.torque_beta_Nmm)
+        return np.where(beta > alpha, beta, alpha)
+
+    def states(self, indices=None) -> list[LoadedState | None]:
+        """The LoadedStates at ``indices`` (default: all), None where no equilibrium was found."""
+        indices = range(len(self.preload_rad)) if indices is None else indices
+        states = []
+        for i in indices:
+            preload = float(self.preload_rad[i])
+            if self.scalar[i]:
+                states.append(self.joint.loaded(preload, self.external_torque_Nmm))
+            elif not self.found[i]:
+                states.append(None)
+            else:
+                stress_alpha, stress_beta = float(self.stress_alpha_MPa[i]), float(self.stress_beta_MPa[i])
+                states.append(LoadedState(
+                    preload, self.external_torque_Nmm, float(self.link_deflection_rad[i]),
+                    float(self.deflection_alpha_rad[i]), float(self.deflection_beta_rad[i]),
+                    float(self.torque_alpha_Nmm[i]), float(self.torque_beta_Nmm[i]),
+                    float(self.stiffness_alpha_Nmm_per_rad[i]) + float(self.stiffness_beta_Nmm_per_rad[i]),
+                    max(stress_alpha, stress_beta)))
+        return states
+
+
 class AntagonisticJoint:
     """Two identical CTEs between two motors and one link."""
 
@@ -143,9 +197,14 @@ class AntagonisticJoint:
         )
 
     def loaded_many(self, preloads_rad, external_torque_Nmm: float) -> list[LoadedState | None]:
-        """:meth:`loaded` at each of ``preloads_rad``, the same states to the last bit: one spline
-        call per step for all preloads, the equilibria found by :func:`_brentq_each` (scipy's brentq
-        step for step); a preload it cannot take (no convergence, NaN) goes through :meth:`loaded`."""
+        """:meth:`loaded` at each of ``preloads_rad``, the same states to the last bit (see
+        :meth:`loaded_table`)."""
+        return self.loaded_table(preloads_rad, external_torque_Nmm).states()
+
+    def loaded_table(self, preloads_rad, external_torque_Nmm: float) -> "LoadedTable":
+        """:meth:`loaded` at each of ``preloads_rad`` as arrays: one spline call per step for all
+        preloads, the equilibria found by :func:`_brentq_each` (scipy's brentq step for step); a
+        preload it cannot take (no convergence, NaN) goes through :meth:`loaded`."""
         preloads = np.asarray(preloads_rad, dtype=float).reshape(-1)
         lo, hi = self.cte.range_rad
         reach = np.minimum(preloads - lo, hi - preloads)
@@ -174,20 +233,8 @@ class AntagonisticJoint:
         both = np.concatenate((e_alpha, e_beta))
         n = len(preloads)
         torque, stiffness, stress = self.cte.torque(both), self.cte.stiffness(both), self.cte.stress(both)
-        external = float(external_torque_Nmm)
-        states = []
-        for (preload, deflection, alpha, beta, torque_alpha, torque_beta, stiffness_alpha, stiffness_beta,
-             stress_alpha, stress_beta, by_scalar, found) in zip(
-                *(a.tolist() for a in (preloads, d, e_alpha, e_beta, torque[:n], torque[n:], stiffness[:n],
-                                       stiffness[n:], stress[:n], stress[n:], scalar, solved))):
-            if by_scalar:
-                states.append(self.loaded(preload, external_torque_Nmm))
-            elif not found:
-                states.append(None)
-            else:
-                states.append(LoadedState(preload, external, deflection, alpha, beta, torque_alpha, torque_beta,
-                                          stiffness_alpha + stiffness_beta, max(stress_alpha, stress_beta)))
-        return states
+        return LoadedTable(self, float(external_torque_Nmm), preloads, d, e_alpha, e_beta, torque[:n], torque[n:],
+                           stiffness[:n], stiffness[n:], stress[:n], stress[n:], scalar, solved)
 
     def preload_for_stiffness(self, stiffness_Nmm_per_rad: float) -> float | None:
         """Smallest preload (rad) whose unloaded stiffness equals the target, or None."""

@@ -79,16 +79,24 @@ def validate_joint(cte: CTECharacteristic, material: Material, requirements: Req
     # the loaded states of the grid and of the needed settings (mostly grid preloads), one per load
     # sign, all preloads at once
     preloads = list(dict.fromkeys(grid.tolist() + needed))
-    per_sign = [joint.loaded_many(preloads, sign * load) for sign in ((1, -1) if load else (1,))]
-    solved = dict(zip(preloads, (list(found) for found in zip(*per_sign))))
+    per_sign = [joint.loaded_table(preloads, sign * load) for sign in ((1, -1) if load else (1,))]
 
-    def allowed(found):
+    def allowed(states):
         return all(s is not None and s.max_stress_MPa <= allowed_stress and (
             requirements.motor_torque_limit_Nmm is None
             or max(abs(s.torque_alpha_Nmm), abs(s.torque_beta_Nmm)) <= requirements.motor_torque_limit_Nmm)
-            for s in found)
+            for s in states)
 
-    allowed_grid = np.array([allowed(solved[p]) for p in grid.tolist()])
+    # the grid's verdicts from the arrays (the same comparisons as ``allowed`` on each state)
+    allowed_grid = np.ones(len(grid), dtype=bool)
+    for table in per_sign:
+        ok = table.found[:len(grid)] & (table.max_stress_MPa[:len(grid)] <= allowed_stress)
+        if requirements.motor_torque_limit_Nmm is not None:
+            ok &= table.max_motor_torque_Nmm[:len(grid)] <= requirements.motor_torque_limit_Nmm
+        allowed_grid &= ok | table.scalar[:len(grid)]
+    for i in np.flatnonzero(np.any([table.scalar[:len(grid)] for table in per_sign], axis=0)):
+        allowed_grid[i] = allowed(s for table in per_sign for s in table.states([i]))
+    position = {p: i for i, p in enumerate(preloads)}
     reachable = ((float(stiffness[allowed_grid].min()), float(stiffness[allowed_grid].max()))
                  if np.any(allowed_grid) else None)
     checks, notes = [], []
@@ -102,7 +110,7 @@ def validate_joint(cte: CTECharacteristic, material: Material, requirements: Req
                             "N*mm/rad", bool(reachable) and high_reached >= hi))
         if not needed:
             notes.append("no preload within the simulated range gives a stiffness in the required range")
-    needed_states = [solved[p] for p in needed]
+    needed_states = [[s for table in per_sign for s in table.states([position[p]])] for p in needed]
     held = [s for group in needed_states for s in group if s is not None]
     unheld = sum(s is None for group in needed_states for s in group)
     if needed:
