@@ -137,3 +137,36 @@ def test_cached_check_grid_gives_the_fits_of_a_fresh_one():
     assert any(f.floor_active for f in fresh) and not all(f.floor_active for f in fresh)
     check, slopes = fitting._check_grid(-0.1, 0.2, 0.2, 2)
     assert check[0] == -0.5 and check[-1] == 1.0 and not slopes.flags.writeable
+
+
+def test_solver_data_from_the_layout_is_cvxpys_to_the_bit(rng):
+    """After a size's first fit the floored problem's solver data comes from its layout, not from
+    cvxpy: the same coefficients, duals and status to the bit as cvxpy's own data, on random
+    problems of several sizes with zeros of both signs where a curve has them (e = 0, psi = -0)."""
+    from ctedesign.mechanics import fitting
+
+    adopted = 0
+    for trial in range(24):
+        points, unknowns, floors = int(rng.integers(5, 40)), int(rng.integers(1, 4)), int(rng.integers(1, 4))
+        basis, target = rng.normal(size=(points, unknowns)), rng.normal(size=points)
+        slope_rows, floor = np.abs(rng.normal(size=(floors, unknowns))), float(rng.normal())
+        basis[0], target[0], target[1] = 0.0, -0.0, 0.0
+        if trial % 2:
+            basis[1, 0], slope_rows[0, 0], floor = -0.0, -0.0, [0.0, -0.0][trial % 4 // 2]
+
+        def solve():
+            try:
+                b, problem = fitting._solve_floored_least_squares(basis, target, slope_rows, floor)
+                return b.tobytes(), problem.constraints[0].dual_value.tobytes(), problem.status
+            except fitting.SolverError as error:
+                return str(error)
+
+        first, again = solve(), solve()  # cvxpy's data, then (the layout taken) the layout's
+        state = fitting._floored_problem(points, unknowns, floors)[3]
+        adopted += bool(state["layout"])
+        kept, state["layout"] = state["layout"], False
+        try:
+            assert first == again == solve()  # and cvxpy's data once more
+        finally:
+            state["layout"] = kept
+    assert adopted == 24

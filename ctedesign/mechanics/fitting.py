@@ -210,26 +210,124 @@ def _slope_basis(points, powers):
 def _solve_floored_least_squares(basis, target, slope_rows, floor):
     """min |basis b - target|^2 with slope_rows b >= floor by Clarabel through cvxpy; (b, problem).
 
-    The problem of each size is compiled once (cvxpy parameters; the compilation is most of a fit's
-    time) and the solver handed the same data as a problem built from these numbers: the zeros the
-    parameters leave in the matrices are dropped, as cvxpy drops zero constants."""
+    The problem of each size is compiled once (cvxpy parameters) and the solver handed the same data
+    as a problem built from these numbers: the zeros the parameters leave in the matrices are
+    dropped, as cvxpy drops zero constants. cvxpy's own setting of the parameters into that data
+    (most of a fit's time) runs once per size: the data's layout is read off it (:class:`_Layout`)
+    and filled with the numbers of later fits, the same data to the bit (checked on that first fit;
+    a size whose data the layout does not reproduce keeps cvxpy's way)."""
     import cvxpy as cp  # here, not at the top: 0.7 s of import that most fits and commands never need
 
-    problem, parameters, b = _floored_problem(*basis.shape, len(slope_rows))
-    for parameter, value in zip(parameters, (basis, target, slope_rows, floor)):
-        parameter.value = value
+    problem, parameters, b, state = _floored_problem(*basis.shape, len(slope_rows))
+    values = (basis, target, slope_rows, floor)
     options = {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12}
     try:
-        data, chain, inverse = problem.get_problem_data(cp.CLARABEL, solver_opts=options)
-        for key in ("A", "P"):
-            data[key] = data[key].copy()
-            data[key].eliminate_zeros()
-        problem.unpack_results(chain.solve_via_data(problem, data, False, False, options), chain, inverse)
+        if state.get("layout"):
+            data = state["layout"].data(values)
+        else:
+            data = _cvxpy_data(problem, parameters, values, options, state)
+        for parameter, value in zip(parameters, values):
+            parameter.value = value
+        problem.unpack_results(chain_solve(state, problem, data, options), state["chain"], state["inverse"])
     except cp.SolverError as error:
         raise SolverError(f"torque fit failed: {error}") from None
     if problem.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or b.value is None:
         raise SolverError(f"torque fit failed: solver status {problem.status}")
     return b.value, problem
+
+
+def chain_solve(state: dict, problem, data: dict, options: dict):
+    """Clarabel's result for ``data`` through the problem's cvxpy solving chain."""
+    return state["chain"].solve_via_data(problem, data, False, False, options)
+
+
+def _cvxpy_data(problem, parameters, values, options: dict, state: dict) -> dict:
+    """The solver data cvxpy builds for ``values``, zeros dropped; on a size's first fit also the
+    layout that reproduces it (kept in ``state`` when it does, to the bit)."""
+    import cvxpy as cp
+
+    def build(numbers):
+        for parameter, value in zip(parameters, numbers):
+            parameter.value = value
+        data, chain, inverse = problem.get_problem_data(cp.CLARABEL, solver_opts=options)
+        state["chain"], state["inverse"] = chain, inverse
+        return data
+
+    first = "layout" not in state
+    layout = _Layout.of(build(_Layout.sentinels(values))) if first else None
+    data = build(values)
+    for key in ("A", "P"):
+        data[key] = data[key].copy()
+        data[key].eliminate_zeros()
+    if first:
+        state["layout"] = layout if layout is not None and layout.reproduces(values, data) else False
+    return data
+
+
+class _Layout:
+    """Where each number of the solver data of one problem size comes from: a parameter entry
+    (times +1 or -1) or a constant, read off the data cvxpy builds for sentinel parameter values
+    (all distinct, none a constant or another's negative)."""
+
+    KEYS = ("P", "c", "A", "b")
+
+    def __init__(self, template: dict, sources: dict):
+        self.template, self.sources = template, sources
+
+    @staticmethod
+    def sentinels(values) -> list:
+        sizes = [np.size(v) for v in values]
+        numbers = 1.0 + 2.0**-20 * np.arange(1, sum(sizes) + 1)
+        parts = np.split(numbers, np.cumsum(sizes)[:-1])
+        return [part.reshape(np.shape(v)) if np.ndim(v) else float(part[0]) for part, v in zip(parts, values)]
+
+    @classmethod
+    def of(cls, data: dict) -> "_Layout | None":
+        sources = {}
+        for key in cls.KEYS:
+            numbers = data[key].data if key in ("A", "P") else data[key]
+            flat = np.asarray(numbers, dtype=float)
+            index = np.rint((np.abs(flat) - 1.0) * 2.0**20).astype(np.int64) - 1
+            is_parameter = (np.abs(flat) > 1.0) & (np.abs(flat) < 2.0) & np.isclose(
+                np.abs(flat), 1.0 + 2.0**-20 * (index + 1), rtol=0, atol=2.0**-30)
+            sources[key] = (is_parameter, np.where(is_parameter, index, 0), np.sign(flat), flat.copy())
+        return cls(data, sources)
+
+    def _fill(self, values) -> dict:
+        numbers = np.concatenate([np.ravel(np.asarray(v, dtype=float)) for v in values])
+        filled = {}
+        for key in self.KEYS:
+            is_parameter, index, sign, constant = self.sources[key]
+            entries = np.where(is_parameter, 0.0 + sign * numbers[index], constant)
+            if key in ("A", "P"):
+                matrix = self.template[key].copy()
+                matrix.data = entries
+                filled[key] = matrix
+            else:
+                filled[key] = entries
+        return filled
+
+    def reproduces(self, values, data: dict) -> bool:
+        """Whether the layout gives cvxpy's ``data`` (zeros dropped: their signs do not reach the
+        solver) for ``values``, bit for bit."""
+        filled = self.data(values)
+        for key in self.KEYS:
+            mine, theirs = filled[key], data[key]
+            if key in ("A", "P"):
+                if not (np.array_equal(mine.indptr, theirs.indptr) and np.array_equal(mine.indices, theirs.indices)):
+                    return False
+                mine, theirs = mine.data, theirs.data
+            if np.asarray(mine).tobytes() != np.asarray(theirs, dtype=float).tobytes():
+                return False
+        return True
+
+    def data(self, values) -> dict:
+        """The solver data for ``values``, zeros dropped (what :func:`_cvxpy_data` returns)."""
+        data = dict(self.template)
+        data.update(self._fill(values))
+        for key in ("A", "P"):
+            data[key].eliminate_zeros()
+        return data
 
 
 #: this thread's compiled floored problems by size (a problem holds the data it was last given)
@@ -240,7 +338,7 @@ MAX_COMPILED_FITS = 32
 
 def _floored_problem(points: int, unknowns: int, floors: int):
     """This thread's floored least-squares problem of one size, its parameters (basis, target,
-    slope rows, floor) and its unknowns."""
+    slope rows, floor), its unknowns and what the solver needs of it (chain, layout)."""
     import cvxpy as cp
 
     compiled = getattr(_floored_problems, "by_size", None)
@@ -252,7 +350,7 @@ def _floored_problem(points: int, unknowns: int, floors: int):
         slope_rows, floor = cp.Parameter((floors, unknowns)), cp.Parameter()
         b = cp.Variable(unknowns)
         problem = cp.Problem(cp.Minimize(cp.sum_squares(basis @ b - target)), [slope_rows @ b >= floor])
-        compiled[size] = problem, (basis, target, slope_rows, floor), b
+        compiled[size] = problem, (basis, target, slope_rows, floor), b, {}
     return compiled[size]
 
 
