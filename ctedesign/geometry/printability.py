@@ -124,7 +124,7 @@ def check_printability(design: CTEDesign, options: OutlineOptions, outline: CTEO
     return Printability(features, tuple(_problems(design, options, features)))
 
 
-#: printability results kept per process (most recent first out last), see :func:`check_printability`
+#: printability results kept per process (the least recently used dropped first), see :func:`check_printability`
 CACHED_CHECKS = 64
 _cache: "collections.OrderedDict[tuple, Printability]" = collections.OrderedDict()
 _cache_lock = threading.Lock()
