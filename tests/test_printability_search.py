@@ -223,3 +223,32 @@ def test_kept_results_are_those_of_a_fresh_check_and_never_another_designs():
         printability.check_printability(tpu.with_values({"cte.thickness_mm": 3.0 + 1e-3 * k}).cte, tpu.export,
                                         sizes=False, margin=False)
     assert len(printability._cache) == printability.CACHED_CHECKS
+
+
+def test_beam_samples_kept_per_design_name_the_places_a_fresh_sampling_does():
+    """The centre-line samples that name a wall's or gap's place are kept per design: each design's
+    are those of a fresh sampling (beam 0's turned), and the place named on two designs in turn
+    is the one a fresh sampling names."""
+    from ctedesign.geometry.centerline import rotation_matrix
+
+    tpu = load_study(STUDIES / "elbow_tpu.toml")
+    designs = [tpu.cte, tpu.with_values({"cte.control_points[2][0]": tpu.cte.control_points[2][0] - 0.5}).cte]
+    rng = np.random.default_rng(11)
+    for _ in range(2):
+        for design in designs:
+            lines, arc = printability._beam_samples(design)
+            line, fresh_arc = design.centerline.samples(max(200, int(design.centerline.length_mm / 0.1)))
+            assert np.array_equal(arc, fresh_arc) and not arc.flags.writeable
+            for beam, turned in enumerate(lines):
+                assert np.array_equal(turned, line @ rotation_matrix(design.beam_angle(beam)).T)
+            named = 0
+            for point in line[rng.integers(1, len(line) - 1, 5)] @ rotation_matrix(design.beam_angle(1)).T + 0.01:
+                distances = [np.linalg.norm(line @ rotation_matrix(design.beam_angle(b)).T - point, axis=1)
+                             for b in range(design.beams)]
+                beam = int(np.argmin([d.min() for d in distances]))
+                found = printability._nearest_beam(point, design)
+                if found[0] is not None:
+                    assert found == (beam, float(fresh_arc[int(np.argmin(distances[beam]))]))
+                    named += found[0] == 1
+            assert named == 5
+    assert printability._beam_samples(designs[0])[1] is not printability._beam_samples(designs[1])[1]

@@ -319,17 +319,28 @@ def _describe_gap(p: np.ndarray, q: np.ndarray, design: CTEDesign) -> str:
 
 def _nearest_beam(point: np.ndarray, design: CTEDesign) -> tuple[int | None, float]:
     """The beam whose face ``point`` lies on and the arc length (mm) there, or (None, nan)."""
-    samples = max(200, int(design.centerline.length_mm / PROBE_SPACING_MM))
     best = (math.inf, 0, 0.0)
-    line, arc = design.centerline.samples(samples)
-    for beam in range(design.beams):  # design.beam_points(beam, samples), the centre line sampled once
-        distance = np.linalg.norm(line @ rotation_matrix(design.beam_angle(beam)).T - point, axis=1)
+    lines, arc = _beam_samples(design)
+    for beam, line in enumerate(lines):
+        distance = np.linalg.norm(line - point, axis=1)
         k = int(np.argmin(distance))
         if distance[k] < best[0]:
             best = (float(distance[k]), beam, float(arc[k]))
     if best[0] <= design.thickness_mm / 2 + PROBE_SPACING_MM and 0.0 < best[2] < design.centerline.length_mm:
         return best[1], best[2]
     return None, math.nan
+
+
+@functools.lru_cache(maxsize=8)
+def _beam_samples(design: CTEDesign) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
+    """Every beam's centre line sampled about every PROBE_SPACING_MM (design.beam_points: beam 0's
+    samples turned), read only, and their arc lengths (mm): once per design, for the places of its
+    wall and gap."""
+    line, arc = design.centerline.samples(max(200, int(design.centerline.length_mm / PROBE_SPACING_MM)))
+    lines = tuple(line @ rotation_matrix(design.beam_angle(beam)).T for beam in range(design.beams))
+    for array in (*lines, arc):
+        array.flags.writeable = False
+    return lines, arc
 
 
 def _probes(contours: list[np.ndarray], spacing_mm: float = PROBE_SPACING_MM):
