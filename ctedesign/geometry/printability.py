@@ -131,9 +131,11 @@ _cache_lock = threading.Lock()
 
 
 def clear_cache() -> None:
-    """Forget the kept printability results (benchmarks: to time a new design)."""
+    """Forget the kept printability results and centre-line samples (benchmarks: to time a new
+    design)."""
     with _cache_lock:
         _cache.clear()
+    _beam_samples.cache_clear()
 
 
 def _problems(design: CTEDesign, options: OutlineOptions, features: FeatureSizes) -> list[str]:
