@@ -14,7 +14,7 @@ from scipy.spatial import cKDTree
 
 from ctedesign.errors import DesignError
 from ctedesign.geometry import printability
-from ctedesign.geometry.outline import BoltCircle, OutlineOptions, cte_outline
+from ctedesign.geometry.outline import BoltCircle, cte_outline
 from ctedesign.study.cte import load_study
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"

@@ -202,7 +202,8 @@ def measure_features(contours: list[np.ndarray], design: CTEDesign, symmetric: b
             # contour -1, the mask below drops it)
             along = np.abs(np.append(arc, 0.0)[index] - arc[rows][:, None])
             along = np.minimum(along, lengths[contour_id[rows]][:, None] - along)
-            apart = (np.append(contour_id, -1)[index] != contour_id[rows][:, None]) | (along > FEATURE_ARC_FACTOR * distance)
+            apart = ((np.append(contour_id, -1)[index] != contour_id[rows][:, None])
+                     | (along > FEATURE_ARC_FACTOR * distance))
             apart = np.flatnonzero(apart & (distance < report))
             p, q, size = rows[apart // neighbours], index.reshape(-1)[apart], distance.reshape(-1)[apart]
         else:
