@@ -10,7 +10,10 @@ tells a wall or gap from a corner: in a corner of angle a the ratio is 1 / sin(a
 sharper than 60 deg (spikes, slivers, notches) count as thin.
 """
 
+import collections
+import functools
 import math
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,6 +40,11 @@ MAX_RING_SEARCH_MM = 10.0
 MAX_PROBES = 50_000
 #: most neighbour pairs held in memory at once
 PAIRS_PER_CHUNK = 500_000
+#: the search lists its pairs by a sparse distance matrix unless a sample of this many probes has,
+#: on average, more than CROWDED_SHARE times the neighbours it keeps in reach (then by its k-nearest
+#: query, cheaper there: a wide search, thin walls; the pairs are the same either way)
+CROWDING_SAMPLE = 64
+CROWDED_SHARE = 0.8
 
 
 @dataclass(frozen=True)
@@ -82,20 +90,52 @@ class Printability:
 
 
 def check_printability(design: CTEDesign, options: OutlineOptions, outline: CTEOutline | None = None,
-                       sizes: bool = True) -> Printability:
-    """Printability of ``design`` printed with ``options`` (the outline is built unless given).
+                       sizes: bool = True, margin: bool = True) -> Printability:
+    """Printability of ``design`` printed with ``options`` (the outline is built unless given; the
+    last CACHED_CHECKS results of this process without a given outline are kept, by design,
+    options and search: a sweep over materials or loads meets each geometry many times).
 
     ``sizes=False`` searches walls and gaps only up to VERDICT_SEARCH_PER_LIMIT times the larger
     limit: the problems and :meth:`Printability.margin` are the same (a feature that far above its
     limit caps the margin anyway), the thinnest wall and narrowest gap beyond are not reported. The
-    optimizer and the sweep use it (about 3 times less work a design)."""
-    outline = outline if outline is not None else cte_outline(design, options)
+    optimizer uses it (about 3 times less work a design). ``margin=False`` (with ``sizes=False``)
+    reports walls and gaps only below the larger limit, found by the same rule: the problems, and
+    the features that break a limit, are those of ``sizes=False``; the margin is not (the sweep:
+    about a third less work again)."""
+    if outline is None:
+        key = (repr(design), repr(options), sizes, margin)  # (repr: 0.0 and -0.0 differ, as in the outline)
+        with _cache_lock:
+            found = _cache.get(key)
+            if found is not None:
+                _cache.move_to_end(key)
+                return found
+        found = check_printability(design, options, cte_outline(design, options), sizes, margin)
+        with _cache_lock:
+            _cache[key] = found
+            while len(_cache) > CACHED_CHECKS:
+                _cache.popitem(last=False)
+        return found
     symmetric = not (options.keyway_width_mm or options.inner_bolts.count or options.outer_bolts.count
                      or options.protrusions)
     limits = design.print_limits
-    search = None if sizes else VERDICT_SEARCH_PER_LIMIT * max(limits.min_wall_mm, limits.min_gap_mm)
-    features = measure_features(outline.contours, design, symmetric, search)
+    larger = max(limits.min_wall_mm, limits.min_gap_mm)
+    search = None if sizes else VERDICT_SEARCH_PER_LIMIT * larger
+    features = measure_features(outline.contours, design, symmetric, search, None if sizes or margin else larger)
     return Printability(features, tuple(_problems(design, options, features)))
+
+
+#: printability results kept per process (the least recently used dropped first), see :func:`check_printability`
+CACHED_CHECKS = 64
+_cache: "collections.OrderedDict[tuple, Printability]" = collections.OrderedDict()
+_cache_lock = threading.Lock()
+
+
+def clear_cache() -> None:
+    """Forget the kept printability results and centre-line samples (benchmarks: to time a new
+    design)."""
+    with _cache_lock:
+        _cache.clear()
+    _beam_samples.cache_clear()
 
 
 def _problems(design: CTEDesign, options: OutlineOptions, features: FeatureSizes) -> list[str]:
@@ -119,47 +159,66 @@ def _problems(design: CTEDesign, options: OutlineOptions, features: FeatureSizes
 
 
 def measure_features(contours: list[np.ndarray], design: CTEDesign, symmetric: bool = False,
-                     search_mm: float | None = None) -> FeatureSizes:
+                     search_mm: float | None = None, report_mm: float | None = None) -> FeatureSizes:
     """Thinnest wall and narrowest gap of the outline ``contours`` (solid on the left of each).
 
     ``symmetric``: the outline repeats with the beams (no keyway, bolt holes or tabs), so only the
     probes of one beam's sector need a search (every feature has a copy there). ``search_mm``: how
-    far to search (default: a little beyond the largest wall the design has)."""
+    far to search (default: a little beyond the largest wall the design has). ``report_mm`` (at most
+    ``search_mm``): walls and gaps from this size up are left out; those below are the same as
+    without it (the search's neighbours and order are those of ``search_mm``)."""
     total_length = sum(float(np.linalg.norm(np.diff(np.vstack((c, c[:1])), axis=0), axis=1).sum()) for c in contours)
     spacing = max(PROBE_SPACING_MM, total_length / MAX_PROBES)
     points, normals, arc, contour_id, lengths = _probes(contours, spacing)
     rings = max(design.inner_ring_radius_mm - design.bore_radius_mm,
                 design.outer_ring_radius_mm - design.outer_ring_inner_radius_mm)
     search = SEARCH_MARGIN * max(design.thickness_mm, min(rings, MAX_RING_SEARCH_MM)) if search_mm is None else search_mm
+    report = search if report_mm is None else min(report_mm, search)
     neighbours = min(len(points), int(math.ceil(2.5 * search / spacing)) + 8)
-    queried = np.arange(len(points))
+    queried, reached = np.arange(len(points)), np.arange(len(points))
     if symmetric and design.beams > 1:
-        polar = np.arctan2(points[:, 1], points[:, 0]) % (2.0 * math.pi)
-        queried = np.flatnonzero(polar < 2.0 * math.pi / design.beams)
-    tree = cKDTree(points)
-    padded_arc, padded_contour = np.append(arc, 0.0), np.append(contour_id, -1)
+        queried, reached = _sector_probes(points, design.beams, report)
+
+    @functools.cache
+    def ordered_tree():  # the tree whose k-nearest query orders equal distances as the search's rule
+        return cKDTree(points)
+
+    def order(row: int) -> np.ndarray:
+        return ordered_tree().query(points[row], k=neighbours, distance_upper_bound=search)[1]
+
+    def nearest(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # the search's own k-nearest query
+        return ordered_tree().query(points[rows], k=neighbours, distance_upper_bound=search)
+
+    tree = cKDTree(points[reached], balanced_tree=False)  # every probe a queried one can pair with
+    sample = queried[::max(1, len(queried) // CROWDING_SAMPLE)]
+    crowded = tree.query_ball_point(points[sample], report, return_length=True).mean() > CROWDED_SHARE * neighbours
     best = {"wall": (math.inf, 0, 0), "gap": (math.inf, 0, 0)}
     chunk = max(1, PAIRS_PER_CHUNK // neighbours)
     for start in range(0, len(queried), chunk):
         rows = queried[start:start + chunk]
-        distance, index = tree.query(points[rows], k=neighbours, distance_upper_bound=search)
-        # (a neighbour not found has index len(points) and distance inf: the padded arrays give it
-        # contour -1, the mask below drops it)
-        along = np.abs(padded_arc[index] - arc[rows][:, None])
-        along = np.minimum(along, lengths[contour_id[rows]][:, None] - along)
-        apart = (padded_contour[index] != contour_id[rows][:, None]) | (along > FEATURE_ARC_FACTOR * distance)
-        # the pairs apart, in the order of the query's rows (row by row, nearest first)
-        apart = np.flatnonzero(apart & np.isfinite(distance))
-        p, q, size = rows[apart // neighbours], index.reshape(-1)[apart], distance.reshape(-1)[apart]
+        if crowded:  # most probes have more neighbours in reach than the search keeps: the query itself
+            distance, index = nearest(rows)
+            # (a neighbour not found has index len(points) and distance inf: the padded arrays give it
+            # contour -1, the mask below drops it)
+            along = np.abs(np.append(arc, 0.0)[index] - arc[rows][:, None])
+            along = np.minimum(along, lengths[contour_id[rows]][:, None] - along)
+            apart = ((np.append(contour_id, -1)[index] != contour_id[rows][:, None])
+                     | (along > FEATURE_ARC_FACTOR * distance))
+            apart = np.flatnonzero(apart & (distance < report))
+            p, q, size = rows[apart // neighbours], index.reshape(-1)[apart], distance.reshape(-1)[apart]
+        else:
+            p, q, size = _nearest_pairs(tree, reached, points, rows, neighbours, report, nearest)
+            along = np.abs(arc[q] - arc[p])
+            along = np.minimum(along, lengths[contour_id[p]] - along)
+            apart = np.flatnonzero((contour_id[q] != contour_id[p]) | (along > FEATURE_ARC_FACTOR * size))
+            p, q, size = p[apart], q[apart], size[apart]
         delta = points[q] - points[p]
         ahead_p = delta[:, 0] * normals[p, 0] + delta[:, 1] * normals[p, 1]  # > 0: q lies inside from p
         ahead_q = -(delta[:, 0] * normals[q, 0] + delta[:, 1] * normals[q, 1])  # > 0: p lies inside from q
         for kind, facing in (("wall", (ahead_p > 0) & (ahead_q > 0)), ("gap", (ahead_p < 0) & (ahead_q < 0))):
             facing = np.flatnonzero(facing)
-            if len(facing):
-                k = facing[int(np.argmin(size[facing]))]  # the first of the smallest, as over all rows
-                if size[k] < best[kind][0]:
-                    best[kind] = (float(size[k]), int(p[k]), int(q[k]))
+            if len(facing) and size[facing].min() < best[kind][0]:
+                best[kind] = _first_smallest(p[facing], q[facing], size[facing], order)
     features = {}
     for kind, (size, i, j) in best.items():
         if not np.isfinite(size):
@@ -169,7 +228,71 @@ def measure_features(contours: list[np.ndarray], design: CTEDesign, symmetric: b
         middle = 0.5 * (p + q)
         where = describe_place(middle, design) if kind == "wall" else _describe_gap(p, q, design)
         features[kind] = Feature(kind, size, (float(middle[0]), float(middle[1])), where)
-    return FeatureSizes(features["wall"], features["gap"], search)
+    return FeatureSizes(features["wall"], features["gap"], report)
+
+
+def _sector_probes(points: np.ndarray, beams: int, reach_mm: float) -> tuple[np.ndarray, np.ndarray]:
+    """The probes of beam 0's sector (polar angle below 2 pi / beams) and those that lie closer than
+    ``reach_mm`` to it (indices)."""
+    angle = 2.0 * math.pi / beams
+    polar = np.arctan2(points[:, 1], points[:, 0]) % (2.0 * math.pi)
+    return np.flatnonzero(polar < angle), np.flatnonzero(_sector_distance(points, angle, polar) < reach_mm + 1e-6)
+
+
+def _sector_distance(points: np.ndarray, angle_rad: float, polar: np.ndarray) -> np.ndarray:
+    """Distance (mm) of each point (polar angle ``polar``, 0..2 pi) to the sector between polar
+    angles 0 and ``angle_rad`` (<= pi): 0 inside, else to the nearer of its two bounding rays."""
+    x, y = points[:, 0], points[:, 1]
+    radius = np.hypot(x, y)
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    to_first = np.where(x > 0, np.abs(y), radius)
+    to_second = np.where(x * c + y * s > 0, np.abs(y * c - x * s), radius)
+    return np.where(polar <= angle_rad, 0.0, np.minimum(to_first, to_second))
+
+
+def _nearest_pairs(tree: cKDTree, reached: np.ndarray, points: np.ndarray, rows: np.ndarray, neighbours: int,
+                   report_mm: float, nearest) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(p, q, distance) of every probe q among the ``neighbours`` nearest to each probe p of ``rows``
+    (itself included) and closer than ``report_mm``: the pairs that the search's k-nearest query
+    ``nearest(rows)`` lists that close, the same distances to the bit, in no particular order.
+    ``tree`` holds the probes ``reached`` (all that lie that close to a row). One sparse distance
+    matrix finds them (the k-nearest query costs a few times more: it orders every neighbour, most
+    of which lie on p's own contour and are dropped); a row with more than ``neighbours`` probes
+    that close keeps its nearest, and asks the query only if a tie decides which."""
+    found = tree.sparse_distance_matrix(cKDTree(points[rows], balanced_tree=False), report_mm,
+                                        output_type="ndarray")
+    size = found["v"]
+    close = size < report_mm  # (the query keeps distances below its bound)
+    q, row, size = reached[found["i"][close]], found["j"][close], size[close]
+    crowded = np.flatnonzero(np.bincount(row, minlength=len(rows)) > neighbours)
+    if len(crowded):
+        keep = ~np.isin(row, crowded)
+        extra = np.flatnonzero(~keep)
+        extra = extra[np.lexsort((size[extra], row[extra]))]  # by row, nearest first
+        first = np.searchsorted(row[extra], crowded)
+        rank = np.arange(len(extra)) - np.repeat(first, np.diff(np.append(first, len(extra))))
+        ties = crowded[size[extra[first + neighbours - 1]] == size[extra[first + neighbours]]]
+        keep[extra[(rank < neighbours) & ~np.isin(row[extra], ties)]] = True
+        q, row, size = q[keep], row[keep], size[keep]
+        if len(ties):
+            distance, index = nearest(rows[ties])
+            listed = distance < report_mm
+            q, size = np.concatenate((q, index[listed])), np.concatenate((size, distance[listed]))
+            row = np.concatenate((row, np.repeat(ties, neighbours)[listed.reshape(-1)]))
+    return rows[row], q, size
+
+
+def _first_smallest(p: np.ndarray, q: np.ndarray, size: np.ndarray, order) -> tuple[float, int, int]:
+    """(size, p, q) of the smallest of the pairs: among equal sizes the first row's (the lowest p),
+    and in that row the first in the order ``order(row)`` (a k-nearest query) lists equal distances."""
+    smallest = size.min()
+    tied = np.flatnonzero(size == smallest)
+    row = p[tied].min()
+    partners = q[tied][p[tied] == row]
+    if len(partners) > 1:
+        index = order(row)
+        partners = index[np.isin(index, partners)]
+    return float(smallest), int(row), int(partners[0])
 
 
 def describe_place(point: np.ndarray, design: CTEDesign) -> str:
@@ -199,17 +322,28 @@ def _describe_gap(p: np.ndarray, q: np.ndarray, design: CTEDesign) -> str:
 
 def _nearest_beam(point: np.ndarray, design: CTEDesign) -> tuple[int | None, float]:
     """The beam whose face ``point`` lies on and the arc length (mm) there, or (None, nan)."""
-    samples = max(200, int(design.centerline.length_mm / PROBE_SPACING_MM))
     best = (math.inf, 0, 0.0)
-    line, arc = design.centerline.samples(samples)
-    for beam in range(design.beams):  # design.beam_points(beam, samples), the centre line sampled once
-        distance = np.linalg.norm(line @ rotation_matrix(design.beam_angle(beam)).T - point, axis=1)
+    lines, arc = _beam_samples(design)
+    for beam, line in enumerate(lines):
+        distance = np.linalg.norm(line - point, axis=1)
         k = int(np.argmin(distance))
         if distance[k] < best[0]:
             best = (float(distance[k]), beam, float(arc[k]))
     if best[0] <= design.thickness_mm / 2 + PROBE_SPACING_MM and 0.0 < best[2] < design.centerline.length_mm:
         return best[1], best[2]
     return None, math.nan
+
+
+@functools.lru_cache(maxsize=8)
+def _beam_samples(design: CTEDesign) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
+    """Every beam's centre line sampled about every PROBE_SPACING_MM (design.beam_points: beam 0's
+    samples turned), read only, and their arc lengths (mm): once per design, for the places of its
+    wall and gap."""
+    line, arc = design.centerline.samples(max(200, int(design.centerline.length_mm / PROBE_SPACING_MM)))
+    lines = tuple(line @ rotation_matrix(design.beam_angle(beam)).T for beam in range(design.beams))
+    for array in (*lines, arc):
+        array.flags.writeable = False
+    return lines, arc
 
 
 def _probes(contours: list[np.ndarray], spacing_mm: float = PROBE_SPACING_MM):
