@@ -231,15 +231,16 @@ def point_rows(repeat: int):
                           repeat)
         print(f"{'optimisation evaluation, ' + study_name:<46} {cpu['evaluation'] * 1e3:8.2f} "
               f"{cpu['evaluation'] / cpu['curve']:8.2f}")
-    # continuum roots (the printable spring, its sweep and shape optimisation): a new design's zones
-    printable = load_study(STUDIES / "elbow_tpu_printable.toml")
+    # plane-stress continuum roots (the printable spring's sweep and shape optimisation): a new
+    # design's zones (the shipped spring's 3D zones: benches/bench_root_zones.py)
+    printable = load_study(STUDIES / "elbow_tpu_printable.toml").replace_analysis(root_model="continuum")
 
     def new_zones():
         root_zones_module._cached_root_zones.cache_clear()
         printable.root_zones()
 
     cpu = interleaved({"zones": new_zones, "curve": lambda: new_model_curve(printable)}, repeat)
-    print(f"{'continuum root zones of a new design (printable)':<46} {cpu['zones'] * 1e3:8.2f} "
+    print(f"{'plane-stress root zones of a new design':<46} {cpu['zones'] * 1e3:8.2f} "
           f"{cpu['zones'] / cpu['curve']:8.2f}  (x its curve, the zones cached)")
     # a local sweep worker: spawn, import, initialise, one point; minus the point measured warm here
     point = interleaved({"point": fresh(lambda: sweep.evaluate_point(without, 0, values))}, repeat)["point"]
