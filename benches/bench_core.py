@@ -12,6 +12,9 @@ Run: python benches/bench_core.py [--repeat N] [--random N] [--quick]
    to round-off (Exudyn's model by full Newton from each of the product's equilibria).
 2. Start-up: ``ctedesign curve studies/elbow_abs.toml`` against ``python -c "import numpy, exudyn"``,
    both with this interpreter, CPU time of the child processes.
+2b. Where a curve's time goes: Exudyn's own solver timer added up over the solves of a curve
+   (Jacobian, sparse LU, residuals, linear solves), with its Newton iterations and Jacobians, set
+   beside the whole curve and the bound: what of the curve is Exudyn's Newton and what is Python.
 3. A sweep point (``evaluate_point``) and an optimisation evaluation (``CTEProblem.evaluate``)
    against the curve of the same design, with what a sweep point spends beside the curve (the
    design's checks, the printability verdict and its outline, the joint checks), each point a new
@@ -23,6 +26,7 @@ after another (what sweeps and optimisations do: the model is updated, not rebui
 """
 
 import argparse
+import collections
 import concurrent.futures
 import dataclasses
 import inspect
@@ -37,6 +41,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import exudyn as exu
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -166,6 +171,67 @@ def curve_rows(designs, meshes, repeat: int):
               f"(model reused: {statistics.median(v[1] for v in values):.1f})")
 
 
+#: Exudyn solver timer fields of each part of a Newton iteration
+NEWTON_PARTS = {"Jacobian": ("jacobianODE2", "jacobianAE"), "sparse LU": ("factorization",),
+                "residuals": ("ODE2RHS", "AERHS"), "linear solves": ("newtonIncrement",)}
+
+
+class TimedSolver:
+    """An Exudyn static solver that adds up its own timer (wall seconds) and Newton counts over
+    every solve it runs; it stands in for a model's solver object."""
+
+    def __init__(self):
+        self.solver = exu.MainSolverStatic()
+        self.seconds = collections.Counter()
+        self.iterations = self.jacobians = self.calls = 0
+
+    def SolveSystem(self, mbs, settings):  # noqa: N802 (Exudyn's name)
+        converged = self.solver.SolveSystem(mbs, settings)
+        timer, iteration = self.solver.timer, self.solver.it
+        for part, names in NEWTON_PARTS.items():
+            self.seconds[part] += sum(getattr(timer, name) for name in names)
+        self.seconds["Exudyn's Newton (SolveSteps)"] += timer.total
+        self.iterations += iteration.newtonStepsCount
+        self.jacobians += iteration.newtonJacobiCount
+        self.calls += 1
+        return converged
+
+
+def newton_rows(meshes, repeat: int):
+    """Exudyn's share of a curve whose model is reused (elbow_tpu), per curve."""
+    study = load_study(STUDIES / "elbow_tpu.toml")
+    columns = []
+    for elements, step_deg in meshes:
+        settings = AnalysisSettings(max_angle_rad=math.radians(15), step_rad=math.radians(step_deg),
+                                    elements=elements)
+        section = BeamSection.of(study.cte, study.material)
+        reference = BeamModel(study.cte, section, elements, settings.bend_refinement_mm, root_model=settings.root_model)
+        angles = settings.angles()
+        bound = lambda: newton_bound.curve_torques(reference.reference_mm, section, angles,  # noqa: E731
+                                                   root_stiffness_Nmm_per_rad=reference.root_stiffness_Nmm_per_rad)
+        curve = lambda: torque_curve(study.cte, study.material, settings)  # noqa: E731
+        cpu = interleaved({"curve": curve, "bound": bound}, repeat)
+        model = cte_statics._last_model.model
+        plain_solver, timed = model._solver, TimedSolver()
+        model._solver = timed
+        model._settings.show.computationTime = True
+        for _ in range(repeat):
+            curve()
+        model._solver = plain_solver
+        model._settings.show.computationTime = False
+        rows = {name: seconds / repeat for name, seconds in timed.seconds.items()}
+        rows["curve, model reused (CPU, not timed)"] = cpu["curve"]
+        columns.append((f"{elements} el / {len(angles)} angles", rows, cpu["bound"],
+                        (timed.calls / repeat, timed.iterations / repeat, timed.jacobians / repeat)))
+    print(f"\n{'where a curve goes (elbow_tpu, Exudyn timer)':<46}" + "".join(f"{c[0]:>22}" for c in columns))
+    print(f"{'solver calls / Newton iterations / Jacobians':<46}"
+          + "".join(f"{f'{c:.0f} / {i:.0f} / {j:.0f}':>22}" for _, _, _, (c, i, j) in columns))
+    for name in columns[0][1]:
+        print(f"{name:<46}" + "".join(f"{f'{rows[name] * 1e3:.2f} ms {rows[name] / bound:5.2f}x':>22}"
+                                      for _, rows, bound, _ in columns))
+    print(f"{'the bound (CPU)':<46}" + "".join(f"{f'{bound * 1e3:.2f} ms {1:5.2f}x':>22}" for _, _, bound, _ in columns))
+
+
 def child_cpu_s(command: list) -> float:
     """CPU seconds of a child process, run outside the checkout (PYTHONPATH picks the ctedesign)."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -267,6 +333,7 @@ def main():
     designs = [(name, load_study(STUDIES / f"{name}.toml")) for name in ("elbow_abs", "elbow_tpu")]
     meshes = [(40, 1.0)] if args.quick else [(40, 1.0), (160, 0.25)]
     curve_rows(designs + ([] if args.quick else random_designs(args.random)), meshes, args.repeat)
+    newton_rows(meshes, args.repeat)
     startup_rows(max(3, args.repeat // 3))
     point_rows(args.repeat)
     print(f"load average after: {os.getloadavg()[0]:.2f}")
