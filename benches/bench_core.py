@@ -197,6 +197,54 @@ class TimedSolver:
         return converged
 
 
+def branch_solve_torques(model: BeamModel, settings: AnalysisSettings, keep_jacobian: bool) -> np.ndarray:
+    """The curve of ``model`` (built for its design) solved the other way the issue suggests: one
+    Exudyn static solve per direction, a load step per output angle, before which a pre-step
+    function turns the hub and starts Newton from the product's secant prediction.
+    ``keep_jacobian``: modified Newton keeps its Jacobian across angles (else a new one at each
+    angle's start, like the product's solve per angle). Torque per beam at ``settings.angles()``."""
+    mbs, data, static = model.mbs, model.mbs.systemData, model._settings.staticSolver
+    saved = (static.numberOfLoadSteps, static.adaptiveStep, static.useLoadFactor,
+             static.newton.modifiedNewtonJacUpdatePerStep)
+    static.adaptiveStep, static.useLoadFactor = False, False
+    static.newton.modifiedNewtonJacUpdatePerStep = not keep_jacobian
+    angles, snapshots, reached = settings.angles(), [], [0.0]
+    try:
+        model.reset()
+        snapshots.append(model.snapshot())
+        for limit in (settings.max_angle_rad, settings.min_angle_rad):
+            if limit == settings.min_angle_rad:
+                model.restart()
+            branch = settings.branch(limit)[1:].tolist()
+
+            def before_step(mbs_, time_s, branch=branch):
+                step = round(time_s * len(branch))  # load step k (1..n) ends at time k / n
+                if step > 1:  # the last step's equilibrium, read before the hub turns
+                    snapshots.append(model.snapshot())
+                    model._converged = (model._converged + [(branch[step - 2], data.GetODE2Coordinates())])[-2:]
+                angle = branch[step - 1]
+                model._set_hub_angle(angle)
+                guess = model._converged[-1][1]
+                if len(model._converged) == 2:
+                    (angle0, q0), (angle1, q1) = model._converged
+                    guess = q1 + (q1 - q0) * ((angle - angle1) / (angle1 - angle0))
+                data.SetODE2Coordinates(guess, configuration=exu.ConfigurationType.Current)
+                return True
+
+            static.numberOfLoadSteps = len(branch)
+            mbs.SetPreStepUserFunction(before_step)
+            if not model._solver.SolveSystem(mbs, model._settings):
+                raise RuntimeError("the branch solve failed")
+            snapshots.append(model.snapshot())
+            reached += branch
+    finally:
+        mbs.SetPreStepUserFunction(0)
+        (static.numberOfLoadSteps, static.adaptiveStep, static.useLoadFactor,
+         static.newton.modifiedNewtonJacUpdatePerStep) = saved
+    torque = model.recover(np.array([c for c, _ in snapshots]), np.array([r for _, r in snapshots]))["torque_Nmm"]
+    return torque[np.argsort(reached)][np.searchsorted(np.sort(reached), angles)]
+
+
 def newton_rows(meshes, repeat: int):
     """Exudyn's share of a curve whose model is reused (elbow_tpu), per curve."""
     study = load_study(STUDIES / "elbow_tpu.toml")
@@ -217,19 +265,34 @@ def newton_rows(meshes, repeat: int):
         model._settings.show.computationTime = True
         for _ in range(repeat):
             curve()
-        model._solver = plain_solver
-        model._settings.show.computationTime = False
         rows = {name: seconds / repeat for name, seconds in timed.seconds.items()}
         rows["curve, model reused (CPU, not timed)"] = cpu["curve"]
-        columns.append((f"{elements} el / {len(angles)} angles", rows, cpu["bound"],
-                        (timed.calls / repeat, timed.iterations / repeat, timed.jacobians / repeat)))
+        counts = {"a solve per angle (the product)": (timed.calls / repeat, timed.iterations / repeat,
+                                                      timed.jacobians / repeat, rows["Exudyn's Newton (SolveSteps)"], 0.0)}
+        product = curve().torque_per_beam_Nmm
+        for keep in (False, True):  # the issue's suggestion: one solve per direction
+            timed = TimedSolver()
+            model._solver = timed
+            for _ in range(repeat):
+                torque = branch_solve_torques(model, settings, keep)
+            difference = np.abs(torque - product).max() / np.abs(product).max()
+            counts[f"a solve per direction, {'Jacobian kept' if keep else 'a Jacobian an angle'}"] = (
+                timed.calls / repeat, timed.iterations / repeat, timed.jacobians / repeat,
+                timed.seconds["Exudyn's Newton (SolveSteps)"] / repeat, difference)
+        model._solver = plain_solver
+        model._settings.show.computationTime = False
+        columns.append((f"{elements} el / {len(angles)} angles", rows, cpu["bound"], counts))
     print(f"\n{'where a curve goes (elbow_tpu, Exudyn timer)':<46}" + "".join(f"{c[0]:>22}" for c in columns))
-    print(f"{'solver calls / Newton iterations / Jacobians':<46}"
-          + "".join(f"{f'{c:.0f} / {i:.0f} / {j:.0f}':>22}" for _, _, _, (c, i, j) in columns))
     for name in columns[0][1]:
         print(f"{name:<46}" + "".join(f"{f'{rows[name] * 1e3:.2f} ms {rows[name] / bound:5.2f}x':>22}"
                                       for _, rows, bound, _ in columns))
     print(f"{'the bound (CPU)':<46}" + "".join(f"{f'{bound * 1e3:.2f} ms {1:5.2f}x':>22}" for _, _, bound, _ in columns))
+    print(f"\n{'Exudyn Newton, solved another way':<46}{'mesh':>20} {'calls':>6} {'iterations':>10} {'Jacobians':>9} "
+          f"{'Newton ms':>9} {'x bound':>7} {'torque vs product':>17}")
+    for label, _, bound, counts in columns:
+        for name, (calls, iterations, jacobians, newton, difference) in counts.items():
+            print(f"{name:<46}{label:>20} {calls:6.0f} {iterations:10.0f} {jacobians:9.0f} {newton * 1e3:9.2f} "
+                  f"{newton / bound:7.2f} {difference:17.1e}")
 
 
 def child_cpu_s(command: list) -> float:
