@@ -113,9 +113,21 @@ def _load(study, thickness=None, material=None, max_angle=None, step=None, eleme
     return loaded
 
 
-def _simulate(loaded):
-    """The study's torque curve; a failed point is an error for the commands built on the curve."""
-    result = loaded.torque_curve()
+def _study_curve(loaded, command: str, quiet: bool):
+    """The study's torque curve; with continuum roots, whose FE takes seconds before the curve,
+    with ``command``'s progress on stderr."""
+    from .mechanics.root_zone import CONTINUUM_ROOT_MODELS
+
+    if loaded.analysis.root_model not in CONTINUUM_ROOT_MODELS:
+        return loaded.torque_curve()
+    with Progress(command, "angles", quiet) as progress:
+        return loaded.torque_curve(progress=progress)
+
+
+def _simulate(loaded, command: str, quiet: bool):
+    """The study's torque curve (:func:`_study_curve`); a failed point is an error for the commands
+    built on the curve."""
+    result = _study_curve(loaded, command, quiet)
     if not result.all_converged:
         raise SolverError(f"{result.failures[0]} (run `ctedesign curve` to see which points)")
     _echo_model_warnings(loaded, result)
@@ -228,14 +240,15 @@ def _emit_json(path, document):
 @click.option("--json", "json_path", metavar="PATH|-", help="Write the curve as JSON ('-' for stdout).")
 @click.option("--csv", "csv_path", metavar="PATH|-", help="Write the curve as CSV ('-' for stdout).")
 @click.option("--plot", "plot_path", metavar="PATH.png", help="Plot torque, stiffness and stress.")
-def curve(study, thickness, material, max_angle, step, elements, json_path, csv_path, plot_path):
+@quiet_option
+def curve(study, thickness, material, max_angle, step, elements, json_path, csv_path, plot_path, quiet):
     """Torque, stiffness and peak stress against hub rotation, both directions."""
     _one_stdout(json=json_path, csv=csv_path)
     _check_writable(json_path, csv_path, plot_path)
     from .report.cte import curve_csv, curve_json, curve_plot_png, curve_summary, curve_table, summary_text
 
     loaded = _load(study, thickness, material, max_angle, step, elements)
-    result = loaded.torque_curve()
+    result = _study_curve(loaded, "curve", quiet)
     _echo_model_warnings(loaded, result)
 
     if json_path:
@@ -272,7 +285,8 @@ DIRECTIONS = {"auto": None, "clockwise": -1, "counterclockwise": 1}
 @click.option("--direction", type=click.Choice(list(DIRECTIONS)), default="auto", show_default=True,
               help="Hub rotation that counts as positive deflection e; auto: the stiffening one.")
 @click.option("--json", "json_path", metavar="PATH|-", help="Write the fit as JSON ('-' for stdout).")
-def fit(study, thickness, material, max_angle, step, elements, degree, fit_range, floor, direction, json_path):
+@quiet_option
+def fit(study, thickness, material, max_angle, step, elements, degree, fit_range, floor, direction, json_path, quiet):
     """Fit the torque curve: psi(e) = a2 e^2 + a1 e with psi' >= floor (cvxpy)."""
     _check_writable(json_path)
     from .mechanics.fitting import fit_curve
@@ -285,7 +299,7 @@ def fit(study, thickness, material, max_angle, step, elements, degree, fit_range
         if len(parts) != 2:
             raise click.UsageError(f"--range: write LO,HI such as -10deg,15deg, got {fit_range!r}")
         range_rad = tuple(parse_angle(p, field="--range") for p in parts)
-    result = fit_curve(_simulate(loaded), degree, floor, range_rad, DIRECTIONS[direction])
+    result = fit_curve(_simulate(loaded, "fit", quiet), degree, floor, range_rad, DIRECTIONS[direction])
     _emit_json(json_path, {"study": loaded.name, **result.to_dict()})
     if json_path != "-":
         click.echo(fit_text(result))
@@ -301,9 +315,10 @@ def fit(study, thickness, material, max_angle, step, elements, degree, fit_range
               help="Largest accepted torque difference beam vs continuum.")
 @click.option("--json", "json_path", metavar="PATH|-", help="Write the checks as JSON ('-' for stdout).")
 @click.option("--measured", "measured_path", metavar="RIG.csv", help="Rig data: the measured spring beside the model.")
+@quiet_option
 @click.pass_context
 def validate(ctx, study, thickness, material, max_angle, step, elements, model, with_verify, verify_tolerance,
-             json_path, measured_path):
+             json_path, measured_path, quiet):
     """Pass/fail of the study's [requirements] (a joint of two such CTEs, or a wrist study's coupler);
     exit 1 on any fail."""
     _check_writable(json_path)
@@ -320,7 +335,7 @@ def validate(ctx, study, thickness, material, max_angle, step, elements, model, 
     loaded = _load(study, thickness, material, max_angle, step, elements)
     if loaded.requirements is None:
         raise StudyError(f"{study}: no [requirements] table to validate against")
-    simulated = _simulate(loaded)
+    simulated = _simulate(loaded, "validate", quiet)
     verification = None
     if with_verify:
         from .spring.verify import verify_study
@@ -753,7 +768,7 @@ def verify(ctx, study, thickness, material, max_angle, step, elements, angles, m
                               law=law, solid=solid, layers=layers)
     _emit_json(json_path, result.to_dict())
     if plot_path:
-        _write(plot_path, verification_plot_png(result, _simulate(loaded)))
+        _write(plot_path, verification_plot_png(result, _simulate(loaded, "verify", quiet)))
     if json_path != "-":
         click.echo(verification_text(result))
     if not result.agrees:

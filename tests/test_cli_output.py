@@ -129,3 +129,22 @@ def test_progress_interval_must_be_a_positive_number(capsys, monkeypatch):
     monkeypatch.setenv(cli_progress.INTERVAL_ENV, "soon")
     code, out, err = run(capsys, "control", "wrist", WRIST, "--quick", "--preload", "0.2rad")
     assert code == 2 and error_lines(err) == [f"error: {cli_progress.INTERVAL_ENV}: a number of seconds, got 'soon'"]
+
+
+@pytest.mark.parametrize("quiet", [False, True])
+def test_curve_says_while_it_builds_continuum_root_zones(capsys, monkeypatch, quiet):
+    """The continuum roots' FE takes seconds before the curve (the shipped printable spring's 3D
+    zones about 14 s): the progress names it; --quiet: nothing on stderr."""
+    from ctedesign import cli_progress
+    from ctedesign.continuum import root_zones
+
+    root_zones._cached_root_zones.cache_clear()  # built here, not remembered from another test
+    monkeypatch.setenv(cli_progress.INTERVAL_ENV, "0.02")
+    code, out, err = run(capsys, "curve", SWEEP, "--step", "5deg", *(["--quiet"] if quiet else []))
+    assert code == 0 and "torque" in out.lower()
+    if quiet:
+        assert err == ""
+    else:
+        building = [line for line in err.splitlines()
+                    if line.startswith("curve: root zones: plane-stress FE of the hub and the outer ring, ")]
+        assert building and all(line.endswith("elapsed") for line in building)

@@ -72,6 +72,9 @@ _ELBOW_CONTROL_KEYS = tuple(_ELBOW_CONTROL_NUMBERS) + (
     "stiffness_steps_Nmm_per_rad", "position_noise_deg", "position_noise_rad", "seed")
 _SWEEP_KEYS = ("method", "samples", "seed", "parameters")
 _SWEEP_PARAMETER_KEYS = ("values", "range", "count", "bounds")
+#: what a command's progress says while a continuum root model's zones are built (FE, seconds)
+ROOT_ZONE_PROGRESS = {"continuum": "root zones: plane-stress FE of the hub and the outer ring",
+                      "continuum_3d": "root zones: 3D FE of the hub and the outer ring"}
 #: a design path such as ``cte.thickness_mm`` or ``cte.control_points[2][0]``
 _PATH = re.compile(r"^(cte|material)\.([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\]\[(\d+)\])?$")
 _EXPORT_LENGTHS = ("tolerance_mm", "root_fillet_mm", "keyway_width_mm", "keyway_depth_mm",
@@ -108,11 +111,18 @@ class Study:
 
     def torque_curve(self, analysis: AnalysisSettings | None = None, progress=None) -> TorqueCurve:
         """The beam model's curve of this study (its analysis settings unless given), with the
-        stress concentration of the printed root fillets."""
+        stress concentration of the printed root fillets. ``progress`` (a callback, see
+        :func:`torque_curve`) also hears ``(text,)`` while continuum root zones are built."""
         analysis = analysis or self.analysis
+        zones = None
+        if analysis.root_model in CONTINUUM_ROOT_MODELS:  # seconds of FE before the curve: say so
+            if progress:
+                progress(ROOT_ZONE_PROGRESS[analysis.root_model])
+            zones = self.root_zones(analysis.root_model)
+            if progress:
+                progress("")
         return torque_curve(self.cte, self.material, analysis, progress, root_fillet_mm=self.root_fillet_mm,
-                            root_zones=(self.root_zones(analysis.root_model)
-                                        if analysis.root_model in CONTINUUM_ROOT_MODELS else None))
+                            root_zones=zones)
 
     def root_zones(self, root_model: str | None = None):
         """The hub's and the outer ring's root zones of the printed part for a continuum root model
