@@ -27,8 +27,9 @@ from functools import lru_cache
 
 import manifold3d
 import numpy as np
-from skfem import FacetBasis, LinearForm, asm, condense
-from skfem.models.elasticity import linear_elasticity
+import scipy.sparse
+from scipy.sparse.linalg import splu
+from skfem import Basis, BilinearForm, FacetBasis, LinearForm, asm
 
 from ..errors import DesignError
 from ..geometry.centerline import rotation_matrix
@@ -216,9 +217,27 @@ class _CutLoads:
 
     def _linear_stiffness_matrix(self):
         """Hooke's law with the model's Lame parameters (plane-stress ones in plane stress), times
-        the model's scale (N/mm): scikit-fem's linear elasticity form, a third of the time of the
-        finite-strain tangent at rest that the nonlinear models use (the same matrix to 1e-15)."""
-        return asm(linear_elasticity(self.lam, self.mu), self.basis) * self.scale
+        the model's scale (N/mm), assembled by direction pairs: with G_ij the scalar form
+        d_j u d_i v on the element's scalar basis, the block of directions (i, j) is
+        lam G_ij + mu G_ji + mu delta_ij (G_11 + ... ), interleaved as the vector basis numbers its
+        dofs. The same matrix as scikit-fem's linear elasticity form to round-off, in a fifth of
+        the time and memory (its vector form evaluates a tensor product per pair of vector basis
+        functions)."""
+        dim, vector = self.dim, self.basis
+        scalar = Basis(self.mesh, vector.elem.elem, mapping=vector.mapping, quadrature=(vector.X, vector.W))
+        gradients = {(i, j): asm(BilinearForm(lambda u, v, w, i=i, j=j: u.grad[j] * v.grad[i]), scalar)
+                     for i in range(dim) for j in range(dim)}
+        laplace = sum(gradients[i, i] for i in range(dim))
+        blocks = [[self.lam * gradients[i, j] + self.mu * gradients[j, i] for j in range(dim)] for i in range(dim)]
+        for i in range(dim):
+            blocks[i][i] = blocks[i][i] + self.mu * laplace
+        # vector dof of (scalar dof a, direction i): the vector element's local dof dim k + i is
+        # direction i of the scalar element's local dof k
+        order = np.empty(vector.N, dtype=np.int64)
+        local = scalar.element_dofs
+        for i in range(dim):
+            order[vector.element_dofs[i::dim].ravel()] = i * scalar.N + local.ravel()
+        return scipy.sparse.bmat(blocks, format="csr")[order][:, order] * self.scale
 
     def _stress_components(self, u) -> np.ndarray:
         """(C, P) linear stress of ``u`` at the quadrature points: sigma_xx, sigma_yy, sigma_xy in
@@ -236,12 +255,16 @@ class _CutLoads:
         symmetric and its inverse the stiffness."""
         K = self._linear_stiffness_matrix()
         loads = [[self._section_load(beam, case) for beam in range(len(self._cuts))] for case in range(3)]
-        held = np.concatenate((self.hub_dofs, self.extra_fixed))
+        held = np.concatenate((self.hub_dofs, self.extra_fixed))  # held at zero displacement
+        interior = np.setdiff1d(np.arange(K.shape[0]), held)
+        # symmetric positive definite once held: one factorisation, no pivoting, on the symmetric
+        # minimum-degree ordering, for the three load cases
+        factor = splu(K[interior][:, interior].tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                      options={"SymmetricMode": True})
         solutions, fields = [], []
         for case in range(3):
-            A, b, x, interior = condense(K, sum(loads[case]), D=held)
-            u = x.copy()
-            u[interior] = self._solve(A, b)
+            u = np.zeros(K.shape[0])
+            u[interior] = factor.solve(sum(loads[case])[interior])
             solutions.append(u)
             fields.append(self._stress_components(u))
         # each beam's cut motion in its own turned axes; their mean keeps the zone's energy when a
