@@ -80,6 +80,33 @@ def test_3d_zones_of_a_thin_part_are_its_plane_stress_zones(printable):
         assert np.abs(three_d.stiffness - plane.stiffness).max() <= 0.01 * np.abs(plane.stiffness).max()
 
 
+def test_zone_stiffness_matrix_is_scikit_fems_linear_elasticity(printable, monkeypatch):
+    """The zones' stiffness, assembled by direction pairs on the scalar basis, is scikit-fem's own
+    linear-elasticity form on the vector basis to round-off, in plane stress and in 3D (a 1 mm wide
+    part: small 3D meshes)."""
+    from skfem import asm
+    from skfem.models.elasticity import linear_elasticity
+
+    models, condense = [], zones_module._CutLoads.condense
+
+    def recorded(model):
+        models.append(model)
+        return condense(model)
+
+    monkeypatch.setattr(zones_module._CutLoads, "condense", recorded)
+    thin = printable.replace_cte(width_mm=1.0)
+    for root_model in ("continuum", "continuum_3d"):
+        zones_module._cached_root_zones.cache_clear()
+        thin.root_zones(root_model)
+    zones_module._cached_root_zones.cache_clear()
+    assert sorted(type(model).__name__ for model in models) == ["_SolidZoneModel"] * 2 + ["_ZoneModel"] * 2
+    for model in models:
+        ours = model._linear_stiffness_matrix()
+        reference = asm(linear_elasticity(model.lam, model.mu), model.basis) * model.scale
+        assert ours.shape == reference.shape
+        assert abs(ours - reference).max() <= 1e-13 * abs(reference).max()
+
+
 @pytest.mark.slow
 def test_3d_zones_converge_through_the_width(printable, monkeypatch):
     """2 layers of P2 tetrahedra over B/2 (the default for this spring) against 4: 0.1 % in torque."""

@@ -11,8 +11,8 @@ unit motion (:class:`ctedesign.mechanics.root_zone.RootZone`). Tractions, not a 
 line: a rigid line puts a stress peak in its corners that grows with the mesh.
 
 Linear small strain, quadratic elements: plane stress on triangles (``root_model = "continuum"``,
-about 0.3 s of CPU a design), or the zone's outline extruded through the width (``"continuum_3d"``:
-half the width with a symmetry plane, P2 tetrahedra, tractions uniform through the width; about 13
+about 0.2 s of CPU a design), or the zone's outline extruded through the width (``"continuum_3d"``:
+half the width with a symmetry plane, P2 tetrahedra, tractions uniform through the width; about 3
 s). Plane stress leaves the width free to contract; where a root's stress varies over lengths
 shorter than the width B, the middle of the width is held close to plane strain, and the printed
 ring is stiffer than its plane-stress model: 4-8 % in the three stiffness entries of the printable
@@ -220,9 +220,9 @@ class _CutLoads:
         the model's scale (N/mm), assembled by direction pairs: with G_ij the scalar form
         d_j u d_i v on the element's scalar basis, the block of directions (i, j) is
         lam G_ij + mu G_ji + mu delta_ij (G_11 + ... ), interleaved as the vector basis numbers its
-        dofs. The same matrix as scikit-fem's linear elasticity form to round-off, in a fifth of
-        the time and memory (its vector form evaluates a tensor product per pair of vector basis
-        functions)."""
+        dofs. The same matrix as scikit-fem's linear elasticity form to round-off (tested), in a
+        third of the time on the 3D zones (its vector form evaluates a tensor product per pair of
+        vector basis functions)."""
         dim, vector = self.dim, self.basis
         scalar = Basis(self.mesh, vector.elem.elem, mapping=vector.mapping, quadrature=(vector.X, vector.W))
         gradients = {(i, j): asm(BilinearForm(lambda u, v, w, i=i, j=j: u.grad[j] * v.grad[i]), scalar)
