@@ -65,7 +65,7 @@ def test_the_printable_spring_beside_table2(printable_curve, tpu_study):
 
 @pytest.mark.reproduce
 def test_the_shipped_optimisation_produces_the_printable_spring(request, printable):
-    """164 evaluations with 3D root zones, 26 min on 2 cores: run with -m reproduce."""
+    """164 evaluations with 3D root zones, about 8 min on 2 cores: run with -m reproduce."""
     if "reproduce" not in (request.config.getoption("markexpr") or ""):
         pytest.skip("the printable spring's optimisation runs with -m reproduce")
     result = optimize_study(load_study(STUDIES / "optimize_printable_tpu.toml"))
