@@ -193,10 +193,16 @@ class _CutLoads:
             lambda x: (np.abs((x[0] - c[0]) * t[0] + (x[1] - c[1]) * t[1]) < 1e-6)
             & (np.hypot(x[0] - c[0], x[1] - c[1]) < self._thickness), boundaries_only=True)
 
-    def _section_load(self, beam: int, case: int) -> np.ndarray:
+    def _cut_basis(self, beam: int) -> FacetBasis:
+        """The element basis on the facets of ``beam``'s cut, quadrature of order 4."""
+        c, t = self._cuts[beam]
+        return FacetBasis(self.mesh, self.basis.elem, facets=self._cut_facets(c, t), intorder=4)
+
+    def _section_load(self, beam: int, case: int, facets: FacetBasis) -> np.ndarray:
         """Nodal forces (N) of the Saint-Venant tractions of a unit force x, force y (N) or moment
-        (N*mm) (``case`` 0, 1, 2, in beam 0's axes turned to ``beam``) on that beam's cut:
-        uniform axial stress, parabolic shear, linear bending stress, uniform through the width."""
+        (N*mm) (``case`` 0, 1, 2, in beam 0's axes turned to ``beam``) on that beam's cut
+        (``facets``, its :meth:`_cut_basis`): uniform axial stress, parabolic shear, linear bending
+        stress, uniform through the width."""
         c, t = self._cuts[beam]
         out = self._outward * np.asarray(t)
         n = np.array([-t[1], t[0]])
@@ -212,7 +218,6 @@ class _CutLoads:
             shear = 1.5 * (force @ n) / area * (1.0 - (2.0 * y / H) ** 2)
             return (normal * out[0] + shear * n[0]) * v[0] + (normal * out[1] + shear * n[1]) * v[1]
 
-        facets = FacetBasis(self.mesh, self.basis.elem, facets=self._cut_facets(c, t), intorder=4)
         return asm(LinearForm(traction), facets) * self.scale
 
     def _linear_stiffness_matrix(self):
@@ -254,7 +259,8 @@ class _CutLoads:
         the displacements: mean displacement, rotation of the section), so the flexibility is
         symmetric and its inverse the stiffness."""
         K = self._linear_stiffness_matrix()
-        loads = [[self._section_load(beam, case) for beam in range(len(self._cuts))] for case in range(3)]
+        cuts = [self._cut_basis(beam) for beam in range(len(self._cuts))]
+        loads = [[self._section_load(beam, case, facets) for beam, facets in enumerate(cuts)] for case in range(3)]
         held = np.concatenate((self.hub_dofs, self.extra_fixed))  # held at zero displacement
         interior = np.setdiff1d(np.arange(K.shape[0]), held)
         # symmetric positive definite once held: one factorisation, no pivoting, on the symmetric
