@@ -11,7 +11,7 @@ unit motion (:class:`ctedesign.mechanics.root_zone.RootZone`). Tractions, not a 
 line: a rigid line puts a stress peak in its corners that grows with the mesh.
 
 Linear small strain, quadratic elements: plane stress on triangles (``root_model = "continuum"``,
-about 0.2 s of CPU a design), or the zone's outline extruded through the width (``"continuum_3d"``:
+about 0.15 s of CPU a design), or the zone's outline extruded through the width (``"continuum_3d"``:
 half the width with a symmetry plane, P2 tetrahedra, tractions uniform through the width; about 3
 s). Plane stress leaves the width free to contract; where a root's stress varies over lengths
 shorter than the width B, the middle of the width is held close to plane strain, and the printed
