@@ -224,11 +224,7 @@ def branch_solve_torques(model: BeamModel, settings: AnalysisSettings, keep_jaco
                     model._converged = (model._converged + [(branch[step - 2], data.GetODE2Coordinates())])[-2:]
                 angle = branch[step - 1]
                 model._set_hub_angle(angle)
-                guess = model._converged[-1][1]
-                if len(model._converged) == 2:
-                    (angle0, q0), (angle1, q1) = model._converged
-                    guess = q1 + (q1 - q0) * ((angle - angle1) / (angle1 - angle0))
-                data.SetODE2Coordinates(guess, configuration=exu.ConfigurationType.Current)
+                data.SetODE2Coordinates(model.prediction(angle), configuration=exu.ConfigurationType.Current)
                 return True
 
             static.numberOfLoadSteps = len(branch)

@@ -75,13 +75,11 @@ def step_rows(study):
     for index, model in enumerate(models):  # each model's zones in ROOT_SIDES order
         pairs, K = cpu_s(model._linear_stiffness_matrix)
         plain, reference = cpu_s(lambda: asm(linear_elasticity(model.lam, model.mu), model.basis) * model.scale)
-        held = np.concatenate((model.hub_dofs, model.extra_fixed))
-        interior = np.setdiff1d(np.arange(K.shape[0]), held)
-        A = K[interior][:, interior].tocsc()
-        load = sum(model._section_load(beam, 0, model._cut_basis(beam)) for beam in range(len(model._cuts)))[interior]
-        symmetric, u = cpu_s(lambda: splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                                          options={"SymmetricMode": True}).solve(load))
-        pivoting, v = cpu_s(lambda: splu(A, permc_spec="MMD_AT_PLUS_A").solve(load))
+        load = sum(model._section_load(beam, 0, model._cut_basis(beam)) for beam in range(len(model._cuts)))
+        symmetric, (interior, factor) = cpu_s(lambda: model._held_factor(K))
+        u = factor.solve(load[interior])
+        pivoting, v = cpu_s(lambda: splu(K[interior][:, interior].tocsc(), permc_spec="MMD_AT_PLUS_A").solve(
+            load[interior]))
         name = f"{'3D' if model.dim == 3 else 'plane stress'} {ROOT_SIDES[index % len(ROOT_SIDES)]}"
         print(f"{name:<24} {K.shape[0]:6d} {pairs:8.3f} {plain:8.3f} {abs(K - reference).max() / abs(reference).max():8.1e} "
               f"{symmetric:9.3f} {pivoting:7.3f} {np.abs(u - v).max() / np.abs(v).max():8.1e}")

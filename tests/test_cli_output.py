@@ -134,7 +134,7 @@ def test_progress_interval_must_be_a_positive_number(capsys, monkeypatch):
 @pytest.mark.parametrize("quiet", [False, True])
 def test_curve_says_while_it_builds_continuum_root_zones(capsys, monkeypatch, quiet):
     """The continuum roots' FE takes seconds before the curve (the shipped printable spring's 3D
-    zones about 14 s): the progress names it; --quiet: nothing on stderr."""
+    zones about 3 s): the progress names it; --quiet: nothing on stderr."""
     from ctedesign import cli_progress
     from ctedesign.continuum import root_zones
 

@@ -226,8 +226,8 @@ class _CutLoads:
         d_j u d_i v on the element's scalar basis, the block of directions (i, j) is
         lam G_ij + mu G_ji + mu delta_ij (G_11 + ... ), interleaved as the vector basis numbers its
         dofs. The same matrix as scikit-fem's linear elasticity form to round-off (tested), in a
-        third of the time on the 3D zones (its vector form evaluates a tensor product per pair of
-        vector basis functions)."""
+        quarter to a third of its time on the 3D zones (its vector form evaluates a tensor product
+        per pair of vector basis functions; benches/bench_root_zones.py)."""
         dim, vector = self.dim, self.basis
         scalar = Basis(self.mesh, vector.elem.elem, mapping=vector.mapping, quadrature=(vector.X, vector.W))
         gradients = {(i, j): asm(BilinearForm(lambda u, v, w, i=i, j=j: u.grad[j] * v.grad[i]), scalar)
@@ -251,6 +251,15 @@ class _CutLoads:
         pairs = ((0, 0), (1, 1), (0, 1)) if self.dim == 2 else ((0, 0), (1, 1), (2, 2), (0, 1), (1, 2), (2, 0))
         return np.stack([sigma[i, j] for i, j in pairs]).reshape(len(pairs), -1)
 
+    def _held_factor(self, K):
+        """(free dofs, sparse LU of K on them) with the zone held at zero displacement: symmetric
+        positive definite there, so factorised without pivoting on the symmetric minimum-degree
+        ordering, once for the three load cases."""
+        held = np.concatenate((self.hub_dofs, self.extra_fixed))
+        interior = np.setdiff1d(np.arange(K.shape[0]), held)
+        return interior, splu(K[interior][:, interior].tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                              options={"SymmetricMode": True})
+
     def condense(self) -> tuple[np.ndarray, np.ndarray]:
         """(3 x 3 stiffness at beam 0's cut, (3, C, P) stress per unit motion of the cut).
 
@@ -261,12 +270,7 @@ class _CutLoads:
         K = self._linear_stiffness_matrix()
         cuts = [self._cut_basis(beam) for beam in range(len(self._cuts))]
         loads = [[self._section_load(beam, case, facets) for beam, facets in enumerate(cuts)] for case in range(3)]
-        held = np.concatenate((self.hub_dofs, self.extra_fixed))  # held at zero displacement
-        interior = np.setdiff1d(np.arange(K.shape[0]), held)
-        # symmetric positive definite once held: one factorisation, no pivoting, on the symmetric
-        # minimum-degree ordering, for the three load cases
-        factor = splu(K[interior][:, interior].tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                      options={"SymmetricMode": True})
+        interior, factor = self._held_factor(K)
         solutions, fields = [], []
         for case in range(3):
             u = np.zeros(K.shape[0])

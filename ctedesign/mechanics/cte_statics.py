@@ -503,16 +503,20 @@ class BeamModel:
         if self.root_zones is not None:
             self._mbs.SetObjectParameter(self._hub_zone, "stiffnessMatrix", self._hub_zone_stiffness(angle_rad))
 
-    def _try_solve(self, angle_rad: float) -> bool:
-        """One static solve at ``angle_rad``, started from a secant prediction through the last
-        two converged states (fewer Newton iterations than starting from the last one)."""
-        self._set_hub_angle(angle_rad)
+    def prediction(self, angle_rad: float) -> np.ndarray:
+        """Newton's start at ``angle_rad``: the secant through the last two converged states
+        (fewer Newton iterations than starting from the last one), or the last one alone."""
         guess = self._converged[-1][1]
         if len(self._converged) == 2:
             (angle0, q0), (angle1, q1) = self._converged
             guess = q1 + (q1 - q0) * ((angle_rad - angle1) / (angle1 - angle0))
+        return guess
+
+    def _try_solve(self, angle_rad: float) -> bool:
+        """One static solve at ``angle_rad``, started from :meth:`prediction`."""
+        self._set_hub_angle(angle_rad)
         data = self._mbs.systemData
-        data.SetODE2Coordinates(guess, configuration=exu.ConfigurationType.Initial)
+        data.SetODE2Coordinates(self.prediction(angle_rad), configuration=exu.ConfigurationType.Initial)
         try:  # what mbs.SolveStatic does, on the one solver object kept for every solve of the model
             if not self._solver.SolveSystem(self._mbs, self._settings):
                 return False  # no convergence
