@@ -34,13 +34,40 @@ def test_zone_stiffness_is_symmetric_positive_definite_and_mesh_converged(printa
     for zone in zones:
         assert np.allclose(zone.stiffness, zone.stiffness.T)
         assert np.all(np.linalg.eigvalsh(zone.stiffness) > 0)
-    monkeypatch.setattr(zones_module, "FINE_PER_THICKNESS", 1.0 / 5.0)
+    monkeypatch.setattr(zones_module, "FINE_PER_THICKNESS", 1.0 / 6.0)
     zones_module._cached_root_zones.cache_clear()
     finer = zones_module.root_zones(printable.cte, printable.export, printable.material.E_MPa, printable.material.nu)
     zones_module._cached_root_zones.cache_clear()
     for coarse, fine in zip(zones, finer):
         assert fine.dofs > 1.5 * coarse.dofs
         assert np.abs(coarse.stiffness - fine.stiffness).max() <= 0.01 * np.abs(fine.stiffness).max()
+
+
+def thin_study(beams: int = 5, width_mm: float = 8.0, thickness_mm: float = 1.59):
+    """A thin TPU spring inside the validity domain with continuum roots: the printable spring's
+    centre line with H = 1.59 mm (fillets H/2), 5 beams, B = 8 mm."""
+    return load_study(STUDIES / "elbow_tpu_printable.toml").replace_cte(
+        beams=beams, width_mm=width_mm, thickness_mm=thickness_mm).replace_analysis(root_model="continuum")
+
+
+def zone_peaks_MPa(study, fine_per_thickness, monkeypatch) -> np.ndarray:
+    """(side, motion) the largest von Mises stress of each ring's zone per unit cut motion, at
+    element size ``fine_per_thickness`` H."""
+    monkeypatch.setattr(zones_module, "FINE_PER_THICKNESS", fine_per_thickness)
+    zones_module._cached_root_zones.cache_clear()
+    zones = study.root_zones()
+    zones_module._cached_root_zones.cache_clear()
+    return np.array([[zone.peak_stress_MPa(np.eye(3)[m]) for m in range(3)] for zone in zones])
+
+
+def test_zone_root_stress_is_mesh_converged_on_a_thin_filleted_spring(monkeypatch):
+    """The zones' peak stress per unit motion at H/3 and H/6 within 2.5 % (measured: 1.8 %; at the
+    study's 0.05 mm polygon with quadrature-point sampling the root stress of this spring's curve
+    at -15 deg rose 5 % from H/3 to H/6 and 22 % to H/12): the fillet is meshed as a smooth arc and
+    the stress is sampled on its surface."""
+    study = thin_study()
+    coarse, fine = (zone_peaks_MPa(study, f, monkeypatch) for f in (1.0 / 3.0, 1.0 / 6.0))
+    assert np.all(np.abs(coarse / fine - 1.0) <= 0.025), coarse / fine - 1.0
 
 
 def plane_strain_zones(study):
@@ -109,14 +136,18 @@ def test_zone_stiffness_matrix_is_scikit_fems_linear_elasticity(printable, monke
 
 @pytest.mark.slow
 def test_3d_zones_converge_through_the_width(printable, monkeypatch):
-    """2 layers of P2 tetrahedra over B/2 (the default for this spring) against 4: 0.1 % in torque."""
+    """2 layers of P2 tetrahedra over B/2 (the default for this spring) against 4: 0.1 % in torque;
+    the root stress, sampled on the surface (the element nodes), 4.8 % higher with 2 layers at
+    -15 deg and 3.6 % at +15 deg (the free face's edge of the fillet; quadrature points, inside
+    the elements, changed by under 0.5 %)."""
     coarse = printable.replace_analysis(root_model="continuum_3d", step_rad=math.radians(5.0)).torque_curve()
     monkeypatch.setattr(zones_module, "MIN_SOLID_LAYERS", 4)
     zones_module._cached_root_zones.cache_clear()
     fine = printable.replace_analysis(root_model="continuum_3d", step_rad=math.radians(5.0)).torque_curve()
     zones_module._cached_root_zones.cache_clear()
     assert np.allclose(coarse.torque_Nmm, fine.torque_Nmm, rtol=2e-3, atol=1e-3)
-    assert np.allclose(coarse.max_stress_MPa, fine.max_stress_MPa, rtol=5e-3)
+    assert np.all(fine.max_stress_MPa <= coarse.max_stress_MPa * (1 + 1e-3))
+    assert np.allclose(coarse.max_stress_MPa, fine.max_stress_MPa, rtol=0.06)
 
 
 def test_the_cut_lies_past_the_oblique_filleted_root(printable, zones):

@@ -21,6 +21,7 @@ part adds over plane stress. The result is cached per design, outline options, m
 (built under a lock: gmsh is one process-wide state).
 """
 
+import dataclasses
 import math
 import threading
 from functools import lru_cache
@@ -34,7 +35,8 @@ from skfem import Basis, BilinearForm, FacetBasis, LinearForm, asm
 from ..errors import DesignError
 from ..geometry.centerline import rotation_matrix
 from ..geometry.cte import CTEDesign
-from ..geometry.outline import OutlineOptions, _circle, _stroke, circle_segments, cte_outline, root_fillet_radius_mm
+from ..geometry.outline import (MIN_TOLERANCE_MM, OutlineOptions, _circle, _stroke, circle_segments, cte_outline,
+                                root_fillet_radius_mm)
 from ..mechanics.root_zone import ROOT_SIDES, RootZone
 from .mesher import MeshSize, mesh_polygons
 from .plane_stress import PlaneStressModel
@@ -52,6 +54,11 @@ SEARCH_STEP_PER_THICKNESS = 0.05
 #: a section is clean when its measured width exceeds H by at most this plus twice the outline's
 #: chordal tolerance (the polygonised edges)
 WIDTH_ROUND_OFF_MM = 1e-3
+#: chordal tolerance of the zone's outline over the root fillet radius: segments of 8 deg on the
+#: fillet arc. The study's tolerance (0.05 mm) cuts a fillet of H/2 = 0.8 mm into 40 deg segments
+#: whose corners the zone's peak stress resolves as it is refined (+22 % from H/3 to H/12); at
+#: this tolerance it changes by 0.4 % (tests/test_root_zones.py)
+CHORD_PER_FILLET_RADIUS = 0.0025
 #: thickness of the probe strip that measures a section's width (mm)
 PROBE_MM = 0.01
 #: 3D zones: the largest layer of tetrahedra through the half width, over H (at least
@@ -72,9 +79,22 @@ def root_zones(design: CTEDesign, options: OutlineOptions, E_MPa: float, nu: flo
 _BUILD_LOCK = threading.Lock()
 
 
+def zone_outline_options(design: CTEDesign, options: OutlineOptions) -> OutlineOptions:
+    """The outline options the zones are meshed with: the study's, with the chordal tolerance
+    brought down to CHORD_PER_FILLET_RADIUS of the root fillet radius (not below the outline's
+    least), so that a fillet is a smooth arc on the zone's finest elements; sharp roots keep the
+    study's tolerance."""
+    radius = root_fillet_radius_mm(design, options)
+    if radius <= 0:
+        return options
+    tolerance = min(options.tolerance_mm, max(MIN_TOLERANCE_MM, CHORD_PER_FILLET_RADIUS * radius))
+    return dataclasses.replace(options, tolerance_mm=tolerance)
+
+
 @lru_cache(maxsize=16)
 def _cached_root_zones(design, options, E_MPa, nu, solid):
     with _BUILD_LOCK:
+        options = zone_outline_options(design, options)
         outline = cte_outline(design, options)
         return tuple(_root_zone(design, options, outline, side, E_MPa, nu, solid) for side in ROOT_SIDES)
 
@@ -184,9 +204,10 @@ class _CutLoads:
 
     @property
     def stress_points_mm(self) -> np.ndarray:
-        """(2, P) in-plane coordinates (mm) of the quadrature points where :meth:`condense` samples
-        the stress."""
-        return self.basis.mapping.F(self.basis.X).reshape(self.dim, -1)[:2]
+        """(2, P) in-plane coordinates (mm) of the element nodes where :meth:`condense` samples the
+        stress (:func:`node_stresses`)."""
+        nodal = _nodal_basis(self)
+        return nodal.mapping.F(nodal.X).reshape(self.dim, -1)[:2]
 
     def _cut_facets(self, c, t) -> np.ndarray:
         return self.mesh.facets_satisfying(
@@ -244,13 +265,6 @@ class _CutLoads:
             order[vector.element_dofs[i::dim].ravel()] = i * scalar.N + local.ravel()
         return scipy.sparse.bmat(blocks, format="csr")[order][:, order] * self.scale
 
-    def _stress_components(self, u) -> np.ndarray:
-        """(C, P) linear stress of ``u`` at the quadrature points: sigma_xx, sigma_yy, sigma_xy in
-        plane stress, sigma_xx, yy, zz, xy, yz, zx in 3D (MPa)."""
-        sigma = self._cauchy(u, nonlinear=False)
-        pairs = ((0, 0), (1, 1), (0, 1)) if self.dim == 2 else ((0, 0), (1, 1), (2, 2), (0, 1), (1, 2), (2, 0))
-        return np.stack([sigma[i, j] for i, j in pairs]).reshape(len(pairs), -1)
-
     def _held_factor(self, K):
         """(free dofs, sparse LU of K on them) with the zone held at zero displacement: symmetric
         positive definite there, so factorised without pivoting on the symmetric minimum-degree
@@ -272,11 +286,12 @@ class _CutLoads:
         loads = [[self._section_load(beam, case, facets) for beam, facets in enumerate(cuts)] for case in range(3)]
         interior, factor = self._held_factor(K)
         solutions, fields = [], []
+        nodal = _nodal_basis(self)
         for case in range(3):
             u = np.zeros(K.shape[0])
             u[interior] = factor.solve(sum(loads[case])[interior])
             solutions.append(u)
-            fields.append(self._stress_components(u))
+            fields.append(_stress_components(self, u, nodal))
         # each beam's cut motion in its own turned axes; their mean keeps the zone's energy when a
         # feature (a keyway, bolts, tabs) is not N-fold symmetric
         beams = len(self._cuts)
@@ -308,6 +323,44 @@ class _SolidZoneModel(_CutLoads, SolidModel):
         self._init_cuts(cuts, thickness_mm, outward, width_mm)
         super().__init__(points, triangles, 0.5 * width_mm, layers, E_MPa, nu, held_radius_mm, held_radius_mm,
                          rim_tolerance_mm, law="svk")
+
+
+def node_stresses(model, u) -> tuple[np.ndarray, np.ndarray]:
+    """Linear stress of a displacement ``u`` of a plane-stress or 3D ``model`` at every element's
+    own nodes (vertices and edge midpoints): ((dim, P) points mm, (C, P) components MPa, as
+    :func:`_stress_components`). At the nodes the surface is sampled: quadrature points lie inside
+    the elements, below a fillet's surface peak."""
+    nodal = _nodal_basis(model)
+    return nodal.mapping.F(nodal.X).reshape(model.dim, -1), _stress_components(model, u, nodal)
+
+
+def von_mises_MPa(components: np.ndarray) -> np.ndarray:
+    """von Mises stress (MPa) of (C, ...) stress components of :func:`node_stresses` (C = 3 plane
+    stress, 6 in 3D)."""
+    if components.shape[0] == 3:
+        sxx, syy, sxy = components
+        return np.sqrt(sxx**2 - sxx * syy + syy**2 + 3.0 * sxy**2)
+    sxx, syy, szz, sxy, syz, szx = components
+    return np.sqrt(0.5 * ((sxx - syy) ** 2 + (syy - szz) ** 2 + (szz - sxx) ** 2) + 3.0 * (sxy**2 + syz**2 + szx**2))
+
+
+def _nodal_basis(model) -> Basis:
+    """The model's element basis evaluated at each element's own nodes (unit weights: for sampling
+    only)."""
+    element = model.basis.elem
+    nodes = np.ascontiguousarray(element.elem.doflocs.T)
+    return Basis(model.mesh, element, mapping=model.basis.mapping, quadrature=(nodes, np.ones(nodes.shape[1])))
+
+
+def _stress_components(model, u, nodal: Basis) -> np.ndarray:
+    """(C, P) linear stress of ``u`` at the points of ``nodal``: sigma_xx, sigma_yy, sigma_xy in
+    plane stress, sigma_xx, yy, zz, xy, yz, zx in 3D (MPa), with the model's Lame parameters."""
+    gradient = nodal.interpolate(u).grad
+    strain = 0.5 * (gradient + gradient.transpose(1, 0, 2, 3))
+    eye = np.eye(model.dim)[:, :, None, None]
+    sigma = model.lam * np.einsum("ii...->...", strain) * eye + 2 * model.mu * strain
+    pairs = ((0, 0), (1, 1), (0, 1)) if model.dim == 2 else ((0, 0), (1, 1), (2, 2), (0, 1), (1, 2), (2, 0))
+    return np.stack([sigma[i, j] for i, j in pairs]).reshape(len(pairs), -1)
 
 
 def _polygon(corners: np.ndarray) -> manifold3d.CrossSection:
