@@ -122,8 +122,8 @@ def test_table2_springs_lie_outside_the_validity_domain_at_p3(abs_study, tpu_stu
         assert bend.name.startswith("tightest bend") and not bend.passed
         assert bend.value == pytest.approx(ratio, abs=0.005)
         assert "s = 24.3 mm" in bend.detail
-    # bend, slenderness (elastic roots), hub wall 0.8 H, root angle 24.8 deg (<= 25)
-    assert [c.passed for c in beam_validity(tpu_study.cte).checks] == [False, True, False, True]
+    # bend, slenderness (elastic roots), hub wall 0.8 H, root angle 24.8 deg (<= 25), H/R1 = 0.35
+    assert [c.passed for c in beam_validity(tpu_study.cte).checks] == [False, True, False, True, False]
     assert beam_validity(RADIAL).inside
     assert beam_validity(tpu_study.cte, "continuum").checks[-1].name.startswith("ring wall")  # no root angle
 

@@ -28,6 +28,14 @@ the closed-form roots (elastic or rigid; continuum roots are the printed part's 
   continuum by -17 % (at -15 deg) to +33 % (at +15 deg) with elastic roots, by less than 4 % with
   continuum roots (``root_model = "continuum"`` or ``"continuum_3d"``, which the check does not
   apply to).
+- hub thickness: the beam thickness over the hub radius H/R1, for elastic roots. A seeded scan of
+  designs inside the other bounds (benches/bench_root_models.py) found the elastic roots stiffer
+  than the plane-stress continuum roots by up to 52 %, most at -15 deg where the beams pull on
+  their rings, and the more the larger H/R1 (root angle, ring wall and fillet showed no such trend):
+  a thick beam on a small hub bends and stretches the ring, which a root spring at a right-angled
+  root in a thick support does not see. The bound keeps the scan's torque departure
+  within ELASTIC_ROOT_TORQUE_TOLERANCE; the elastic root stress is then above the continuum roots'
+  (conservative). Continuum roots take any H/R1.
 """
 
 import math
@@ -47,6 +55,11 @@ MAX_AXIAL_STRAIN = 0.03
 #: largest angle (deg) between a beam's centre line and its ring's normal at a root, for the
 #: closed-form (elastic, rigid) roots
 MAX_ROOT_ANGLE_DEG = 25.0
+#: largest beam thickness over the hub radius, H / R1, for elastic roots (module docstring)
+MAX_THICKNESS_PER_HUB_RADIUS = 0.10
+#: the torque departure elastic / continuum roots - 1 that MAX_THICKNESS_PER_HUB_RADIUS keeps the
+#: scan of benches/bench_root_models.py within (worst of -15, -7.5, +7.5, +15 deg)
+ELASTIC_ROOT_TORQUE_TOLERANCE = 0.05
 
 
 @dataclass(frozen=True)
@@ -135,6 +148,12 @@ def beam_validity(design: CTEDesign, root_model: str = "elastic",
     checks = [bend, slender, rings]
     if root_model not in CONTINUUM_ROOT_MODELS:
         checks.append(_root_angle_check(design, root_model))
+    if root_model == "elastic":
+        checks.append(ValidityCheck(
+            "hub H / R1", design.thickness_mm / design.inner_ring_radius_mm, MAX_THICKNESS_PER_HUB_RADIUS,
+            f"H = {design.thickness_mm:g} mm on a hub of R1 = {design.inner_ring_radius_mm:g} mm, elastic roots "
+            f"(within {100 * ELASTIC_ROOT_TORQUE_TOLERANCE:g} % of continuum roots up to the bound); continuum roots "
+            "take any", upper=True))
     if max_axial_strain is not None:
         checks.append(ValidityCheck("axial strain |N|/EA", max_axial_strain, MAX_AXIAL_STRAIN,
                                     f"largest over the simulated range, {100 * max_axial_strain:.2g} %", upper=True))
