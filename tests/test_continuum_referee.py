@@ -33,7 +33,11 @@ def test_coarse_neo_hookean_plane_stress_is_near_calculix_and_reports_j_and_stra
     for comparison in result.angles:
         assert 0.5 < comparison.min_J < 1.0 and 0.1 < comparison.max_principal_strain < 1.0
         assert comparison.failure is None
-    assert any("plane stress" in note and "6-8 %" in note for note in result.notes)
+    # B/H = 2.3: plane stress is not the referee; the 3D figure against CalculiX's 3D over its
+    # plane stress (+6.5 / +5.6 % at -15 / +15 deg)
+    assert any(note.startswith("plane stress is not the referee") for note in result.notes)
+    ratio = result.solid_linear_stiffness_Nmm_per_rad / result.linear_stiffness_continuum_Nmm_per_rad - 1
+    assert 0.03 < ratio < 0.09, ratio
     row = result.to_dict()["angles"][0]
     assert row["min_J"] == result.angles[0].min_J and row["max_principal_nominal_strain"] > 0
 

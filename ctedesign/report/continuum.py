@@ -21,6 +21,18 @@ def verification_text(result) -> str:
     else:
         state = "mesh converged (< 1 % change)" if result.converged_mesh else "mesh NOT converged (>= 1 % change)"
     lines.append(f"  {state}; beam model small-strain stiffness {result.linear_stiffness_beam_Nmm_per_rad:.1f} N*mm/rad")
+    for step in result.solid_refinement:
+        change = "" if step["relative_change"] is None else f", change {100 * step['relative_change']:.2f} %"
+        lines.append(f"  3D on the {step['fine_size_mm']:.3g} mm plane mesh: {step['dofs']} dofs, small-strain stiffness "
+                     f"{step['linear_stiffness_Nmm_per_rad']:.1f} N*mm/rad{change}")
+    if len(result.solid_refinement) > 1:
+        lines.append("  3D mesh converged (< 1 % change)" if result.converged_mesh else
+                     "  3D mesh NOT converged (>= 1 % change)")
+    if result.stiffness:
+        lines.append("tangent stiffness dT/dθ (N*mm/rad; the continuum's at the range ends from one-sided differences):")
+        lines.append("  " + "; ".join(
+            f"{row['angle_deg']:+g} deg: beam {row['beam_Nmm_per_rad']:.0f}, FE {_fmt(row['continuum_Nmm_per_rad'], 0, 0)}"
+            + ("" if row["difference"] is None else f" ({100 * row['difference']:+.2f} %)") for row in result.stiffness))
     lines.append("diff = |FE T| / |beam T| - 1 (positive: the continuum is stiffer)")
     lines.append("min J: smallest det F at quadrature points and element nodes; max ε: largest principal "
                  "stretch - 1 (nominal strain)")

@@ -11,8 +11,12 @@ beside the beam model's torque and peak stress. The hyperelastic law is the mate
 strain, and an angle whose solution inverts an element fails with the reason.
 
 With ``solid`` the non-linear solution runs on the outline extruded over half the width (P2
-tetrahedra, symmetry plane, :mod:`ctedesign.continuum.solid`) on a plane mesh SOLID_SIZE_FACTOR times
-the plane-stress size; otherwise a note states the plane-stress bias (CalculiX: 3D 6-8 % stiffer).
+tetrahedra, symmetry plane, :mod:`ctedesign.continuum.solid`), after a mesh study of its own: plane
+meshes SOLID_SIZE_FACTORS times the plane-stress size, coarsest first, until the small-strain
+stiffness changes by less than ``mesh_tolerance``. In plane stress, a part wider than
+MAX_PLANE_STRESS_WIDTH_PER_THICKNESS H gets a note that plane stress is not the referee, with the
+3D small-strain stiffness. Both report the tangent stiffness at 0 deg and at the ends of the
+compared range, beam model against continuum (the stiffness range is what ``validate`` judges).
 
 The FE peak von Mises stress sits where the beam roots meet the rings: a re-entrant corner, where
 linear elasticity has a stress singularity unless the root is filleted ([export] root_fillet_mm).
@@ -57,8 +61,16 @@ SOLID_LAYERS = 2
 #: the 3D model's plane mesh is this many times the plane-stress size the refinement settled on
 #: (TPU Table 2: 2.17 mm, 64k dofs, about 4 min on 2 shared cores; 2 x took over 40 min)
 SOLID_SIZE_FACTOR = 4.0
-#: 3D against plane stress, CalculiX on both Table 2 springs (issue 11): the bias plane stress carries
-PLANE_STRESS_BIAS = "6-8 %"
+#: the 3D mesh study: plane-mesh sizes as multiples of the plane-stress size, coarsest first; it
+#: stops at the first small-strain stiffness change under MESH_TOLERANCE
+SOLID_SIZE_FACTORS = (2.0 * SOLID_SIZE_FACTOR, SOLID_SIZE_FACTOR, 0.5 * SOLID_SIZE_FACTOR)
+#: B/H beyond which plane stress is not the referee: at B/H = 2.3 to 10 the 3D part was 4-8 % stiffer
+#: at small strain (CalculiX on both Table 2 springs: 6-8 %; the printable TPU spring at 2.9:
+#: +4.0 %), on the printable spring's outline narrowed to B/H = 1 and 0.5 +0.6 % and +0.4 %
+MAX_PLANE_STRESS_WIDTH_PER_THICKNESS = 1.0
+#: angle step (rad) of the one-sided differences that give the continuum's tangent stiffness at
+#: the ends of the compared range
+STIFFNESS_STEP_RAD = math.radians(0.5)
 
 
 @dataclass(frozen=True)
@@ -113,6 +125,14 @@ class VerificationResult:
     notes: list[str] = field(default_factory=list)
     law: str = "svk"  # "neo-hookean" or "svk"
     model: str = "plane stress"  # or "3D"
+    #: the 3D model's mesh study (as ``refinement``; empty in plane stress)
+    solid_refinement: list[dict] = field(default_factory=list)
+    #: tangent stiffness (N*mm/rad) at 0 deg and at the ends of the compared range: angle_deg,
+    #: beam, continuum, difference (continuum / beam - 1)
+    stiffness: list[dict] = field(default_factory=list)
+    #: with plane stress past MAX_PLANE_STRESS_WIDTH_PER_THICKNESS: the 3D small-strain stiffness
+    #: (N*mm/rad) on the plane mesh SOLID_SIZE_FACTOR times the plane-stress size
+    solid_linear_stiffness_Nmm_per_rad: float | None = None
 
     @property
     def agrees(self) -> bool:
@@ -127,7 +147,9 @@ class VerificationResult:
             "elements": self.elements, "dofs": self.dofs,
             "linear_stiffness_continuum_Nmm_per_rad": self.linear_stiffness_continuum_Nmm_per_rad,
             "linear_stiffness_beam_Nmm_per_rad": self.linear_stiffness_beam_Nmm_per_rad,
-            "refinement": self.refinement, "angles": [a.to_dict() for a in self.angles], "notes": self.notes,
+            "refinement": self.refinement, "solid_refinement": self.solid_refinement, "stiffness": self.stiffness,
+            "solid_linear_stiffness_Nmm_per_rad": self.solid_linear_stiffness_Nmm_per_rad,
+            "angles": [a.to_dict() for a in self.angles], "notes": self.notes,
         }
 
 
@@ -204,15 +226,46 @@ def verify_study(study: Study, angles_rad, fine_mm: float | None = None, order: 
         previous = stiffness
         if level < (MAX_REFINEMENTS if refine else 0):
             fine /= 2
+    solid_history, solid_linear = [], None
     if solid:
-        fine *= SOLID_SIZE_FACTOR
+        plane_fine = fine
+        for factor in SOLID_SIZE_FACTORS if refine else (SOLID_SIZE_FACTOR,):
+            fine = plane_fine * factor
+            model = build_solid_model(study, fine, layers, law)
+            stiffness = model.linear(probe).torque_Nmm / probe
+            change = None if not solid_history else abs(stiffness / solid_history[-1]["linear_stiffness_Nmm_per_rad"] - 1)
+            solid_history.append({"fine_size_mm": fine, "elements": int(model.mesh.t.shape[1]), "dofs": model.dofs,
+                                  "linear_stiffness_Nmm_per_rad": stiffness, "relative_change": change})
+            if progress:
+                progress(f"3D mesh {fine:.3g} mm: {model.dofs} dofs, k0 = {stiffness:.1f} N*mm/rad")
+            converged = change is not None and change < MESH_TOLERANCE
+            if converged:
+                break
         plane_stiffness = build_model(study, fine, order, law).linear(probe).torque_Nmm / probe
-        model = build_solid_model(study, fine, layers, law)
-        stiffness = model.linear(probe).torque_Nmm / probe
+    elif design.width_mm > MAX_PLANE_STRESS_WIDTH_PER_THICKNESS * design.thickness_mm:
+        # the 3D figure: its ratio to plane stress on the coarsest 3D study mesh, on the converged
+        # plane-stress stiffness
+        coarse = fine * SOLID_SIZE_FACTORS[0]
+        solid_ratio = (build_solid_model(study, coarse, layers, law).linear(probe).torque_Nmm
+                       / build_model(study, coarse, order, law).linear(probe).torque_Nmm)
+        solid_linear = solid_ratio * stiffness
         if progress:
-            progress(f"3D mesh: {model.dofs} dofs, k0 = {stiffness:.1f} N*mm/rad")
-    states = model.nonlinear(angles, NONLINEAR_STEP_RAD)
+            progress(f"3D small-strain check on the {coarse:.3g} mm plane mesh: {solid_ratio - 1:+.1%} on plane stress")
+    ends = sorted({a for a in (float(angles.min()), float(angles.max())) if a != 0})
+    extra = [end - math.copysign(k * STIFFNESS_STEP_RAD, end) for end in ends for k in (1, 2)]
+    all_states = model.nonlinear(np.concatenate((angles, extra)), NONLINEAR_STEP_RAD)
+    states, extra_states = all_states[:len(angles)], all_states[len(angles):]
     *beam, beam_minus, beam_plus = _beam_values(study, np.concatenate((angles, [-probe, probe])))
+    beam_stiffness = _beam_stiffness(study, np.array(ends))
+    stiffness_rows = [_stiffness_row(0.0, (beam_plus[0] - beam_minus[0]) / (2 * probe), stiffness)]
+    for index, end in enumerate(ends):
+        state = states[int(np.flatnonzero(angles == end)[0])]
+        near = extra_states[2 * index:2 * index + 2]
+        tangent = None
+        if state is not None and all(n is not None for n in near):  # one-sided, second order
+            tangent = (3 * state.torque_Nmm - 4 * near[0].torque_Nmm + near[1].torque_Nmm) / (
+                2 * math.copysign(STIFFNESS_STEP_RAD, end))
+        stiffness_rows.append(_stiffness_row(end, beam_stiffness[index], tangent))
     comparisons = []
     for index, (angle, state, (beam_torque, beam_stress)) in enumerate(zip(angles, states, beam)):
         solved = state is not None and angle != 0
@@ -224,18 +277,27 @@ def verify_study(study: Study, angles_rad, fine_mm: float | None = None, order: 
             state.min_J if solved else None, state.max_principal_strain if solved else None,
             model.failures.get(index)))
     notes = []
+    width_ratio = design.width_mm / design.thickness_mm
     if solid:
         notes.append(f"3D: the outline extruded over half the width ({design.width_mm / 2:g} mm, {layers} layers of "
-                     f"P2 tetrahedra, symmetry plane) on a plane mesh of {fine:.3g} mm ({SOLID_SIZE_FACTOR:g} x the "
+                     f"P2 tetrahedra, symmetry plane) on a plane mesh of {fine:.3g} mm ({fine / plane_fine:g} x the "
                      f"plane-stress size); small-strain stiffness {stiffness:.1f} N*mm/rad against {plane_stiffness:.1f} "
                      f"in plane stress on the same plane mesh ({stiffness / plane_stiffness - 1:+.1%})")
+    elif solid_linear is not None:
+        beam_k = (beam_plus[0] - beam_minus[0]) / (2 * probe)
+        notes.append(f"plane stress is not the referee here: B/H = {width_ratio:.3g} is above "
+                     f"{MAX_PLANE_STRESS_WIDTH_PER_THICKNESS:g} (at B/H = 2.3-10 the 3D part was 4-8 % stiffer: the width "
+                     f"restrains the section); 3D small-strain stiffness about {solid_linear:.1f} N*mm/rad "
+                     f"({solid_linear / stiffness - 1:+.1%} on plane stress, as on a plane mesh "
+                     f"{SOLID_SIZE_FACTORS[0]:g} x as coarse), the beam model's {beam_k / solid_linear - 1:+.1%} on it; "
+                     "run with --3d for the torques")
     else:
-        notes.append("plane stress: no anticlastic restraint through the width; CalculiX found the 3D part "
-                     f"{PLANE_STRESS_BIAS} stiffer than plane stress for both Table 2 springs (B/H = 10 and 2.3); "
-                     "run with --3d where that matters")
+        notes.append(f"plane stress: B/H = {width_ratio:.3g}, at most {MAX_PLANE_STRESS_WIDTH_PER_THICKNESS:g}: "
+                     "plane stress is the referee")
     if not converged and refine:
-        notes.append(f"the small-strain stiffness still changed by {history[-1]['relative_change']:.2%} at the "
-                     f"finest mesh ({fine:.3g} mm); the torque comparison carries that uncertainty")
+        last = (solid_history or history)[-1]
+        notes.append(f"the small-strain stiffness still changed by {last['relative_change']:.2%} at the "
+                     f"finest {'3D ' if solid else ''}mesh ({fine:.3g} mm); the torque comparison carries that uncertainty")
     for c in comparisons:
         if c.continuum_torque_Nmm is None:
             notes.append(f"continuum at {math.degrees(c.angle_rad):+g} deg: {c.failure or 'not solved'}")
@@ -251,7 +313,14 @@ def verify_study(study: Study, angles_rad, fine_mm: float | None = None, order: 
         fine_size_mm=fine, elements=int(model.mesh.t.shape[1]), dofs=model.dofs,
         linear_stiffness_continuum_Nmm_per_rad=stiffness,
         linear_stiffness_beam_Nmm_per_rad=(beam_plus[0] - beam_minus[0]) / (2 * probe),
-        tolerance=tolerance, notes=notes, law=law, model="3D" if solid else "plane stress")
+        tolerance=tolerance, notes=notes, law=law, model="3D" if solid else "plane stress",
+        solid_refinement=solid_history, stiffness=stiffness_rows, solid_linear_stiffness_Nmm_per_rad=solid_linear)
+
+
+def _stiffness_row(angle_rad: float, beam: float, continuum: float | None) -> dict:
+    """One row of the stiffness comparison (N*mm/rad)."""
+    return {"angle_deg": math.degrees(angle_rad), "beam_Nmm_per_rad": beam, "continuum_Nmm_per_rad": continuum,
+            "difference": None if continuum is None or beam == 0 else continuum / beam - 1}
 
 
 def _feature_at(design, point_mm) -> str:
@@ -272,6 +341,16 @@ def _feature_at(design, point_mm) -> str:
     if curvature * BEND_RADIUS_PER_THICKNESS * design.thickness_mm > 1:
         return f"bend (radius {1 / curvature:.2f} mm), {where}"
     return f"span, {where}"
+
+
+def _beam_stiffness(study: Study, angles: np.ndarray) -> np.ndarray:
+    """Tangent stiffness (N*mm/rad) of the beam model at ``angles``: the derivative of the cubic
+    interpolation of its curve over the range that covers them."""
+    if angles.size == 0:
+        return angles
+    reach = max(float(np.abs(angles).max()), study.analysis.step_rad)
+    curve = study.torque_curve(study.replace_analysis(max_angle_rad=reach, min_angle_rad=-reach).analysis)
+    return CubicSpline(curve.angle_rad, curve.torque_Nmm).derivative()(angles)
 
 
 def _beam_values(study: Study, angles: np.ndarray) -> list[tuple[float, float]]:
