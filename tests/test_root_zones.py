@@ -4,7 +4,9 @@ continuum of the part (neo-Hookean, plane stress and 3D), energy consistency, th
 mesh convergence of the zones, the plane-stress and plane-strain bounds of the 3D zones and their
 thin-part limit."""
 
+import importlib.util
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -255,3 +257,59 @@ def test_zones_build_from_several_threads_at_once(printable):
     for study, zones in zip(designs, parallel):
         for zone, alone in zip(zones, study.root_zones()):
             assert np.allclose(zone.stiffness, alone.stiffness, rtol=1e-9)
+
+
+ROOT_STRESS_BENCH = Path(__file__).resolve().parent.parent / "benches" / "bench_root_stress.py"
+
+
+@pytest.fixture(scope="module")
+def root_stress():
+    spec = importlib.util.spec_from_file_location("bench_root_stress_plain", ROOT_STRESS_BENCH)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def assert_root_stress_agrees(root_stress, study, levels):
+    """Each ring's root stress of the beam model with continuum roots against the whole part's
+    small-strain plane-stress peak within the zone's cut radius, at equal torque, within 10 %; the
+    whole part converged between the levels within 2 %."""
+    angle = math.radians(0.02)
+    (*beam, torque), whole = root_stress.comparison(study, angle, levels)
+    *fine, fine_torque, _ = whole[-1]
+    for ours, theirs in zip(beam, fine):
+        assert ours * fine_torque / (torque * theirs) == pytest.approx(1.0, abs=0.10)
+    if len(whole) > 1:
+        for coarse, finer in zip(whole[0][:2], fine):
+            assert coarse == pytest.approx(finer, rel=0.02)
+
+
+def test_zone_root_stress_agrees_with_the_whole_part_on_a_thin_spring(root_stress):
+    """The thin 5-beam TPU spring, whole part at H/4 (measured at equal torque: hub +4.5 %, outer
+    ring -6.0 %; the torques within 1.2 %)."""
+    assert_root_stress_agrees(root_stress, root_stress.thin_studies()[1], (0.25,))
+
+
+@pytest.mark.slow
+def test_zone_root_stress_agrees_with_the_whole_part_over_thin_springs(root_stress):
+    """Both thin TPU springs, whole part at H/4 and H/8 (6 beams, H/R1 0.141: hub -3.8 %, outer
+    ring -9.3 %)."""
+    for study in root_stress.thin_studies():
+        assert_root_stress_agrees(root_stress, study, (0.25, 0.125))
+
+
+@pytest.mark.slow
+def test_verify_3d_referees_the_printed_spring_on_a_converged_mesh_at_four_angles():
+    """`verify --3d` as the referee: its 3D mesh study converges (measured: 6644.2, 6564.4, 6535.3
+    N*mm/rad on the 7, 3.5, 1.75 mm plane meshes), the shipped spring's torques at -15, -7.5, +7.5
+    and +15 deg lie 0-7 % above the beam model (CalculiX's 3D: +2.1 to +6.5 %), and the tangent
+    stiffness is reported at 0 deg (3D +7.8 % on the beam model) and at both range ends."""
+    study = load_study(STUDIES / "elbow_tpu_printable.toml")
+    result = verify_study(study, np.radians([-15.0, -7.5, 7.5, 15.0]), solid=True)
+    assert result.model == "3D" and result.converged_mesh and len(result.solid_refinement) >= 2
+    assert result.solid_refinement[-1]["relative_change"] < 0.01
+    for row in result.angles:
+        assert 0.0 < row.torque_difference <= 0.07, (row.angle_rad, row.torque_difference)
+    assert [round(row["angle_deg"], 6) for row in result.stiffness] == [0.0, -15.0, 15.0]
+    assert 0.0 < result.stiffness[0]["difference"] <= 0.10
+    assert all(math.isfinite(row["continuum_Nmm_per_rad"]) for row in result.stiffness)
