@@ -9,7 +9,7 @@ TPU or ABS), keeps those inside the beam model's validity domain with the defaul
 the reference continuum roots (plane stress by default). Prints a row a design: root angles at hub
 and outer ring (deg), the thinner ring wall over H, H over the inner ring radius, the fillet over H,
 and the departure elastic / continuum - 1 of the torque (the worst of -15, -7.5, +7.5, +15 deg) and
-of the peak stress over the range; then the worst rows. The validity domain's root-angle bound
+of the peak stress over the range; then the worst rows. The validity domain's H/R1 bound for elastic roots
 (ctedesign/mechanics/validity.py) is set from this table.
 """
 
@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from ctedesign.errors import DesignError  # noqa: E402
-from ctedesign.mechanics.validity import beam_validity, root_angles_deg  # noqa: E402
+from ctedesign.mechanics.validity import root_angles_deg  # noqa: E402
 from ctedesign.study.cte import load_study  # noqa: E402
 
 BASE_STUDY = ROOT / "studies" / "elbow_tpu_printable.toml"

@@ -30,7 +30,7 @@ the closed-form roots (elastic or rigid; continuum roots are the printed part's 
   apply to).
 - hub thickness: the beam thickness over the hub radius H/R1, for elastic roots. A seeded scan of
   designs inside the other bounds (benches/bench_root_models.py) found the elastic roots stiffer
-  than the plane-stress continuum roots by up to 52 %, most at -15 deg where the beams pull on
+  than the plane-stress continuum roots by up to 100 %, most at -15 deg where the beams pull on
   their rings, and the more the larger H/R1 (root angle, ring wall and fillet showed no such trend):
   a thick beam on a small hub bends and stretches the ring, which a root spring at a right-angled
   root in a thick support does not see. The bound keeps the scan's torque departure
