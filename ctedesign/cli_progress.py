@@ -2,7 +2,8 @@
 
 On a terminal a bar (or a status line) is redrawn in place about once a second; on any other stderr
 (a log file, CI) one line is written every ``CTEDESIGN_PROGRESS_INTERVAL_S`` seconds (default 10),
-so a run of many minutes is never silent. ``--quiet`` turns both off.
+so a run of many minutes is never silent. ``--quiet`` turns both off, and so does
+``CTEDESIGN_PROGRESS_INTERVAL_S=off`` (for scripts and tests whose output must not depend on the clock).
 
 The callback accepts what the library reports: ``(done, total)``, ``(count,)`` or ``(text,)``.
 """
@@ -15,8 +16,10 @@ import time
 
 import click
 
-#: environment variable overriding the seconds between progress lines on a non-terminal stderr
+#: environment variable overriding the seconds between progress lines on a non-terminal stderr;
+#: ``off`` turns progress off on any stderr
 INTERVAL_ENV = "CTEDESIGN_PROGRESS_INTERVAL_S"
+INTERVAL_OFF = "off"
 DEFAULT_INTERVAL_S = 10.0
 TERMINAL_REFRESH_S = 1.0
 BAR_WIDTH = 24
@@ -24,14 +27,17 @@ BAR_WIDTH = 24
 quiet_option = click.option("--quiet", "-q", is_flag=True, help="No progress on stderr.")
 
 
-def _interval_s() -> float:
+def _interval_s() -> float | None:
+    """Seconds between progress lines on a non-terminal stderr, None when progress is off."""
     text = os.environ.get(INTERVAL_ENV)
     if text is None:
         return DEFAULT_INTERVAL_S
+    if text.strip().lower() == INTERVAL_OFF:
+        return None
     try:
         value = float(text)
     except ValueError:
-        raise click.UsageError(f"{INTERVAL_ENV}: a number of seconds, got {text!r}") from None
+        raise click.UsageError(f"{INTERVAL_ENV}: a number of seconds or {INTERVAL_OFF!r}, got {text!r}") from None
     if not value > 0:
         raise click.UsageError(f"{INTERVAL_ENV}: must be positive, got {text!r} s")
     return value
@@ -58,9 +64,10 @@ class Progress:
         self.thread = None
 
     def __enter__(self):
-        if self.quiet:
+        interval = _interval_s()
+        if self.quiet or interval is None:
             return None
-        self.interval = TERMINAL_REFRESH_S if self.terminal else _interval_s()
+        self.interval = TERMINAL_REFRESH_S if self.terminal else interval
         self.start = time.monotonic()
         self.thread = threading.Thread(target=self._tick, name="ctedesign-progress", daemon=True)
         self.thread.start()

@@ -1,10 +1,19 @@
+"""Shared fixtures. The whole test session runs with progress lines off (also in the commands the
+tests start as subprocesses): a progress line appears after a time, so a test that counts output
+lines would otherwise pass or fail with the machine's load. Tests of the progress output set their
+own interval with monkeypatch."""
+
 import math
+import os
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from ctedesign.cli_progress import INTERVAL_ENV, INTERVAL_OFF
 from ctedesign.study.cte import load_study
+
+os.environ[INTERVAL_ENV] = INTERVAL_OFF
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
 TABLE2_POINTS = ((10.00, 1.27), (11.33, 1.33), (23.19, 1.70), (25.50, 1.37), (35.36, 1.71), (41.00, 1.73))

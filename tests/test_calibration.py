@@ -1,5 +1,8 @@
 """Calibration against rig data: synthetic data made by the model with known parameters and seeded
-noise of 1 % of the peak torque, data from a finer model, identifiability, bad CSVs, round trips."""
+noise of 1 % of the peak torque, data from a finer model, identifiability, bad CSVs, round trips.
+
+Tests here count output lines: the counts hold because the session runs with progress lines off
+(tests/conftest.py)."""
 
 import dataclasses
 import json

@@ -1,4 +1,7 @@
-"""End-to-end behaviour of the command line: outputs, and one-line errors with exit codes."""
+"""End-to-end behaviour of the command line: outputs, and one-line errors with exit codes.
+
+Tests here count output lines: the counts hold because the session runs with progress lines off
+(tests/conftest.py)."""
 
 import json
 import math

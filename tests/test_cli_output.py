@@ -1,5 +1,8 @@
 """Everyday output of the command line: stdout for '-', 'wrote' lines, help, Ctrl-C, and one rule
-for missing output folders."""
+for missing output folders.
+
+Tests here count output lines: the counts hold because the session runs with progress lines off
+(tests/conftest.py)."""
 
 import csv
 import io
@@ -7,7 +10,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -73,14 +75,22 @@ def test_missing_parent_folders_are_refused_the_same_way(capsys, tmp_path, args)
 
 
 def test_ctrl_c_in_verify_says_aborted(tmp_path):
-    """SIGINT while verify meshes and solves: 'error: aborted' and exit 130, like every command."""
+    """SIGINT while verify meshes and solves: 'error: aborted' and exit 130, like every command.
+    The signal goes after verify's first progress line (not after a fixed time, which a loaded
+    machine may spend still importing)."""
+    from ctedesign import cli_progress
+
     command = [sys.executable, "-c", "from ctedesign.cli import main; main()", "verify", ABS,
                "--angles", "-15deg", "--mesh-size", "0.2"]
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
-                               env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
-    time.sleep(4.0)
+                               env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path),
+                                    cli_progress.INTERVAL_ENV: "0.05"})
+    line = process.stderr.readline()
+    while line.startswith("warning: "):
+        line = process.stderr.readline()
+    assert line.startswith("verify: "), line
     process.send_signal(signal.SIGINT)
-    out, err = process.communicate(timeout=120)
+    out, err = process.communicate(timeout=600)
     assert process.returncode == 130, err
     assert err.rstrip().splitlines()[-1] == "error: aborted"
 
@@ -128,7 +138,20 @@ def test_progress_interval_must_be_a_positive_number(capsys, monkeypatch):
 
     monkeypatch.setenv(cli_progress.INTERVAL_ENV, "soon")
     code, out, err = run(capsys, "control", "wrist", WRIST, "--quick", "--preload", "0.2rad")
-    assert code == 2 and error_lines(err) == [f"error: {cli_progress.INTERVAL_ENV}: a number of seconds, got 'soon'"]
+    assert code == 2 and error_lines(err) == [
+        f"error: {cli_progress.INTERVAL_ENV}: a number of seconds or 'off', got 'soon'"]
+
+
+def test_the_test_session_runs_with_progress_off(capsys, monkeypatch):
+    """conftest pins progress off, so that no test's output depends on how long a run takes: even an
+    interval far below the run's length writes no line when the variable says off."""
+    from ctedesign import cli_progress
+
+    assert os.environ[cli_progress.INTERVAL_ENV] == cli_progress.INTERVAL_OFF
+    with cli_progress.Progress("anything", "steps") as progress:
+        assert progress is None
+    code, out, err = run(capsys, "control", "wrist", WRIST, "--quick", "--preload", "0.2rad")
+    assert code == 0 and err == ""
 
 
 @pytest.mark.parametrize("quiet", [False, True])

@@ -1,4 +1,7 @@
-"""`ctedesign export` end to end: files, summary, refusals with one-line errors and no files."""
+"""`ctedesign export` end to end: files, summary, refusals with one-line errors and no files.
+
+Tests here count output lines: the counts hold because the session runs with progress lines off
+(tests/conftest.py)."""
 
 import io
 import math

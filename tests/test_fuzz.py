@@ -4,7 +4,10 @@ values. Whatever the input, a command ends with exit 0, 1 or 2, never a tracebac
 
 Seeded (FUZZ_SEED, or the environment's CTEDESIGN_FUZZ_SEED to explore further): the same examples
 every run. The default run is bounded to DEFAULT_EXAMPLES examples (about 30 s); ``-m fuzz`` runs
-FUZZ_EXAMPLES (pytest -m fuzz -s prints the count and the exit codes seen)."""
+FUZZ_EXAMPLES (pytest -m fuzz -s prints the count and the exit codes seen).
+
+Tests here count output lines: the counts hold because the session runs with progress lines off
+(tests/conftest.py)."""
 
 import contextlib
 import io
@@ -12,7 +15,6 @@ import os
 import json
 import math
 import re
-import time
 import tomllib
 import warnings
 from collections import Counter
@@ -29,11 +31,10 @@ from .conftest import STUDIES
 FUZZ_SEED = int(os.environ.get("CTEDESIGN_FUZZ_SEED", "20261215"))
 DEFAULT_EXAMPLES = 300
 FUZZ_EXAMPLES = 1000
-#: the fuzz lowers the curve work bound (elements x angles) so that every example stays cheap; the
+#: the fuzz lowers the curve work bound (elements x angles) so that every example stays cheap (the
+#: bound, not a wall-clock limit that a loaded machine would break, keeps a command short); the
 #: bound itself is tested in test_hostile.py
 FUZZ_CURVE_WORK = 4000
-#: longest one command may take here (s): far beyond a coarse run, far below an unbounded one
-MAX_SECONDS_PER_COMMAND = 20.0
 
 #: the CTE studies on a coarse mesh (10 elements, 5 deg steps)
 CTE_TEXTS = {name: (STUDIES / f"{name}.toml").read_text().replace("step_deg = 1.0", "step_deg = 5.0")
@@ -236,12 +237,9 @@ def _fuzz(data, out_folder):
     study.write_text(text)
     position = 2 if argv[0] in ("wrist", "control") else 1
     argv = argv[:position] + [str(study)] + argv[position:]
-    start = time.perf_counter()
     code, out, err, caught = run_command(argv)
-    elapsed = time.perf_counter() - start
     RUNS[code] += 1
     check_run(argv[:position] + argv[position + 1:], study, code, out, err, caught)
-    assert elapsed < MAX_SECONDS_PER_COMMAND, (argv, elapsed)
 
 
 @pytest.fixture

@@ -1,7 +1,10 @@
 """Hostile input and faults (issue 12): each finding of the fuzz campaign as a regression test.
 
 Every command must end in exit 0, 1 or 2 with no traceback; bad input is one `error:` line naming the
-field (and its bound); exit 0 never carries a wrong verdict."""
+field (and its bound); exit 0 never carries a wrong verdict.
+
+Tests here count output lines: the counts hold because the session runs with progress lines off
+(tests/conftest.py)."""
 
 import dataclasses
 import json

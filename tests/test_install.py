@@ -1,4 +1,7 @@
-"""What a plain install meets: system libraries gmsh needs, and a README whose code renders."""
+"""What a plain install meets: system libraries gmsh needs, and a README whose code renders.
+
+Tests here count output lines: the counts hold because the session runs with progress lines off
+(tests/conftest.py)."""
 
 import builtins
 import ctypes

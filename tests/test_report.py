@@ -1,4 +1,7 @@
-"""`ctedesign report`: the whole chain of a study as one Markdown report with its figures."""
+"""`ctedesign report`: the whole chain of a study as one Markdown report with its figures.
+
+Tests here count output lines: the counts hold because the session runs with progress lines off
+(tests/conftest.py)."""
 
 import re
 

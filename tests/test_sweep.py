@@ -1,4 +1,7 @@
-"""Sweeps: the [sweep] table, its points, one point's row, the store, resume rules and reports."""
+"""Sweeps: the [sweep] table, its points, one point's row, the store, resume rules and reports.
+
+Tests here count output lines: the counts hold because the session runs with progress lines off
+(tests/conftest.py)."""
 
 import json
 import math

@@ -1,4 +1,7 @@
-"""The wrist commands: outputs, JSON, and one-line errors with exit codes."""
+"""The wrist commands: outputs, JSON, and one-line errors with exit codes.
+
+Tests here count output lines: the counts hold because the session runs with progress lines off
+(tests/conftest.py)."""
 
 import json
 

@@ -1,5 +1,8 @@
 """Wrist controller simulation (seed 001 Sects. 6 and 8.5): motor model, coupler equilibrium, the
-circle experiment and the eq 28 identification against the model's K_u."""
+circle experiment and the eq 28 identification against the model's K_u.
+
+Tests here count output lines: the counts hold because the session runs with progress lines off
+(tests/conftest.py)."""
 
 import dataclasses
 import json

@@ -1,5 +1,8 @@
 """The wrist transmission in the optimizer: a wider coupler stiffness range within the motor limit,
-the spring's extension and the frame; the same command, result and report as the CTE."""
+the spring's extension and the frame; the same command, result and report as the CTE.
+
+Tests here count output lines: the counts hold because the session runs with progress lines off
+(tests/conftest.py)."""
 
 import dataclasses
 import json

@@ -1,5 +1,8 @@
 """`ctedesign validate` on wrist studies: the shipped study passes, a missed requirement fails (exit 1),
-bad requirements are one-line errors (exit 2)."""
+bad requirements are one-line errors (exit 2).
+
+Tests here count output lines: the counts hold because the session runs with progress lines off
+(tests/conftest.py)."""
 
 import json
 import math

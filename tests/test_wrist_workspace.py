@@ -1,6 +1,9 @@
 """The VS-Wrist over its whole workspace (issue 14): angles as angles (IK branch by continuity, no
 motor-reference jumps), IK/FK round trips over the whole tilt cap, equilibria by continuation, the
-mechanism limits named, and the workspace map agreeing with `wrist stiffness` and the energy Hessian."""
+mechanism limits named, and the workspace map agreeing with `wrist stiffness` and the energy Hessian.
+
+Tests here count output lines: the counts hold because the session runs with progress lines off
+(tests/conftest.py)."""
 
 import dataclasses
 import json

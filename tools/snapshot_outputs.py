@@ -7,7 +7,7 @@ One folder per command and study in OUTDIR: stdout, stderr, the exit code and ev
 wrote (JSON, CSV, STL). The commands run with OUTDIR/<name> as working directory and the study by its
 absolute path; the repository root in stdout/stderr is written as <repo> so two checkouts compare equal.
 Exudyn's own solution file (solution/coordinatesSolution.txt, stamped with the start time) is dropped, and
-the commands write no progress lines (CTEDESIGN_PROGRESS_INTERVAL_S is set beyond any run).
+the commands write no progress lines (CTEDESIGN_PROGRESS_INTERVAL_S=off).
 """
 
 import os
@@ -50,7 +50,7 @@ def snapshot(out_dir: pathlib.Path, only: list[str] | None = None) -> None:
         run_dir.mkdir(parents=True, exist_ok=True)
         argv = [str(study) if argument == "STUDY" else argument for argument in arguments]
         # this checkout's package, not an installed one; no progress lines (when they come is the machine's)
-        env = {**os.environ, "PYTHONPATH": str(REPO), "CTEDESIGN_PROGRESS_INTERVAL_S": "1e9"}
+        env = {**os.environ, "PYTHONPATH": str(REPO), "CTEDESIGN_PROGRESS_INTERVAL_S": "off"}
         done = subprocess.run([sys.executable, "-c", launcher, *argv], cwd=run_dir, env=env,
                               capture_output=True, text=True)
         for stream, text in (("stdout.txt", done.stdout), ("stderr.txt", done.stderr)):
