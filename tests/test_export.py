@@ -301,7 +301,8 @@ def test_the_default_root_fillet_is_half_the_thickness_within_the_nozzle_and_the
 @pytest.mark.parametrize("name", ["elbow_abs", "elbow_tpu"])
 def test_3mf_passes_the_strict_lib3mf_reader_with_the_same_mesh(request, name):
     """lib3mf (the 3MF consortium's reader) in strict mode: no warning, unit mm, one manifold mesh
-    object with the exported triangles and the solid's volume."""
+    object with the exported triangles and the solid's volume, named after the study, its base
+    material the study's."""
     import lib3mf
 
     result = export_study(request.getfixturevalue(f"{name[6:]}_study"))
@@ -314,6 +315,12 @@ def test_3mf_passes_the_strict_lib3mf_reader_with_the_same_mesh(request, name):
     objects = model.GetMeshObjects()
     assert objects.Count() == 1 and objects.MoveNext()
     mesh_object = objects.GetCurrentMeshObject()
+    study = result.study
+    assert mesh_object.GetName() == study.name
+    group_id, property_id, has_property = mesh_object.GetObjectLevelProperty()
+    assert has_property
+    group = model.GetBaseMaterialGroupByID(group_id)
+    assert group.GetCount() == 1 and group.GetName(property_id) == study.material.name
     assert mesh_object.IsManifoldAndOriented()
     assert mesh_object.GetTriangleCount() == result.solid.triangles
     vertices = np.array([vertex.Coordinates[:] for vertex in mesh_object.GetVertices()])

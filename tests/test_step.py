@@ -1,5 +1,6 @@
 """STEP for CAD: the exact solid read back with OpenCascade is one closed solid with the fine
-STL's volume and bounding box, its beam faces the H/2 offsets of the spline, its rings circles."""
+STL's volume (also by OpenCascade's own volume integration) and bounding box, its beam faces the H/2
+offsets of the spline, its rings circles; a boolean on it in OpenCascade is exact."""
 
 import builtins
 import math
@@ -49,9 +50,25 @@ def faces_by_type(shape):
     return grouped
 
 
+def solid_volume_mm3(shape, precision=None) -> float:
+    """OpenCascade's volume of ``shape``: BRepGProp.VolumeProperties at its default Gauss order
+    (``precision`` None) or adaptive to ``precision``."""
+    from OCP.BRepGProp import BRepGProp
+    from OCP.GProp import GProp_GProps
+
+    properties = GProp_GProps()
+    if precision is None:
+        BRepGProp.VolumeProperties_s(shape, properties)
+    else:
+        BRepGProp.VolumeProperties_s(shape, properties, precision)
+    return properties.Mass()
+
+
 def check_step_against_fine_stl(study, tmp_path):
     """One valid closed solid; a prism of B (two planes at z = 0 and B, every other face vertical);
-    volume (bottom area, adaptive integration, times B) and bounding box as the fine STL's."""
+    volume (bottom area, adaptive integration, times B) and bounding box as the fine STL's; and the
+    volume OpenCascade integrates over the solid (what OCC-based CAD shows as mass properties), at
+    its default and at adaptive precision, as the fine STL's too."""
     from OCP.BRep import BRep_Tool
     from OCP.BRepAdaptor import BRepAdaptor_Surface
     from OCP.BRepBndLib import BRepBndLib
@@ -83,6 +100,8 @@ def check_step_against_fine_stl(study, tmp_path):
     volume = properties.Mass() * width
     fine = export_study(study.replace_export(tolerance_mm=FINE_TOLERANCE_MM))
     assert volume == pytest.approx(fine.solid.volume_mm3, rel=VOLUME_RTOL)
+    for precision in (None, 1e-9):
+        assert solid_volume_mm3(shape, precision) == pytest.approx(fine.solid.volume_mm3, rel=VOLUME_RTOL), precision
     box = Bnd_Box()
     BRepBndLib.AddOptimal_s(shape, box, False, False)
     low, high = box.CornerMin(), box.CornerMax()
@@ -98,6 +117,31 @@ def check_step_against_fine_stl(study, tmp_path):
 def test_shipped_studies_read_back_as_the_fine_stl_solid(request, tmp_path, name):
     study = request.getfixturevalue(f"{name[6:]}_study")
     check_step_against_fine_stl(study, tmp_path)
+
+
+def test_a_hole_cut_through_the_ring_in_opencascade_removes_its_cylinder(abs_study, tmp_path):
+    """A CAD operation on the read-back STEP: a 2 mm hole drilled through the outer ring by
+    BRepAlgoAPI_Cut gives one valid solid whose volume (default and adaptive integration) is the
+    part's less the hole's pi r^2 B, to 1e-6 of the part."""
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut
+    from OCP.BRepCheck import BRepCheck_Analyzer
+    from OCP.BRepPrimAPI import BRepPrimAPI_MakeCylinder
+    from OCP.gp import gp_Ax2, gp_Dir, gp_Pnt
+
+    design = abs_study.cte
+    shape = read_step(export_study(abs_study).step(), tmp_path)
+    radius, width = 1.0, design.width_mm
+    middle = 0.5 * (design.outer_ring_inner_radius_mm + design.outer_ring_radius_mm)
+    drill = BRepPrimAPI_MakeCylinder(gp_Ax2(gp_Pnt(middle, 0.0, -1.0), gp_Dir(0, 0, 1)), radius, width + 2.0).Shape()
+    cut = BRepAlgoAPI_Cut(shape, drill)
+    cut.Build()
+    assert cut.IsDone()
+    drilled = cut.Shape()
+    assert len(subshapes(drilled, "SOLID")) == 1 and BRepCheck_Analyzer(drilled).IsValid()
+    hole = math.pi * radius**2 * width
+    for precision in (None, 1e-9):
+        before, after = solid_volume_mm3(shape, precision), solid_volume_mm3(drilled, precision)
+        assert before - after == pytest.approx(hole, abs=1e-6 * before), precision
 
 
 def test_bore_keyway_bolts_and_tabs_are_in_the_step(abs_study, tmp_path):

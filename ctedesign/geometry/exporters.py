@@ -4,6 +4,7 @@
 import io
 import math
 import zipfile
+from xml.sax.saxutils import quoteattr
 
 import numpy as np
 import trimesh
@@ -31,18 +32,28 @@ def stl_bytes(mesh: trimesh.Trimesh) -> bytes:
     return trimesh.exchange.stl.export_stl(mesh)
 
 
-def threemf_bytes(mesh: trimesh.Trimesh) -> bytes:
-    """3MF package of ``mesh``: one mesh object and one build item, unit millimetre, core
-    specification only (accepted by lib3mf's strict reader). Coordinates with 9 significant
-    digits, so the file keeps the mesh to about 1e-7 mm."""
+#: display colour of the 3MF base material (sRGB with alpha): a neutral grey, the slicer's to change
+THREEMF_DISPLAY_COLOR = "#808080FF"
+
+
+def threemf_bytes(mesh: trimesh.Trimesh, name: str = "CTE", material: str | None = None) -> bytes:
+    """3MF package of ``mesh``: one mesh object called ``name`` and one build item, unit millimetre,
+    core specification only (accepted by lib3mf's strict reader); ``material`` (e.g. "ABS") is the
+    object's base material. Coordinates with 9 significant digits, so the file keeps the mesh to
+    about 1e-7 mm."""
     vertices = "".join(f'<vertex x="{x:.9g}" y="{y:.9g}" z="{z:.9g}"/>' for x, y, z in mesh.vertices)
     triangles = "".join(f'<triangle v1="{a}" v2="{b}" v3="{c}"/>' for a, b, c in mesh.faces)
+    materials, properties = "", ""
+    if material is not None:
+        materials = (f'<basematerials id="1"><base name={quoteattr(material)} '
+                     f'displaycolor="{THREEMF_DISPLAY_COLOR}"/></basematerials>')
+        properties = ' pid="1" pindex="0"'
     model = (
         '<?xml version="1.0" encoding="UTF-8"?>\n'
         f'<model unit="millimeter" xml:lang="en-US" xmlns="{THREEMF_CORE_NS}">'
-        '<resources><object id="1" type="model"><mesh>'
+        f'<resources>{materials}<object id="2" type="model" name={quoteattr(name)}{properties}><mesh>'
         f"<vertices>{vertices}</vertices><triangles>{triangles}</triangles>"
-        '</mesh></object></resources><build><item objectid="1"/></build></model>\n'
+        '</mesh></object></resources><build><item objectid="2"/></build></model>\n'
     )
     stream = io.BytesIO()
     with zipfile.ZipFile(stream, "w", zipfile.ZIP_DEFLATED) as package:

@@ -197,6 +197,18 @@ def _bspline_offset(curve, distance_mm: float, u0: float, u1: float):
     return approx.Curve()
 
 
+def _spans(curve) -> list:
+    """``curve`` cut at its interior knots into single-span B-splines (one polynomial piece each).
+    OpenCascade's volume integration (BRepGProp.VolumeProperties, CAD's mass properties) is exact
+    on such edges and off by percents on one edge of many spans (1.2 % for a beam alone)."""
+    spans = []
+    for k in range(1, curve.NbKnots()):
+        span = curve.Copy()
+        span.Segment(curve.Knot(k), curve.Knot(k + 1))
+        spans.append(span)
+    return spans
+
+
 def _loop_face(pieces, what: str):
     """Face bounded by a closed chain of pieces, each a Geom curve or a (start, end) pair of points
     for a straight edge; consecutive pieces share one vertex (gaps up to VERTEX_TOLERANCE_MM)."""
@@ -248,7 +260,7 @@ def _beam_face(design: CTEDesign, index: int, ranges: dict):
         last = _offset_point(line, sign * half, line.parameter_length) @ turn.T
         shift_first, shift_last = first - path.root_points[0], last - path.root_points[1]
         start, end = path.points[0] + shift_first, path.points[-1] + shift_last
-        offsets = [_bspline_offset(curve, sign * half, u0, u1) for u0, u1 in ranges[sign]]
+        offsets = [span for u0, u1 in ranges[sign] for span in _spans(_bspline_offset(curve, sign * half, u0, u1))]
         chains[sign] = [(start, first), *offsets, (last, end)]
     # counter-clockwise: forward along the right side, back along the left
     back = [(piece[1], piece[0]) if isinstance(piece, tuple) else piece.Reversed() for piece in reversed(chains[1])]
@@ -294,7 +306,7 @@ def _boolean(operation, shape, tools):
 def _unified(shape):
     from OCP.ShapeUpgrade import ShapeUpgrade_UnifySameDomain
 
-    unify = ShapeUpgrade_UnifySameDomain(shape, True, True, True)
+    unify = ShapeUpgrade_UnifySameDomain(shape, True, True, False)
     unify.Build()
     return unify.Shape()
 

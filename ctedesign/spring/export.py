@@ -35,7 +35,8 @@ class ExportResult:
         return stl_bytes(self.solid.mesh)
 
     def threemf(self) -> bytes:
-        return threemf_bytes(self.solid.mesh)
+        """3MF of the solid: the object named after the study, its base material the study's."""
+        return threemf_bytes(self.solid.mesh, self.study.name, self.study.material.name)
 
     def step(self) -> bytes:
         """STEP (AP214, mm) of the exact solid; needs the ``[cad]`` extra (OpenCascade)."""
