@@ -389,3 +389,46 @@ def test_the_verdict_only_printability_search_judges_as_the_full_one(name):
         quick = check_printability(candidate.cte, candidate.export, sizes=False)
         assert quick.problems == full.problems
         assert quick.margin(candidate.cte) == pytest.approx(full.margin(candidate.cte), abs=1e-12)
+
+
+@pytest.mark.parametrize("name, thickness", [("elbow_abs", 0.9), ("elbow_tpu", 1.2), ("elbow_tpu_printable", 0.9)])
+def test_on_thin_designs_the_narrowest_gap_is_a_gap_not_the_beam(request, name, thickness):
+    """On thin beams the probes on a root fillet face the beam's other face with normals that turn:
+    that pair (about H, its midpoint on the centre line) was reported as the narrowest gap. A gap's
+    midpoint lies in the void, off every beam (farther than H/2 from each centre line), and the
+    thinnest wall is the beam, H."""
+    from matplotlib.path import Path as PolygonPath
+
+    from ctedesign.geometry.printability import _beam_samples
+
+    study = load_study(STUDIES / f"{name}.toml").replace_cte(thickness_mm=thickness)
+    result = export_study(study)
+    gap, wall = result.features.gap, result.features.wall
+    contours = result.solid.outline.contours
+    middle = np.array([gap.point_mm])
+    assert sum(PolygonPath(c).contains_points(middle)[0] for c in contours) % 2 == 0  # in the void
+    lines, _ = _beam_samples(study.cte)
+    assert min(np.linalg.norm(line - middle, axis=1).min() for line in lines) > thickness / 2
+    assert "between s = 0.9 and 0.9" not in gap.where
+    assert wall.size_mm == pytest.approx(thickness, abs=0.01)
+
+
+@pytest.mark.parametrize("thickness, printable", [(0.80105, False), (0.8012, False), (0.803, True)])
+def test_a_wall_within_the_measurement_allowance_of_the_limit_does_not_pass(abs_study, thickness, printable):
+    """The probes overstate a wall of 0.8 mm by up to 0.1^2 / (8 * 0.8) = 1.6 um: a beam of H 0.80105
+    mm (wall measured 0.8010 mm) passed by micrometres, and now fails with the reason; 3 um above the
+    limit passes. The verdict is export's (and the optimizer's margin agrees with it)."""
+    from ctedesign.geometry.printability import measurement_allowance_mm
+
+    result = export_study(abs_study.replace_cte(thickness_mm=thickness))
+    wall = result.features.wall
+    assert wall.size_mm == pytest.approx(thickness, abs=1e-4)
+    assert measurement_allowance_mm(0.8) == pytest.approx(PROBE_SPACING_MM**2 / 6.4)
+    assert result.printable is printable
+    design = result.study.cte
+    from ctedesign.geometry.printability import check_printability
+
+    assert (check_printability(design, result.study.export).margin(design) >= 0) is printable
+    if not printable:
+        assert result.problems[0].startswith(f"wall of {wall.size_mm:.5f} mm at beam ")
+        assert result.problems[0].endswith("is below print.min_wall_mm = 0.8 mm by less than the measurement's 1.6 um")

@@ -20,9 +20,19 @@ from ctedesign.study.cte import load_study
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
 
 
+def inside_by_matplotlib(points, contours) -> np.ndarray:
+    """Whether each point lies in the solid: inside an odd number of the contours (matplotlib's
+    point-in-polygon, independent of the product's)."""
+    from matplotlib.path import Path as PolygonPath
+
+    count = sum(PolygonPath(contour).contains_points(points).astype(int) for contour in contours)
+    return count % 2 == 1
+
+
 def reference_features(contours, design, symmetric=False, search_mm=None) -> printability.FeatureSizes:
     """The search by its definition: a k-nearest query of every probe, the pairs apart along the
-    outline and facing each other, the first of the smallest in (probe, nearest first) order."""
+    outline, facing each other and with their midpoint in the solid (a wall) or the void (a gap),
+    the first of the smallest in (probe, nearest first) order."""
     total_length = sum(float(np.linalg.norm(np.diff(np.vstack((c, c[:1])), axis=0), axis=1).sum()) for c in contours)
     spacing = max(printability.PROBE_SPACING_MM, total_length / printability.MAX_PROBES)
     points, normals, arc, contour_id, lengths = printability._probes(contours, spacing)
@@ -45,7 +55,9 @@ def reference_features(contours, design, symmetric=False, search_mm=None) -> pri
     delta = points[q] - points[p]
     ahead_p = delta[:, 0] * normals[p, 0] + delta[:, 1] * normals[p, 1]
     ahead_q = -(delta[:, 0] * normals[q, 0] + delta[:, 1] * normals[q, 1])
-    for kind, facing in (("wall", (ahead_p > 0) & (ahead_q > 0)), ("gap", (ahead_p < 0) & (ahead_q < 0))):
+    in_solid = inside_by_matplotlib(0.5 * (points[p] + points[q]), contours)
+    for kind, facing in (("wall", (ahead_p > 0) & (ahead_q > 0) & in_solid),
+                         ("gap", (ahead_p < 0) & (ahead_q < 0) & ~in_solid)):
         if facing.any():
             k = np.flatnonzero(facing)[int(np.argmin(d[facing]))]  # the first of the smallest
             best[kind] = (float(d[k]), int(p[k]), int(q[k]))
@@ -252,3 +264,13 @@ def test_beam_samples_kept_per_design_name_the_places_a_fresh_sampling_does():
                     named += found[0] == 1
             assert named == 5
     assert printability._beam_samples(designs[0])[1] is not printability._beam_samples(designs[1])[1]
+
+
+def test_the_product_point_in_outline_is_matplotlibs(rng):
+    """inside_outline (even-odd ray casting) against matplotlib's polygon test on seeded points over
+    the ABS outline (points on a boundary are measure-zero and not drawn)."""
+    study = load_study(STUDIES / "elbow_abs.toml")
+    contours = cte_outline(study.cte, study.export).contours
+    points = rng.uniform(-47.0, 47.0, size=(4000, 2))
+    inside = printability.inside_outline(points, contours)
+    assert np.array_equal(inside, inside_by_matplotlib(points, contours)) and 0 < inside.sum() < len(points)

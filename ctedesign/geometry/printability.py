@@ -7,7 +7,13 @@ Two boundary points ``p`` and ``q`` face each other across a wall (through the s
 (through the void) when each lies in front of the other's boundary and they are farther apart along
 the outline than ``FEATURE_ARC_FACTOR`` times their distance in the plane. The second condition
 tells a wall or gap from a corner: in a corner of angle a the ratio is 1 / sin(a/2), so only corners
-sharper than 60 deg (spikes, slivers, notches) count as thin.
+sharper than 60 deg (spikes, slivers, notches) count as thin. A wall's midpoint lies in the solid, a
+gap's in the void: a pair whose normals say one and midpoint the other (probes on a root fillet,
+whose normals turn) is neither.
+
+A wall or gap passes its limit only by more than what the probes can overstate it: the distance
+between probes PROBE_SPACING_MM apart exceeds the true one by up to spacing^2 / (8 size) (see
+:func:`measurement_allowance_mm`), so a size within that of its limit fails.
 """
 
 import collections
@@ -78,14 +84,14 @@ class Printability:
         return not self.problems
 
     def margin(self, design: CTEDesign) -> float:
-        """Smallest relative margin of the measured wall and gap to their limits (>= 0: printable
-        walls and gaps), a continuous measure for an optimizer."""
+        """Smallest relative margin of the measured wall and gap, less their measurement allowance,
+        to their limits (>= 0: printable walls and gaps, the rule of :func:`below_limit`), a
+        continuous measure for an optimizer."""
         limits = design.print_limits
         margins = [1.0]
-        if self.features.wall is not None:
-            margins.append(self.features.wall.size_mm / limits.min_wall_mm - 1.0)
-        if self.features.gap is not None:
-            margins.append(self.features.gap.size_mm / limits.min_gap_mm - 1.0)
+        for feature, limit in ((self.features.wall, limits.min_wall_mm), (self.features.gap, limits.min_gap_mm)):
+            if feature is not None:
+                margins.append((feature.size_mm - measurement_allowance_mm(feature.size_mm)) / limit - 1.0)
         return min(margins)
 
 
@@ -138,15 +144,31 @@ def clear_cache() -> None:
     _beam_samples.cache_clear()
 
 
+def measurement_allowance_mm(size_mm: float, spacing_mm: float = PROBE_SPACING_MM) -> float:
+    """How much (mm) the probes may overstate a wall or gap of ``size_mm``: two probes
+    ``spacing_mm`` apart along parallel faces are at most spacing / 2 off the nearest pair, so
+    their distance exceeds the true one by at most spacing^2 / (8 size) (mm)."""
+    return spacing_mm**2 / (8.0 * max(size_mm, spacing_mm))
+
+
+def below_limit(size_mm: float, limit_mm: float) -> bool:
+    """Whether a measured wall or gap of ``size_mm`` fails ``limit_mm``: it fails unless it passes
+    by more than :func:`measurement_allowance_mm` (a conservative verdict)."""
+    return size_mm - measurement_allowance_mm(size_mm) < limit_mm
+
+
 def _problems(design: CTEDesign, options: OutlineOptions, features: FeatureSizes) -> list[str]:
     limits = design.print_limits
     problems = []
-    if features.wall is not None and features.wall.size_mm < limits.min_wall_mm:
-        problems.append(f"wall of {features.wall.size_mm:.2f} mm at {features.wall.where} is below "
-                        f"print.min_wall_mm = {limits.min_wall_mm} mm")
-    if features.gap is not None and features.gap.size_mm < limits.min_gap_mm:
-        problems.append(f"gap of {features.gap.size_mm:.2f} mm {features.gap.where} is below "
-                        f"print.min_gap_mm = {limits.min_gap_mm} mm")
+    for feature, limit, name in ((features.wall, limits.min_wall_mm, "min_wall_mm"),
+                                 (features.gap, limits.min_gap_mm, "min_gap_mm")):
+        if feature is None or not below_limit(feature.size_mm, limit):
+            continue
+        size = f"{feature.size_mm:.2f}" if round(feature.size_mm, 2) != limit else f"{feature.size_mm:.5f}"
+        place = f"at {feature.where}" if feature.kind == "wall" else feature.where
+        allowance = (f" by less than the measurement's {measurement_allowance_mm(feature.size_mm) * 1000:.1f} um"
+                     if feature.size_mm >= limit else "")
+        problems.append(f"{feature.kind} of {size} mm {place} is below print.{name} = {limit} mm{allowance}")
     for ring in ("inner", "outer"):
         bolts = getattr(options, f"{ring}_bolts")
         if bolts.count and bolts.diameter_mm < limits.min_gap_mm:
@@ -216,8 +238,9 @@ def measure_features(contours: list[np.ndarray], design: CTEDesign, symmetric: b
         ahead_p = delta[:, 0] * normals[p, 0] + delta[:, 1] * normals[p, 1]  # > 0: q lies inside from p
         ahead_q = -(delta[:, 0] * normals[q, 0] + delta[:, 1] * normals[q, 1])  # > 0: p lies inside from q
         for kind, facing in (("wall", (ahead_p > 0) & (ahead_q > 0)), ("gap", (ahead_p < 0) & (ahead_q < 0))):
-            facing = np.flatnonzero(facing)
-            if len(facing) and size[facing].min() < best[kind][0]:
+            facing = np.flatnonzero(facing & (size < best[kind][0]))
+            facing = _through(kind, facing[np.argsort(size[facing], kind="stable")], p, q, size, points, contours)
+            if len(facing):
                 best[kind] = _first_smallest(p[facing], q[facing], size[facing], order)
     features = {}
     for kind, (size, i, j) in best.items():
@@ -229,6 +252,40 @@ def measure_features(contours: list[np.ndarray], design: CTEDesign, symmetric: b
         where = describe_place(middle, design) if kind == "wall" else _describe_gap(p, q, design)
         features[kind] = Feature(kind, size, (float(middle[0]), float(middle[1])), where)
     return FeatureSizes(features["wall"], features["gap"], report)
+
+
+#: candidate pairs whose midpoints are tested at once, see :func:`_through`
+MIDPOINT_BATCH = 64
+
+
+def _through(kind: str, candidates: np.ndarray, p: np.ndarray, q: np.ndarray, size: np.ndarray,
+             points: np.ndarray, contours: list[np.ndarray]) -> np.ndarray:
+    """Of the ``candidates`` (pair indices, smallest first), those of the smallest size whose
+    midpoint lies in the solid (``kind`` "wall") or in the void ("gap")."""
+    def through(pairs):
+        inside = inside_outline(0.5 * (points[p[pairs]] + points[q[pairs]]), contours)
+        return pairs[inside if kind == "wall" else ~inside]
+
+    for start in range(0, len(candidates), MIDPOINT_BATCH):
+        found = through(candidates[start:start + MIDPOINT_BATCH])
+        if len(found):
+            return through(candidates[size[candidates] == size[found].min()])  # with its ties past the batch
+    return candidates[:0]
+
+
+def inside_outline(points: np.ndarray, contours: list[np.ndarray]) -> np.ndarray:
+    """Whether each point (k, 2) lies in the solid the closed ``contours`` bound (even-odd rule:
+    the outer contour and its holes)."""
+    crossings = np.zeros(len(points), dtype=int)
+    x, y = points[:, 0:1], points[:, 1:2]
+    for contour in contours:
+        start, end = contour, np.roll(contour, -1, axis=0)
+        straddle = (start[None, :, 1] > y) != (end[None, :, 1] > y)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cross_x = start[None, :, 0] + (y - start[None, :, 1]) * (end[None, :, 0] - start[None, :, 0]) / (
+                end[None, :, 1] - start[None, :, 1])
+        crossings += np.count_nonzero(straddle & (cross_x > x), axis=1)
+    return crossings % 2 == 1
 
 
 def _sector_probes(points: np.ndarray, beams: int, reach_mm: float) -> tuple[np.ndarray, np.ndarray]:
