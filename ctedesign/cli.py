@@ -11,33 +11,84 @@ from .cli_progress import Progress, quiet_option
 from .errors import CtedesignError, SolverError, StoreError
 from .fileio import write_atomic_many
 from .materials import BUILTIN_MATERIALS, builtin_material
-from .units import check_magnitude, parse_angle
+from .units import QUANTITY_UNITS, check_magnitude, parse_angle, parse_quantity
 
 EXIT_FAILED = 1  # the design or the simulation failed
 EXIT_BAD_INPUT = 2  # the user's input is wrong
 
 
+def _field(param) -> str:
+    return f"--{param.name.replace('_', '-')}" if param else "value"
+
+
 class AngleType(click.ParamType):
-    """An angle such as 15deg or 0.26rad (plain numbers are degrees), converted to radians."""
+    """An angle such as 15deg or 0.26rad (plain numbers are degrees), converted to radians.
+
+    ``radian_like_below_deg``: for a range or a limit, a bare number below it reads like radians
+    written without the unit; it is taken as degrees, with a warning that says so."""
 
     name = "angle"
+
+    def __init__(self, radian_like_below_deg: float | None = None):
+        self.radian_like_below_deg = radian_like_below_deg
 
     def convert(self, value, param, ctx):
         if isinstance(value, float):
             return value
         try:
-            return parse_angle(value, field=f"--{param.name.replace('_', '-')}" if param else "angle")
+            angle = parse_angle(value, field=_field(param))
         except CtedesignError as error:
             self.fail(str(error), param, ctx)
+        bare = str(value).strip().lstrip("+-").replace(".", "", 1).isdigit()
+        if bare and self.radian_like_below_deg and 0 < abs(math.degrees(angle)) < self.radian_like_below_deg:
+            click.echo(f"warning: {_field(param)} {value} is read as {value} deg (a bare number is deg); "
+                       f"write {value}rad for radians", err=True)
+        return angle
 
 
 ANGLE = AngleType()
+#: a range or limit angle: a bare number below 1.6 (pi/2 as radians) gets the warning of AngleType
+LIMIT_ANGLE = AngleType(radian_like_below_deg=1.6)
+#: said in the help of every angle option
+ANGLE_UNIT_HELP = "A bare number is deg; or write e.g. 15deg, 0.26rad."
+
+
+class QuantityType(click.ParamType):
+    """A length, torque or stiffness with an optional unit (``3.5mm``, ``2N*m``, ``1.2N*m/rad``), in
+    the library's unit (mm, N*mm, N*mm/rad); a bare number is in the library's unit."""
+
+    def __init__(self, kind: str, positive: bool = False):
+        self.kind, self.name, self.positive = kind, kind, positive
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, float):
+            return value
+        try:
+            quantity = parse_quantity(value, self.kind, field=_field(param))
+        except CtedesignError as error:
+            self.fail(str(error), param, ctx)
+        if self.positive and not quantity > 0:
+            self.fail(f"must be positive, got {value}", param, ctx)
+        return quantity
+
+    def unit_help(self) -> str:
+        """The help's sentence on units: what a bare number is, what else may be written."""
+        units = list(QUANTITY_UNITS[self.kind])
+        return f"A bare number is {units[0]}; or write a unit ({', '.join(units[1:])})."
+
+
+LENGTH = QuantityType("length")
+TORQUE = QuantityType("torque")
+STIFFNESS = QuantityType("stiffness")
 
 
 class NumberType(click.FloatRange):
     """A float option that is finite and 0 or within units.NUMBER_MAGNITUDE (and the given range)."""
 
     name = "number"
+
+    def _describe_range(self) -> str:
+        return "" if self.min is None and self.max is None else super()._describe_range()
 
     def convert(self, value, param, ctx):
         value = super().convert(value, param, ctx)
@@ -55,6 +106,9 @@ class WholeType(click.IntRange):
     no error repeats a number of hundreds of digits."""
 
     name = "integer"
+
+    def _describe_range(self) -> str:
+        return "" if self.min is None and self.max is None else super()._describe_range()
 
     def convert(self, value, param, ctx):
         if isinstance(value, str) and len(value.strip().lstrip("+-")) > MAX_WHOLE_DIGITS:
@@ -80,10 +134,10 @@ def cli(ctx):
 def _study_options(command):
     """Options shared by the commands that simulate a study: override its design and analysis."""
     for option in reversed((
-        click.option("--thickness", type=NUMBER, metavar="MM", help="Override cte.thickness_mm."),
+        click.option("--thickness", type=LENGTH, metavar="MM", help=f"Override cte.thickness_mm. {LENGTH.unit_help()}"),
         click.option("--material", metavar="NAME", help="Override the material by a built-in name."),
-        click.option("--max-angle", type=ANGLE, help="Symmetric range +-ANGLE, e.g. 15deg."),
-        click.option("--step", type=ANGLE, help="Output angle step, e.g. 1deg."),
+        click.option("--max-angle", type=LIMIT_ANGLE, help=f"Symmetric range +-ANGLE. {ANGLE_UNIT_HELP}"),
+        click.option("--step", type=ANGLE, help=f"Output angle step. {ANGLE_UNIT_HELP}"),
         click.option("--elements", type=WholeType(min=2), help="Beam elements along the centre line."),
     )):
         command = option(command)
@@ -240,12 +294,16 @@ def _emit_json(path, document):
 @click.option("--json", "json_path", metavar="PATH|-", help="Write the curve as JSON ('-' for stdout).")
 @click.option("--csv", "csv_path", metavar="PATH|-", help="Write the curve as CSV ('-' for stdout).")
 @click.option("--plot", "plot_path", metavar="PATH.png", help="Plot torque, stiffness and stress.")
+@click.option("--check", "check_limits", is_flag=True,
+              help="Exit 1 when the stress limit, the validity domain or the beams' clearance is broken.")
 @quiet_option
-def curve(study, thickness, material, max_angle, step, elements, json_path, csv_path, plot_path, quiet):
-    """Torque, stiffness and peak stress against hub rotation, both directions."""
+def curve(study, thickness, material, max_angle, step, elements, json_path, csv_path, plot_path, check_limits, quiet):
+    """Torque, stiffness and peak stress against hub rotation, both directions. Exit 0 for a computed
+    curve (its summary says what it breaks); with --check, exit 1 when it breaks a limit."""
     _one_stdout(json=json_path, csv=csv_path)
     _check_writable(json_path, csv_path, plot_path)
-    from .report.cte import curve_csv, curve_json, curve_plot_png, curve_summary, curve_table, summary_text
+    from .report.cte import (curve_check_failures, curve_csv, curve_json, curve_plot_png, curve_summary, curve_table,
+                             summary_text)
 
     loaded = _load(study, thickness, material, max_angle, step, elements)
     result = _study_curve(loaded, "curve", quiet)
@@ -271,6 +329,9 @@ def curve(study, thickness, material, max_angle, step, elements, json_path, csv_
             f"{result.failures[0]}; {int((~result.converged).sum())} of {len(result.converged)} points "
             "failed (try a smaller --step, more --elements or a smaller --max-angle)"
         )
+    failures = curve_check_failures(curve_summary(result))
+    if check_limits and failures:
+        raise SolverError(f"curve check: FAIL ({'; '.join(failures)})")
 
 
 DIRECTIONS = {"auto": None, "clockwise": -1, "counterclockwise": 1}
@@ -280,8 +341,9 @@ DIRECTIONS = {"auto": None, "clockwise": -1, "counterclockwise": 1}
 @_study_options
 @click.option("--degree", type=WholeType(min=1, max=9), default=2, show_default=True,
               help="2 is the paper's psi = a2 e^2 + a1 e; higher is a monotone polynomial.")
-@click.option("--range", "fit_range", metavar="LO,HI", help="Deflection range to fit, e.g. -10deg,15deg.")
-@click.option("--floor", type=NUMBER, metavar="N*mm/rad", help="Lowest allowed fitted stiffness psi'(e).")
+@click.option("--range", "fit_range", metavar="LO,HI", help=f"Deflection range to fit, e.g. -10deg,15deg. {ANGLE_UNIT_HELP}")
+@click.option("--floor", type=STIFFNESS, metavar="N*mm/rad",
+              help=f"Lowest allowed fitted stiffness psi'(e). {STIFFNESS.unit_help()}")
 @click.option("--direction", type=click.Choice(list(DIRECTIONS)), default="auto", show_default=True,
               help="Hub rotation that counts as positive deflection e; auto: the stiffening one.")
 @click.option("--json", "json_path", metavar="PATH|-", help="Write the fit as JSON ('-' for stdout).")
@@ -458,7 +520,8 @@ def optimize(study, out_path, report_path, plot_path, method, workers, seed, max
 @click.option("--measured", "measured_path", metavar="RIG.csv",
               help="Rig data: angle_deg or angle_rad, torque_Nmm, optional time_s (a dynamic loop).")
 @click.option("--joint-range", metavar="LO,HI", help="Instead of rig data: a measured joint stiffness range "
-              "(N*mm/rad, e.g. 2417,15830 of Table 1); which single parameter reaches it?")
+              "(e.g. 2417,15830 of Table 1); which single parameter reaches it? "
+              f"{STIFFNESS.unit_help()}")
 @click.option("--parameters", metavar="A,B", help="What to fit, of E_MPa, thickness_mm, retardation_time_s "
               "(default E_MPa; E_MPa,retardation_time_s for a loop).")
 @click.option("--out", "out_path", metavar="PATH.toml", help="Calibrated study (default NAME_calibrated.toml here).")
@@ -515,8 +578,8 @@ def _joint_range_check(study, joint_range, json_path):
     from .report.calibration import table1_text
 
     try:
-        target = tuple(float(v) for v in joint_range.split(","))
-    except ValueError:
+        target = tuple(parse_quantity(v, "stiffness", field="--joint-range") for v in joint_range.split(","))
+    except CtedesignError:
         target = ()
     if len(target) != 2 or not (math.isfinite(target[0]) and 0 < target[0] < target[1] < math.inf):
         raise click.UsageError(f"--joint-range: write LO,HI in N*mm/rad with 0 < LO < HI, got {joint_range!r}")
@@ -534,9 +597,9 @@ def _joint_range_check(study, joint_range, json_path):
 @click.option("--3mf", "threemf_path", metavar="PATH", help="Write the solid as 3MF.")
 @click.option("--outline", "outline_path", metavar="PATH.dxf|.svg", help="Write the planar outline.")
 @click.option("--step", "step_path", metavar="PATH.step", help="Write the exact solid as STEP for CAD (needs [cad]).")
-@click.option("--tolerance", type=NUMBER, metavar="MM", help="Override export.tolerance_mm (chordal).")
-@click.option("--root-fillet", type=NUMBER, metavar="MM", help="Override export.root_fillet_mm.")
-@click.option("--thickness", type=NUMBER, metavar="MM", help="Override cte.thickness_mm.")
+@click.option("--tolerance", type=LENGTH, metavar="MM", help=f"Override export.tolerance_mm (chordal). {LENGTH.unit_help()}")
+@click.option("--root-fillet", type=LENGTH, metavar="MM", help=f"Override export.root_fillet_mm. {LENGTH.unit_help()}")
+@click.option("--thickness", type=LENGTH, metavar="MM", help=f"Override cte.thickness_mm. {LENGTH.unit_help()}")
 @click.option("--force", is_flag=True, help="Write files even if printability limits are broken.")
 def export(study, stl_path, threemf_path, outline_path, step_path, tolerance, root_fillet, thickness, force):
     """Printable solid (STL, 3MF), exact solid (STEP) and outline (DXF, SVG) of exactly the simulated geometry."""
@@ -624,7 +687,7 @@ CASE_CHOICES = ["a", "b", "c", "all"]
               show_default=True, help="CTE torque of the plant: the simulated curve or the quadratic fit.")
 @click.option("--sample-rate", type=NumberType(min=0), metavar="HZ",
               help="Override the controller rate; 0 for continuous feedback.")
-@click.option("--position-noise", type=ANGLE, help="Measurement noise on the positions (std), e.g. 0.01deg.")
+@click.option("--position-noise", type=ANGLE, help=f"Measurement noise on the positions (std). {ANGLE_UNIT_HELP}")
 @click.option("--velocity-noise", type=NumberType(min=0), metavar="RAD/S", help="Noise on the velocities (std).")
 @click.option("--seed", type=WHOLE, help="Seed of the measurement noise.")
 @click.option("--duration", type=NumberType(min=0, min_open=True), metavar="S", help="Override the duration.")
@@ -669,13 +732,13 @@ def control_elbow(study, case, uncertainties, experiment, plant_model, sample_ra
 
 @control.command("wrist", short_help="Wrist P control, the Sect. 8.5 experiment and eq 28.")
 @click.argument("study", type=click.Path(dir_okay=False))
-@click.option("--preload", "preloads", type=ANGLE, multiple=True,
-              help="delta_ref of a stiffness level; repeat (default: the study's four, e.g. 0rad 0.2rad ...).")
+@click.option("--preload", "preloads", type=LIMIT_ANGLE, multiple=True,
+              help=f"delta_ref of a stiffness level; repeat (default: the study's four, e.g. 0rad 0.2rad ...). {ANGLE_UNIT_HELP}")
 @click.option("--sample-rate", type=NumberType(min=0, min_open=True), metavar="HZ",
               help="Override the P-loop rate.")
 @click.option("--quick", is_flag=True, help="Coarse run: 50 Hz, a 2 s circle, 0.5 s ramps.")
-@click.option("--radius", type=ANGLE, help="Override the circle radius, e.g. 40deg.")
-@click.option("--center", nargs=2, type=ANGLE, metavar="AY AZ", help="Circle centre (alpha_y, alpha_z), e.g. 0 40deg.")
+@click.option("--radius", type=LIMIT_ANGLE, help=f"Override the circle radius. {ANGLE_UNIT_HELP}")
+@click.option("--center", nargs=2, type=ANGLE, metavar="AY AZ", help=f"Circle centre (alpha_y, alpha_z), e.g. 0 40deg. {ANGLE_UNIT_HELP}")
 @click.option("--json", "json_path", metavar="PATH|-", help="Write the runs (metrics and 50 Hz series) as JSON.")
 @click.option("--plot", "plot_prefix", metavar="PREFIX", help="Write PREFIX_circles.png and PREFIX_series.png.")
 @quiet_option
@@ -736,8 +799,8 @@ def report_command(study, out_dir, quick, verify, measured_path, with_html, quie
 
 @cli.command()
 @_study_options
-@click.option("--angles", metavar="A,B,...", help="Hub angles to compare (default: both ends of the range).")
-@click.option("--mesh-size", type=NUMBER, metavar="MM", help="Starting fine element size (default H/2).")
+@click.option("--angles", metavar="A,B,...", help=f"Hub angles to compare (default: both ends of the range). {ANGLE_UNIT_HELP}")
+@click.option("--mesh-size", type=LENGTH, metavar="MM", help=f"Starting fine element size (default H/2). {LENGTH.unit_help()}")
 @click.option("--order", type=click.Choice(["1", "2"]), default="2", show_default=True, help="Triangle order.")
 @click.option("--no-refine", is_flag=True, help="One mesh only, no refinement study.")
 @click.option("--tolerance", type=NUMBER, default=5.0, show_default=True, metavar="PERCENT",
@@ -860,8 +923,8 @@ def wrist():
 
 @wrist.command("transmission")
 @click.argument("study", type=click.Path(dir_okay=False))
-@click.option("--max-deflection", type=ANGLE, help="Range +-ANGLE of delta, e.g. 0.6rad.")
-@click.option("--step", type=ANGLE, help="Deflection step, e.g. 0.05rad.")
+@click.option("--max-deflection", type=LIMIT_ANGLE, help=f"Range +-ANGLE of delta, e.g. 0.6rad. {ANGLE_UNIT_HELP}")
+@click.option("--step", type=ANGLE, help=f"Deflection step, e.g. 0.05rad. {ANGLE_UNIT_HELP}")
 @click.option("--exudyn", "with_exudyn", is_flag=True, help="Also solve the Exudyn model and compare.")
 @click.option("--json", "json_path", metavar="PATH|-", help="Write the curve as JSON ('-' for stdout).")
 @click.option("--plot", "plot_path", metavar="PATH.png", help="Plot torque and stiffness.")
@@ -886,8 +949,8 @@ def wrist_transmission(study, max_deflection, step, with_exudyn, json_path, plot
 @wrist.command("ik")
 @click.argument("study", type=click.Path(dir_okay=False))
 @click.option("--posture", nargs=2, type=ANGLE, required=True, metavar="AY AZ",
-              help="alpha_y alpha_z, e.g. 20deg -10deg.")
-@click.option("--preload", type=ANGLE, default=0.0, help="delta_ref for the motor references (eq 22).")
+              help=f"alpha_y alpha_z, e.g. 20deg -10deg. {ANGLE_UNIT_HELP}")
+@click.option("--preload", type=LIMIT_ANGLE, default=0.0, help=f"delta_ref for the motor references (eq 22). {ANGLE_UNIT_HELP}")
 @click.option("--json", "json_path", metavar="PATH|-", help="Write the result as JSON ('-' for stdout).")
 def wrist_ik(study, posture, preload, json_path):
     """Joint angles of the three legs and motor references for a posture."""
@@ -905,8 +968,8 @@ def wrist_ik(study, posture, preload, json_path):
 @wrist.command("fk")
 @click.argument("study", type=click.Path(dir_okay=False))
 @click.option("--q1", nargs=2, type=ANGLE, required=True, metavar="QA QB",
-              help="Measured first-joint angles of legs A and B (DH, 157.5deg is neutral).")
-@click.option("--calibrated-at", "preload", type=ANGLE, help="Apply the eq 27 correction at this preload.")
+              help=f"Measured first-joint angles of legs A and B (DH, 157.5deg is neutral). {ANGLE_UNIT_HELP}")
+@click.option("--calibrated-at", "preload", type=LIMIT_ANGLE, help=f"Apply the eq 27 correction at this preload. {ANGLE_UNIT_HELP}")
 @click.option("--json", "json_path", metavar="PATH|-", help="Write the result as JSON ('-' for stdout).")
 def wrist_fk(study, q1, preload, json_path):
     """Posture of the coupler from the two measured first-joint angles."""
@@ -924,8 +987,8 @@ def wrist_fk(study, q1, preload, json_path):
 @wrist.command("stiffness")
 @click.argument("study", type=click.Path(dir_okay=False))
 @click.option("--posture", nargs=2, type=ANGLE, default=(0.0, 0.0), metavar="AY AZ",
-              help="Reference posture alpha_y alpha_z (default neutral).")
-@click.option("--preload", type=ANGLE, multiple=True, help="delta_ref; repeat for a sweep (default 0..0.6 rad).")
+              help=f"Reference posture alpha_y alpha_z (default neutral). {ANGLE_UNIT_HELP}")
+@click.option("--preload", type=LIMIT_ANGLE, multiple=True, help=f"delta_ref; repeat for a sweep (default 0..0.6 rad). {ANGLE_UNIT_HELP}")
 @click.option("--no-load", is_flag=True, help="Skip the [load] payload.")
 @click.option("--json", "json_path", metavar="PATH|-", help="Write the reports as JSON ('-' for stdout).")
 @click.option("--plot", "plot_path", metavar="PATH.png", help="Plot the compliance ellipses.")
@@ -951,9 +1014,9 @@ def wrist_stiffness(study, posture, preload, no_load, json_path, plot_path):
 
 @wrist.command("workspace")
 @click.argument("study", type=click.Path(dir_okay=False))
-@click.option("--preload", "preloads", type=ANGLE, multiple=True,
-              help="delta_ref of one map; repeat (default 0rad and 0.5rad).")
-@click.option("--step", type=ANGLE, default="5deg", show_default=True, help="Grid step in alpha_y and alpha_z.")
+@click.option("--preload", "preloads", type=LIMIT_ANGLE, multiple=True,
+              help=f"delta_ref of one map; repeat (default 0rad and 0.5rad). {ANGLE_UNIT_HELP}")
+@click.option("--step", type=ANGLE, default="5deg", show_default=True, help=f"Grid step in alpha_y and alpha_z. {ANGLE_UNIT_HELP}")
 @click.option("--no-load", is_flag=True, help="Skip the [load] payload.")
 @click.option("--json", "json_path", metavar="PATH|-", help="Write the maps as JSON ('-' for stdout).")
 @click.option("--plot", "plot_path", metavar="PATH.png", help="Heat maps of the quantities, reachable boundary drawn.")

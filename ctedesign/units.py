@@ -1,4 +1,5 @@
-"""Unit helpers. The library works in mm, N, MPa, N*mm, rad, s; text input may say `15deg`."""
+"""Unit helpers. The library works in mm, N, MPa, N*mm, rad, s; text input may say `15deg`, `3.5mm`,
+`2N*m` or `1.2N*m/rad` (a bare number is in the quantity's default unit)."""
 
 import math
 import re
@@ -23,6 +24,36 @@ def parse_angle(text: str, *, default_unit: str = "deg", field: str = "angle") -
     if magnitude_error:
         raise StudyError(f"{field} {magnitude_error}")
     return value if unit == "rad" else math.radians(value)
+
+
+#: the units a command-line quantity may carry, each as its factor to the library's unit, by kind;
+#: the first of each kind is the library's unit (what a bare number means)
+QUANTITY_UNITS = {
+    "length": {"mm": 1.0, "um": 1e-3, "cm": 10.0, "m": 1000.0},
+    "torque": {"N*mm": 1.0, "Nmm": 1.0, "N*m": 1000.0, "Nm": 1000.0},
+    "stiffness": {"N*mm/rad": 1.0, "Nmm/rad": 1.0, "N*m/rad": 1000.0, "Nm/rad": 1000.0,
+                  "N*mm/deg": 180.0 / math.pi, "Nmm/deg": 180.0 / math.pi,
+                  "N*m/deg": 180e3 / math.pi, "Nm/deg": 180e3 / math.pi},
+}
+_QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([^\s\d.+-][^\s]*)?\s*$")
+
+
+def parse_quantity(text: str, kind: str, *, field: str) -> float:
+    """Parse a ``kind`` quantity (a key of QUANTITY_UNITS) such as ``3.5mm`` or ``3.5`` (the
+    library's unit) into the library's unit (mm, N*mm, N*mm/rad)."""
+    units = QUANTITY_UNITS[kind]
+    unit_names = ", ".join(units)
+    match = _QUANTITY.match(str(text))
+    if not match:
+        raise StudyError(f"{field}: cannot read {text!r} as a {kind} (a number, or one with a unit: {unit_names})")
+    value = float(match.group(1))
+    unit = match.group(2) or next(iter(units))
+    if unit not in units:
+        raise StudyError(f"{field}: unknown {kind} unit {unit!r} in {text!r} (use {unit_names})")
+    magnitude_error = check_magnitude(value)
+    if magnitude_error:
+        raise StudyError(f"{field} {magnitude_error}")
+    return value * units[unit]
 
 
 def finite_or_none(value) -> float | None:

@@ -96,3 +96,17 @@ def test_export_table_is_read_with_units(tmp_path):
     assert options.outer_bolts.angle_rad == pytest.approx(math.radians(15))
     assert options.outer_bolts.radius_mm is None and options.inner_bolts.count == 0
     assert options.protrusions == 3 and options.protrusion_angle_rad == 0.5
+
+
+def test_export_of_a_design_outside_the_validity_domain_says_so_beside_printable(capsys, tmp_path):
+    """The ABS study prints (exit 0, files written) but its bend is outside the beam model's domain:
+    the summary says both, and the JSON-like summary carries the verdict."""
+    stl = tmp_path / "a.stl"
+    code, out, err = run(capsys, "export", ABS, "--stl", str(stl))
+    assert code == 0 and stl.exists()
+    lines = out.splitlines()
+    assert any(line.strip() == "printable: yes for a 0.4 mm nozzle" for line in lines)
+    model = [line.strip() for line in lines if line.strip().startswith("beam model:")]
+    assert model == [next(line.strip() for line in lines if "OUTSIDE the beam model's validity domain" in line)]
+    assert any("note: printable, but the simulated torque and stress of this part are unconfirmed" in line
+               for line in lines)

@@ -265,3 +265,27 @@ def test_a_material_name_is_applied_before_fields_of_that_material():
     changed = study.with_values({"material.E_MPa": 90.0, "material.name": "PLA"})
     assert changed.material.name == "PLA" and changed.material.E_MPa == 90.0
     assert changed.material.stress_limit_MPa == 25.0
+
+
+def test_sweep_report_marks_a_pass_whose_range_stress_is_above_the_allowed():
+    """With [requirements], 'passed' is validate's verdict, which checks the stress at the joint's
+    needed settings; the table's peak and margin are over the whole swept range. A passing row with
+    a negative range margin (9.53 against 8 MPa) says 'yes*' and the note under the table says why."""
+    from types import SimpleNamespace
+
+    from ctedesign.report.sweep import PAST_NEEDED_NOTE, sweep_text
+
+    def row(point, passed, peak, joint_margin):
+        values = dict.fromkeys(("stiffness_min_Nmm_per_rad", "stiffness_max_Nmm_per_rad", "a1_Nmm_per_rad",
+                                "a2_Nmm_per_rad2", "stiffness_span_Nmm_per_rad"), 1000.0)
+        return {**values, "point_id": point, "status": "ok", "error": None, "passed": passed, "cte.thickness_mm": 4.0,
+                "peak_stress_MPa": peak, "stress_margin_MPa": 8.0 - peak, "joint_stress_margin_MPa": joint_margin}
+
+    rows = [row(0, 1, 9.53, 0.4), row(1, 1, 7.0, 1.0), row(2, 0, 9.0, -1.0)]
+    study = SimpleNamespace(name="s", requirements=object(), sweep=SimpleNamespace(method="grid"))
+    results = SimpleNamespace(rows=rows, point_count=3, parameters=["cte.thickness_mm"], study=study)
+    text = sweep_text(results, rows, "stiffness_span_Nmm_per_rad", False)
+    passed = {line.split()[0]: line.split()[-1] for line in text.split("passing designs first):\n")[1].splitlines()[1:4]}
+    assert passed == {"0": "yes*", "1": "yes", "2": "no"}
+    assert text.splitlines()[-1] == PAST_NEEDED_NOTE
+    assert PAST_NEEDED_NOTE not in sweep_text(results, rows[1:], "stiffness_span_Nmm_per_rad", False)

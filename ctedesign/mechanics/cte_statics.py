@@ -270,6 +270,9 @@ class TorqueCurve:
     validity: BeamValidity | None = None
     #: largest axial (membrane) strain |N| / EA along the beam at each angle (NaN: failed)
     max_axial_strain: np.ndarray | None = None
+    #: clearance (mm) between a deformed beam's faces and its neighbour's at each angle (negative:
+    #: they overlap; NaN: failed; inf: one beam), see :func:`neighbour_gap_mm`
+    neighbour_gap_mm: np.ndarray | None = None
 
     @property
     def torque_Nmm(self) -> np.ndarray:
@@ -302,6 +305,17 @@ class TorqueCurve:
         """Index of the output angle closest to ``angle_rad``."""
         return int(np.argmin(np.abs(self.angle_rad - angle_rad)))
 
+    def touching_angles_rad(self) -> tuple[float | None, float | None]:
+        """The hub angles (rad), clockwise and counterclockwise, nearest 0 at which the deformed
+        beams touch their neighbours (None: not within the range). The model has no contact: past
+        them the curve is not physical."""
+        if self.neighbour_gap_mm is None:
+            return None, None
+        touching = np.flatnonzero(self.neighbour_gap_mm <= 0)
+        below, above = touching[self.angle_rad[touching] < 0], touching[self.angle_rad[touching] >= 0]
+        return (float(self.angle_rad[below.max()]) if len(below) else None,
+                float(self.angle_rad[above.min()]) if len(above) else None)
+
     def peak_stress_MPa(self) -> float:
         """Largest peak stress over the converged range (MPa)."""
         return float(np.nanmax(self.max_stress_MPa)) if np.any(self.converged) else float("nan")
@@ -329,6 +343,7 @@ class TorqueCurve:
             "root_fillet_mm": self.root_fillet_mm,
             "validity": None if self.validity is None else self.validity.to_dict(),
             "max_axial_strain": None if self.max_axial_strain is None else clean(self.max_axial_strain),
+            "neighbour_gap_mm": None if self.neighbour_gap_mm is None else clean(self.neighbour_gap_mm),
             "beams": self.beams,
             "elements": self.elements,
             "failures": list(self.failures),
@@ -639,6 +654,7 @@ class BeamModel:
             "node_axial_force_N": node_axial,
             "node_stress_MPa": stress,
             "strain_energy_Nmm": energy,
+            "node_positions_mm": positions,
         }
 
     def _root_zone_motions(self, coordinates: np.ndarray, hub_node: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -698,6 +714,29 @@ class BeamModel:
             torque = mbs.GetObjectOutputBody(element, exu.OutputVariableType.TorqueLocal, [0.0, 0.0, 0.0])
             out.append((force[0], force[1], torque[2]))
         return np.array(out)
+
+
+def neighbour_gap_mm(positions_mm: np.ndarray, beams: int, thickness_mm: float) -> np.ndarray:
+    """Clearance (mm) between neighbouring deformed beams at k equilibria: the smallest distance
+    between beam 0's centre-line polyline (k, n, 2) and the same turned by 2 pi / beams about the
+    centre (every beam deforms alike), less H; negative where the faces overlap. The polyline runs
+    through the beam nodes, so the figure is as fine as the beam mesh."""
+    positions = np.asarray(positions_mm, float)
+    if beams < 2:
+        return np.full(len(positions), np.inf)
+    neighbour = positions @ rotation_matrix(2.0 * math.pi / beams).T
+    gaps = np.empty(len(positions))
+    for k, (points, other) in enumerate(zip(positions, neighbour)):
+        gaps[k] = min(_polyline_distance_mm(points, other), _polyline_distance_mm(other, points))
+    return gaps - thickness_mm
+
+
+def _polyline_distance_mm(points: np.ndarray, polyline: np.ndarray) -> float:
+    """Smallest distance (mm) from ``points`` (n, 2) to the segments of ``polyline`` (m, 2)."""
+    start, along = polyline[:-1], np.diff(polyline, axis=0)
+    offset = points[:, None, :] - start[None, :, :]
+    fraction = np.clip(np.sum(offset * along, axis=2) / np.maximum(np.sum(along**2, axis=1), 1e-300), 0.0, 1.0)
+    return float(np.sqrt(np.min(np.sum((offset - fraction[..., None] * along) ** 2, axis=2))))
 
 
 def hub_torque_Nmm(hub_mm, fx_N, fy_N, moment_Nmm):
@@ -810,7 +849,7 @@ def torque_curve(design: CTEDesign, material: Material, settings: AnalysisSettin
             if progress:
                 progress(done, count)
     converged = np.zeros(count, dtype=bool)
-    torque, stress, stress_arc, energy, axial_strain = (np.full(count, np.nan) for _ in range(5))
+    torque, stress, stress_arc, energy, axial_strain, gap = (np.full(count, np.nan) for _ in range(6))
     feature: list[str | None] = [None] * count
     if snapshots:
         solved = np.array(sorted(snapshots))
@@ -823,6 +862,7 @@ def torque_curve(design: CTEDesign, material: Material, settings: AnalysisSettin
         stress[solved] = peak_stress
         energy[solved] = recovered["strain_energy_Nmm"]
         axial_strain[solved] = np.abs(recovered["node_axial_force_N"]).max(axis=1) / section.axial_stiffness_N
+        gap[solved] = neighbour_gap_mm(recovered["node_positions_mm"], design.beams, design.thickness_mm)
         stressed = peak_stress > UNSTRESSED_FRACTION * material.stress_limit_MPa
         stress_arc[solved[stressed]] = model.node_arc_mm[peak[stressed]]
         for index, node in zip(solved[stressed], peak[stressed]):
@@ -846,4 +886,5 @@ def torque_curve(design: CTEDesign, material: Material, settings: AnalysisSettin
         validity=beam_validity(design, settings.root_model,
                                float(np.nanmax(axial_strain)) if snapshots else None),
         max_axial_strain=axial_strain,
+        neighbour_gap_mm=gap,
     )

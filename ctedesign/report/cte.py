@@ -33,6 +33,7 @@ def curve_summary(curve: TorqueCurve) -> dict:
     peak = curve.peak_stress_MPa()
     limit = curve.stress_limit_MPa
     where = int(np.nanargmax(curve.max_stress_MPa)) if np.any(curve.converged) else None
+    touching = [None if angle is None else float(np.degrees(angle)) for angle in curve.touching_angles_rad()]
     return {
         **ends,
         "zero_angle_stiffness_Nmm_per_rad": finite_or_none(stiffness[curve.at(0.0)]),
@@ -49,6 +50,7 @@ def curve_summary(curve: TorqueCurve) -> dict:
         "stress_margin_MPa": finite_or_none(limit - peak),
         "stress_margin_percent": finite_or_none(100.0 * (limit - peak) / limit),
         "within_stress_limit": bool(math.isfinite(peak) and peak <= limit),
+        "beams_touch_deg": touching,
         "points": len(curve.angle_rad),
         "failed_points": int(np.count_nonzero(~curve.converged)),
     }
@@ -70,6 +72,23 @@ def curve_table(curve: TorqueCurve) -> str:
             f" {curve.max_stress_feature[i] or '-'}"
         )
     return "\n".join(rows)
+
+
+def curve_check_failures(summary: dict) -> list[str]:
+    """What of :func:`curve_summary` a designer must not build on: the stress limit, the beam
+    model's validity domain, beams that touch, failed points (empty: the curve passes)."""
+    failures = []
+    if not summary["within_stress_limit"]:
+        failures.append(f"peak stress {_fmt(summary['peak_stress_MPa'], 0, 3).strip()} MPa above the "
+                        f"{summary['stress_limit_MPa']:g} MPa limit")
+    if summary["in_validity_domain"] is False:
+        failures.append("beam model outside its validity domain")
+    touching = [f"{angle:+.2f} deg" for angle in summary["beams_touch_deg"] if angle is not None]
+    if touching:
+        failures.append(f"beams touch at {' and '.join(touching)}")
+    if summary["failed_points"]:
+        failures.append(f"{summary['failed_points']} of {summary['points']} points failed")
+    return failures
 
 
 def summary_text(summary: dict) -> str:
@@ -94,8 +113,15 @@ def summary_text(summary: dict) -> str:
                  f"{summary['root_model']} roots")
     if summary["validity"]:
         lines.append(f"{'beam model':>20}: {summary['validity']}")
+    touching = [f"{angle:+.2f} deg" for angle in summary["beams_touch_deg"] if angle is not None]
+    if touching:
+        lines.append(f"{'beams touch':>20}: BEAMS TOUCH their neighbours at {' and '.join(touching)}: the model has "
+                     "no contact, the curve past it is not physical (use a smaller --max-angle)")
     if summary["failed_points"]:
         lines.append(f"{'failed points':>20}: {summary['failed_points']} of {summary['points']}")
+    failures = curve_check_failures(summary)
+    lines.append(f"{'check':>20}: " + (f"FAIL ({'; '.join(failures)})" if failures else
+                                        "PASS (stress within limit, inside the validity domain, beams clear)"))
     return "\n".join(lines)
 
 
@@ -209,6 +235,10 @@ def export_summary_text(summary: dict) -> str:
     verdict = "yes" if summary["printable"] else f"NO ({len(summary['problems'])} limit(s) broken)"
     lines.append(f"{'printable':>14}: {verdict} for a {summary['nozzle_mm']:g} mm nozzle")
     lines.extend(f"{'':>14}  {problem}" for problem in summary["problems"])
+    lines.append(f"{'beam model':>14}: {summary['validity']}")
+    if not summary["in_validity_domain"]:
+        lines.append(f"{'':>14}  note: printable, but the simulated torque and stress of this part are "
+                     "unconfirmed (check them with `ctedesign verify`)")
     return "\n".join(lines)
 # ------------------------------------------------------------------------ hysteresis and control
 

@@ -30,18 +30,30 @@ def sweep_text(results, best: list[dict], column: str, ascending: bool) -> str:
     if not best:
         lines.append("no computed point to rank")
         return "\n".join(lines)
-    table_columns = SWEEP_TABLE_COLUMNS + ((("joint_stress_margin_MPa", "joint margin MPa"),)
-                                           if results.study.requirements else ())
+    requirements = results.study.requirements
+    table_columns = SWEEP_TABLE_COLUMNS + ((("joint_stress_margin_MPa", "joint margin MPa"),) if requirements else ())
     shown = [(c, h) for c, h in table_columns if c != column] + [(column, column)]
     headers = ["point"] + list(results.parameters) + [h for _, h in shown] + ["passed"]
     widths = [max(len(h), 9) for h in headers]
     lines.append(f"best {len(best)} by {column} ({'smallest' if ascending else 'largest'} first, passing designs first):")
     lines.append("  ".join(f"{h:>{w}}" for h, w in zip(headers, widths)))
+    past_needed = False
     for row in best:
         cells = [str(row["point_id"])] + [_cell(row[p]) for p in results.parameters]
-        cells += [_cell(row[c]) for c, _ in shown] + ["yes" if row["passed"] else "no"]
+        over_range = row["stress_margin_MPa"] is not None and row["stress_margin_MPa"] < 0
+        past_needed |= bool(row["passed"]) and over_range
+        passed = ("yes*" if over_range else "yes") if row["passed"] else "no"
+        cells += [_cell(row[c]) for c, _ in shown] + [passed]
         lines.append("  ".join(f"{c:>{w}}" for c, w in zip(cells, widths)))
+    if past_needed:
+        lines.append(PAST_NEEDED_NOTE)
     return "\n".join(lines)
+
+
+#: under the table when a passing design's peak stress over the swept range is above the allowed
+PAST_NEEDED_NOTE = ("  * passed with the peak stress over the swept range above the allowed (margin < 0): "
+                    "[requirements] check the stress at the joint's needed settings (joint margin), which "
+                    "the design meets; the higher stress lies past them")
 
 
 def _cell(value) -> str:

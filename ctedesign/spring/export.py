@@ -11,6 +11,7 @@ from ..geometry.exporters import OUTLINE_FORMATS, dxf_bytes, stl_bytes, threemf_
 from ..geometry.outline import cte_outline
 from ..geometry.printability import FeatureSizes, check_printability
 from ..geometry.solid import CTESolid, extrude_outline
+from ..mechanics.validity import beam_validity
 from ..study.cte import Study
 
 #: 1 tonne in grams, for the printed mass
@@ -57,6 +58,7 @@ class ExportResult:
         limits = design.print_limits
         low, high = self.solid.mesh.bounds
         wall, gap = self.features.wall, self.features.gap
+        validity = beam_validity(design, self.study.analysis.root_model)
         return {
             "study": self.study.name,
             "material": self.study.material.name,
@@ -80,6 +82,8 @@ class ExportResult:
             "limit_min_gap_mm": limits.min_gap_mm,
             "printable": self.printable,
             "problems": list(self.problems),
+            "in_validity_domain": validity.inside,
+            "validity": validity.summary(),
             "warnings": list(self.warnings),
         }
 
