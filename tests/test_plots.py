@@ -110,3 +110,66 @@ def test_wrist_plots_label_motor_limits_and_use_brackets_for_units(monkeypatch):
     words = texts(captured[0])
     assert f"motor limit +{limit:g} N*mm" in words and f"motor limit -{limit:g} N*mm" in words
     check_axis_labels(captured[0])
+
+
+def test_curve_plot_shows_a_stress_above_the_limit(abs_study, figures):
+    """The ABS study at +-15 deg peaks at 42.64 MPa against 42.5 MPa: the plot says so in words, circles
+    the points above the limit and shades the band above it; within the limit (+-10 deg) none of it."""
+    curve = abs_study.torque_curve()
+    report.curve_plot_png(curve, "abs")
+    found = texts(figures[-1])
+    assert "ABOVE LIMIT: 42.64 MPa at -15.0 deg" in found and "above the limit" in found
+    check_axis_labels(figures[-1])
+    inside = abs_study.replace_analysis(max_angle_rad=np.radians(10), min_angle_rad=np.radians(-10)).torque_curve()
+    report.curve_plot_png(inside, "abs")
+    assert not any("ABOVE LIMIT" in t or t == "above the limit" for t in texts(figures[-1]))
+
+
+@pytest.fixture
+def wrist_figures(monkeypatch):
+    from ctedesign.report import wrist
+
+    caught = []
+    real = wrist._png
+    monkeypatch.setattr(wrist, "_png", lambda figure: (caught.append(figure), real(figure))[1])
+    return caught
+
+
+def boxes_overlap(a, b) -> bool:
+    return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
+
+
+def test_workspace_plot_titles_and_colour_bars_clear_their_neighbours(wrist_study, wrist_figures):
+    """The wrist workspace maps: every axis label in [ ] units, every colour bar labelled with its
+    unit; no panel's title or colour bar overlaps another panel; a map that is one value everywhere
+    (the motor torque margin and the tendon tension at zero preload) says its value instead of a
+    colour scale over round-off."""
+    from ctedesign.report.wrist import workspace_plot_png
+    from ctedesign.wrist.workspace import workspace_map
+
+    result = workspace_map(wrist_study, (0.0, 0.5), np.radians(30.0), with_payload=True)
+    workspace_plot_png(result, "wrist")
+    figure = wrist_figures[-1]
+    check_axis_labels(figure)
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(figure)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    panels = [ax for ax in figure.axes if ax.get_label() != "<colorbar>" and ax.axison]
+    bars = [ax for ax in figure.axes if ax.get_label() == "<colorbar>"]
+    assert bars and all(UNIT.fullmatch(bar.get_ylabel()) for bar in bars)
+    for ax in panels:
+        title = ax.title.get_window_extent(renderer)
+        for other in panels + bars:
+            if other is not ax:
+                assert not boxes_overlap(title, other.get_tightbbox(renderer)), ax.get_title()
+    for bar in bars:
+        ticks = bar.get_tightbbox(renderer)
+        assert not any(boxes_overlap(ticks, ax.get_window_extent(renderer)) for ax in panels), bar.get_ylabel()
+    from matplotlib.text import Text
+
+    words = [t.get_text() for t in figure.findobj(Text) if t.get_text()]  # (contour sets have no text)
+    flat = [t for t in words if t.endswith("at every posture")]
+    assert "1351 [N*mm]\nat every posture" in flat and len(flat) == 2
+    assert not any("(deg)" in t or "(N*mm" in t for t in words)

@@ -174,8 +174,26 @@ def curve_plot_png(curve: TorqueCurve, title: str = "") -> bytes:
     axes[1].set_ylabel("tangent stiffness [N*mm/rad]")
     axes[2].plot(degrees, curve.max_stress_MPa, "o-", ms=3, color="tab:red",
                  label=f"peak stress, {stress_model_label(curve)}")
-    limit_line(axes[2], curve.stress_limit_MPa, f"stress limit {curve.stress_limit_MPa:g} MPa")
-    axes[2].set_ylim(0, 1.15 * max(curve.stress_limit_MPa, float(np.nanmax(curve.max_stress_MPa))))
+    limit = curve.stress_limit_MPa
+    limit_line(axes[2], limit, f"stress limit {limit:g} MPa")
+    top = 1.15 * max(limit, float(np.nanmax(curve.max_stress_MPa)))
+    axes[2].set_ylim(0, top)
+    above = curve.max_stress_MPa > limit  # (NaN compares False)
+    if np.any(above):  # what breaks the limit, on the plot: the band, the points, the worst one
+        axes[2].axhspan(limit, top, color="tab:red", alpha=0.08, lw=0)
+        axes[2].plot(degrees[above], curve.max_stress_MPa[above], "o", ms=7, mfc="none", mec="k", mew=1.2,
+                     label="above the limit")
+        worst = int(np.nanargmax(curve.max_stress_MPa))
+        axes[2].annotate(f"ABOVE LIMIT: {curve.max_stress_MPa[worst]:.2f} MPa at {degrees[worst]:+.1f} deg",
+                         (0.5, 0.75), xycoords="axes fraction", ha="center", va="top", fontsize=9,
+                         color="tab:red", fontweight="bold",
+                         bbox={"facecolor": "white", "alpha": 0.9, "edgecolor": "tab:red", "boxstyle": "round"})
+    touching = [math.degrees(angle) for angle in curve.touching_angles_rad() if angle is not None]
+    for angle in touching:
+        for ax in axes:
+            ax.axvline(angle, color="tab:purple", ls="--", lw=1.0)
+    if touching:
+        limit_line(axes[0], touching[0], "beams touch (no contact in the model)", vertical=True, color="tab:purple")
     axes[2].set_ylabel("peak stress [MPa]")
     axes[2].set_xlabel(HUB_ROTATION_LABEL)
     outside_legend(axes[2])

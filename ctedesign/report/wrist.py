@@ -176,12 +176,15 @@ LIMIT_SYMBOLS = {None: ".", "parametrisation": "P", "tilt_limit": "T", "leg_sing
                  "solver": "?"}
 #: the heat maps of `wrist workspace --plot`: quantity key, panel title, unit scale
 WORKSPACE_PANELS = (
-    ("stiffness_min_Nmm_per_rad", "K_u smallest eigenvalue (N*mm/rad)", 1.0),
-    ("stiffness_max_Nmm_per_rad", "K_u largest eigenvalue (N*mm/rad)", 1.0),
-    ("motor_torque_margin_Nmm", "motor torque margin (N*mm)", 1.0),
-    ("min_tendon_tension_N", "smallest tendon tension (N)", 1.0),
-    ("load_rotation_rad", "payload deflection (deg)", 180.0 / math.pi),
+    ("stiffness_min_Nmm_per_rad", "K_u smallest eigenvalue", "N*mm/rad", 1.0),
+    ("stiffness_max_Nmm_per_rad", "K_u largest eigenvalue", "N*mm/rad", 1.0),
+    ("motor_torque_margin_Nmm", "motor torque margin", "N*mm", 1.0),
+    ("min_tendon_tension_N", "smallest tendon tension", "N", 1.0),
+    ("load_rotation_rad", "payload deflection", "deg", 180.0 / math.pi),
 )
+#: a map whose values vary by less than this share of their magnitude is drawn as one colour and
+#: labelled with its value (a colour scale over round-off would mean nothing)
+FLAT_SHARE = 1e-6
 
 
 def workspace_text(result: dict, elapsed_s: float | None = None) -> str:
@@ -232,12 +235,14 @@ def workspace_text(result: dict, elapsed_s: float | None = None) -> str:
 
 def workspace_plot_png(result: dict, title: str) -> bytes:
     """Heat maps over (alpha_z, alpha_y) in deg, one row per preload: the stopping limits, then one
-    panel per quantity of WORKSPACE_PANELS; the reachable boundary drawn in black on every panel."""
+    panel per quantity of WORKSPACE_PANELS (its unit on the colour bar; a flat map says its value
+    instead); the reachable boundary drawn in black on every panel."""
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.colors import BoundaryNorm, ListedColormap
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Rectangle
 
     axis = np.degrees(result["alpha_y_rad"])
     half = (axis[1] - axis[0]) / 2 if axis.size > 1 else 1.0
@@ -246,38 +251,47 @@ def workspace_plot_png(result: dict, title: str) -> bytes:
     columns = 3
     per_preload = -(-(len(panels) + 1) // columns)
     rows = len(result["maps"]) * per_preload
-    fig, axes = plt.subplots(rows, columns, figsize=(3.7 * columns, 3.1 * rows + 0.5), squeeze=False)
+    fig = Figure(figsize=(4.2 * columns, 3.6 * rows + 0.6), layout="constrained")
+    axes = fig.subplots(rows, columns, squeeze=False)
     keys = list(LIMIT_SYMBOLS)
     colours = ["#f2f2f2", "#7f7f7f", "#bdbdbd", "#6a3d9a", "#e31a1c", "#ff7f00", "#1f78b4", "#33a02c", "#000000"]
     limit_map = ListedColormap(colours)
     for index, grid in enumerate(result["maps"]):
         row = axes[index * per_preload:(index + 1) * per_preload].ravel()
+        preload = f"preload {grid['preload_rad']:.2f} rad"
         codes = np.array([[keys.index(limit) if limit in keys else len(keys) - 1 for limit in line]
                           for line in grid["limit"]], float)
         reachable = np.array(grid["reachable"], float)
         row[0].pcolormesh(edges, edges, codes, cmap=limit_map,
                           norm=BoundaryNorm(np.arange(len(keys) + 1) - 0.5, len(keys)))
         present = sorted({int(c) for c in codes.ravel()})
-        handles = [plt.Rectangle((0, 0), 1, 1, color=colours[c]) for c in present]
+        handles = [Rectangle((0, 0), 1, 1, color=colours[c]) for c in present]
         row[0].legend(handles, ["reachable" if keys[c] is None else keys[c] for c in present], fontsize=6,
                       loc="center", framealpha=0.8)
-        row[0].set_title(f"preload {grid['preload_rad']:.2f} rad: what stops it", fontsize=9)
-        for ax, (key, label, scale) in zip(row[1:], panels):
+        row[0].set_title(f"{preload}: what stops it", fontsize=9)
+        for ax, (key, label, unit, scale) in zip(row[1:], panels):
             values = np.ma.masked_invalid(np.array(grid[key], float) * scale)
-            low, high = (float(values.min()), float(values.max())) if values.count() else (0.0, 1.0)
-            if high - low <= 1e-9 * max(1.0, abs(high)):  # a constant field: no colour scale of round-off
-                low, high = low - 1.0, high + 1.0
+            ax.set_title(f"{label}, {preload}", fontsize=8)
+            low, high = (float(values.min()), float(values.max())) if values.count() else (0.0, 0.0)
+            if high - low <= FLAT_SHARE * max(abs(low), abs(high)):
+                ax.pcolormesh(edges, edges, np.ma.masked_array(np.zeros(values.shape), values.mask),
+                              cmap=ListedColormap(["#9ecae1"]))
+                text = f"{high:.4g} [{unit}]\nat every posture" if values.count() else "no value"
+                ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", fontsize=9,
+                        bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"})
+                continue
             mesh = ax.pcolormesh(edges, edges, values, cmap="viridis", vmin=low, vmax=high)
-            fig.colorbar(mesh, ax=ax, fraction=0.046, pad=0.04).ax.tick_params(labelsize=7)
-            ax.set_title(f"{label}, preload {grid['preload_rad']:.2f} rad", fontsize=8)
+            bar = fig.colorbar(mesh, ax=ax, shrink=0.85)
+            bar.set_label(f"[{unit}]", fontsize=7)
+            bar.ax.tick_params(labelsize=7)
         for ax in row[len(panels) + 1:]:
             ax.axis("off")
         for ax in row[:len(panels) + 1]:
             if 0 < reachable.sum() < reachable.size:
                 ax.contour(axis, axis, reachable, levels=[0.5], colors="k", linewidths=1.0)
             ax.set_aspect("equal")
-            ax.set_xlabel("alpha_z (deg)", fontsize=8)
-            ax.set_ylabel("alpha_y (deg)", fontsize=8)
+            ax.set_xlabel("alpha_z [deg]", fontsize=8)
+            ax.set_ylabel("alpha_y [deg]", fontsize=8)
             ax.tick_params(labelsize=7)
     fig.suptitle(title)
     return _png(fig)
