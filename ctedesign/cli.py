@@ -78,7 +78,6 @@ class QuantityType(click.ParamType):
 
 
 LENGTH = QuantityType("length")
-TORQUE = QuantityType("torque")
 STIFFNESS = QuantityType("stiffness")
 
 
