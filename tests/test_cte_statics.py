@@ -149,6 +149,42 @@ def test_stiffness_matches_a_fine_central_difference(abs_study):
     assert curve.stiffness_Nmm_per_rad[curve.at(angle)] == pytest.approx(fine, rel=2e-3)
 
 
+def _richardson_stiffness(study, angle_rad, h=2e-3):
+    """dT/dtheta of the spring from four independent solves at angle -+ h, -+ 2h (error O(h^4))."""
+    model = BeamModel(study.cte, BeamSection.of(study.cte, study.material), elements=study.analysis.elements,
+                      root_model=study.analysis.root_model)
+    model.reset()
+    torque = {k: model.solve(angle_rad + k * h, math.radians(1)).torque_Nmm for k in (-2, -1, 1, 2)}
+    return study.cte.beams * (8 * (torque[1] - torque[-1]) - (torque[2] - torque[-2])) / (12 * h)
+
+
+@pytest.mark.parametrize("angle_deg", [-15.0, 0.0, 15.0])
+def test_tangent_stiffness_is_the_derivative_of_the_torque(abs_study, angle_deg):
+    # the stiffness at an output angle comes from the solved state, not from the output grid: at a
+    # 5 deg step it matches the torque's derivative from independent solves to 1e-5 (the grid's own
+    # central difference misses it by 1-3 % at the range ends)
+    settings = dataclasses.replace(abs_study.analysis, step_rad=math.radians(5))
+    curve = torque_curve(abs_study.cte, abs_study.material, settings)
+    angle = math.radians(angle_deg)
+    oracle = _richardson_stiffness(abs_study, angle)
+    assert curve.stiffness_Nmm_per_rad[curve.at(angle)] == pytest.approx(oracle, rel=1e-5)
+    grid = np.gradient(curve.torque_Nmm, curve.angle_rad, edge_order=2)[curve.at(angle)]
+    assert abs(grid / oracle - 1) > (1e-3 if angle_deg == 0 else 5e-3)
+
+
+def test_tangent_stiffness_is_the_same_for_every_output_step(tpu_study):
+    # --step 0.5, 1, 5 deg and one past the range (only 0 and the two ends): the same stiffness
+    # at -15, 0 and +15 deg to 1e-5; the torques at those angles are those of the same solves
+    curves = [torque_curve(tpu_study.cte, tpu_study.material,
+                           dataclasses.replace(tpu_study.analysis, step_rad=step))
+              for step in (math.radians(0.5), math.radians(1), math.radians(5), 1.0)]
+    for angle in (-DEG15, 0.0, DEG15):
+        values = [c.stiffness_Nmm_per_rad[c.at(angle)] for c in curves]
+        assert all(math.isclose(c.angle_rad[c.at(angle)], angle, abs_tol=1e-12) for c in curves)
+        np.testing.assert_allclose(values, values[0], rtol=1e-5)
+    assert np.all(np.isfinite(curves[-1].stiffness_Nmm_per_rad)) and len(curves[-1].angle_rad) == 3
+
+
 def test_points_that_do_not_converge_are_reported_not_dropped(abs_study):
     settings = AnalysisSettings(max_angle_rad=math.radians(720), step_rad=math.radians(45))
     curve = torque_curve(abs_study.cte, abs_study.material, settings)

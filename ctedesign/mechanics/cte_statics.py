@@ -93,6 +93,10 @@ SHARP_CONTINUUM_ROOTS = ("continuum roots with sharp corners ([export] root_fill
                          "stress sits in a re-entrant corner and depends on their mesh; give the roots a fillet")
 #: samples per element of the fillet's thickness profile
 FILLET_SAMPLES = 16
+#: half step (rad) of the central difference that gives the tangent stiffness at each output angle:
+#: its truncation error (d^2/6 times the torque's third derivative, about 1e-6 of k) and the Newton
+#: tolerance's share (a residual of about 1e-10 EA over d) are far below what any output shows
+TANGENT_STEP_RAD = 1e-4
 
 
 @dataclass(frozen=True)
@@ -247,6 +251,8 @@ class TorqueCurve:
     """Torque, stiffness and stress of a CTE against hub rotation; arrays ascending in angle.
 
     Failed points (no convergence) are kept with ``converged`` False and NaN values.
+    ``tangent_stiffness_per_beam_Nmm_per_rad``: dT/dtheta of one beam at each output angle from the
+    model itself (:meth:`BeamModel.tangent_snapshots`), NaN where it could not be solved.
     """
 
     angle_rad: np.ndarray
@@ -270,6 +276,7 @@ class TorqueCurve:
     validity: BeamValidity | None = None
     #: largest axial (membrane) strain |N| / EA along the beam at each angle (NaN: failed)
     max_axial_strain: np.ndarray | None = None
+    tangent_stiffness_per_beam_Nmm_per_rad: np.ndarray | None = None
 
     @property
     def torque_Nmm(self) -> np.ndarray:
@@ -283,8 +290,10 @@ class TorqueCurve:
 
     @property
     def stiffness_Nmm_per_rad(self) -> np.ndarray:
-        """Tangent stiffness dT/dtheta of the spring (N*mm/rad), second-order finite differences
-        over the converged points (NaN where a neighbour failed)."""
+        """Tangent stiffness dT/dtheta of the spring (N*mm/rad) at each output angle: the model's own
+        (a central difference of half step :data:`TANGENT_STEP_RAD` about the solved state, the same
+        for any output step); where that is missing, second-order finite differences over the
+        converged output points (NaN where a neighbour failed)."""
         stiffness = np.full_like(self.torque_per_beam_Nmm, np.nan)
         ok = np.flatnonzero(self.converged)
         if len(ok) >= 3:
@@ -292,6 +301,9 @@ class TorqueCurve:
             for run in np.split(ok, np.flatnonzero(np.diff(ok) > 1) + 1):
                 if len(run) >= 3:
                     stiffness[run] = np.gradient(self.torque_Nmm[run], self.angle_rad[run], edge_order=2)
+        if self.tangent_stiffness_per_beam_Nmm_per_rad is not None:
+            tangent = self.beams * self.tangent_stiffness_per_beam_Nmm_per_rad
+            stiffness = np.where(np.isfinite(tangent), tangent, stiffness)
         return stiffness
 
     @property
@@ -570,6 +582,22 @@ class BeamModel:
                         f"angle step cut to {math.degrees(sub_step * 2):.3g} deg)"
                     )
 
+    def tangent_snapshots(self, half_step_rad: float = TANGENT_STEP_RAD):
+        """Snapshots (:meth:`snapshot`) of the equilibria at the current angle -+ ``half_step_rad``,
+        whose torques give the tangent stiffness by central difference; None when Newton fails at
+        either. The model returns to the current equilibrium's continuation afterwards (the next
+        :meth:`advance` starts from the same prediction as without this call)."""
+        saved = self._converged, self.angle_rad
+        snapshots = []
+        for offset in (-half_step_rad, half_step_rad):
+            self._converged = saved[0]
+            if not self._try_solve(saved[1] + offset):
+                snapshots = None
+                break
+            snapshots.append(self.snapshot())
+        self._converged, self.angle_rad = saved
+        return snapshots
+
     def snapshot(self) -> tuple[np.ndarray, np.ndarray]:
         """Raw result of the current equilibrium: node coordinates (n, 3: x, y displacement mm,
         rotation rad; with continuum roots one more row, the node turning with the hub) and the hub
@@ -786,6 +814,7 @@ def torque_curve(design: CTEDesign, material: Material, settings: AnalysisSettin
     angles = settings.angles()
     count = len(angles)
     snapshots: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    tangents: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
     failures: list[str] = []
     done = 0
     for limit in (settings.max_angle_rad, settings.min_angle_rad):
@@ -806,11 +835,14 @@ def torque_curve(design: CTEDesign, material: Material, settings: AnalysisSettin
                     failures.append(str(error))
                 else:
                     snapshots[index] = model.snapshot()
+                    tangent = model.tangent_snapshots()
+                    if tangent is not None:
+                        tangents[index] = tangent
             done += 1
             if progress:
                 progress(done, count)
     converged = np.zeros(count, dtype=bool)
-    torque, stress, stress_arc, energy, axial_strain = (np.full(count, np.nan) for _ in range(5))
+    torque, stress, stress_arc, energy, axial_strain, tangent = (np.full(count, np.nan) for _ in range(6))
     feature: list[str | None] = [None] * count
     if snapshots:
         solved = np.array(sorted(snapshots))
@@ -827,6 +859,11 @@ def torque_curve(design: CTEDesign, material: Material, settings: AnalysisSettin
         stress_arc[solved[stressed]] = model.node_arc_mm[peak[stressed]]
         for index, node in zip(solved[stressed], peak[stressed]):
             feature[index] = str(model.node_feature[node])
+    if tangents:
+        differenced = np.array(sorted(tangents))
+        behind, ahead = (model.recover(np.array([tangents[i][k][0] for i in differenced]),
+                                       np.array([tangents[i][k][1] for i in differenced])) for k in (0, 1))
+        tangent[differenced] = (ahead["torque_Nmm"] - behind["torque_Nmm"]) / (2.0 * TANGENT_STEP_RAD)
     return TorqueCurve(
         angle_rad=angles,
         torque_per_beam_Nmm=torque,
@@ -846,4 +883,5 @@ def torque_curve(design: CTEDesign, material: Material, settings: AnalysisSettin
         validity=beam_validity(design, settings.root_model,
                                float(np.nanmax(axial_strain)) if snapshots else None),
         max_axial_strain=axial_strain,
+        tangent_stiffness_per_beam_Nmm_per_rad=tangent,
     )
