@@ -464,16 +464,19 @@ def optimize(study, out_path, report_path, plot_path, method, workers, seed, max
 @click.option("--out", "out_path", metavar="PATH.toml", help="Calibrated study (default NAME_calibrated.toml here).")
 @click.option("--json", "json_path", metavar="PATH|-", help="Write the calibration as JSON ('-' for stdout).")
 @click.option("--plot", "plot_path", metavar="PATH.png", help="Measured, calibrated and uncalibrated model.")
-def calibrate(study, measured_path, joint_range, parameters, out_path, json_path, plot_path):
-    """Fit material and geometry to a spring measured on the rig; write the calibrated study."""
+@click.option("--force", is_flag=True, help="Write the calibrated study even when the fit is refused.")
+def calibrate(study, measured_path, joint_range, parameters, out_path, json_path, plot_path, force):
+    """Fit material and geometry to a spring measured on the rig; write the calibrated study.
+    A fit that ends at a search bound, leaves a parameter undetermined or misses the data is
+    refused (exit 1, no study; --force writes it anyway)."""
     _check_writable(out_path, json_path, plot_path)
     from pathlib import Path
 
     if (measured_path is None) == (joint_range is None):
         raise click.UsageError("give --measured RIG.csv or --joint-range LO,HI")
     if joint_range is not None:
-        if parameters or out_path or plot_path:
-            raise click.UsageError("--joint-range checks the study as it is: no --parameters, --out or --plot")
+        if parameters or out_path or plot_path or force:
+            raise click.UsageError("--joint-range checks the study as it is: no --parameters, --out, --plot or --force")
         _joint_range_check(study, joint_range, json_path)
         return
 
@@ -489,13 +492,17 @@ def calibrate(study, measured_path, joint_range, parameters, out_path, json_path
     out_path = out_path or f"{Path(study).stem}_calibrated.toml"
     fitted = ", ".join(f"{p.name} {p.initial:.6g} -> {p.value:.6g} +- {p.standard_error:.3g} {p.unit}"
                        for p in result.parameters)
+    verdict = result.verdict
     header = (f"calibrated by ctedesign calibrate from {Path(study).name} against {Path(measured_path).name}: "
               f"{fitted}; residual RMS {result.residual_rms_Nmm:.4g} N*mm"
-              + ("" if result.identifiable else "; NOT IDENTIFIABLE separately (see the correlation)"))
+              + ("" if result.identifiable else "; NOT IDENTIFIABLE separately (see the correlation)")
+              + ("" if verdict.passed else f"; REFUSED by the fit check, written with --force: {verdict.summary()}"))
     calibrated_curve = static_curve(result.study)
     joint = joint_ranges(result)
-    _write(out_path, calibrated_toml(result, header))
-    _emit_json(json_path, {"study": loaded.name, "output": out_path, **result.to_dict(),
+    written = verdict.passed or force
+    if written:
+        _write(out_path, calibrated_toml(result, header))
+    _emit_json(json_path, {"study": loaded.name, "output": out_path if written else None, **result.to_dict(),
                            "joint_stiffness_Nmm_per_rad": joint,
                            "calibrated_curve": {k: v for k, v in calibrated_curve.to_dict().items()
                                                 if k in ("angle_deg", "torque_Nmm")}})
@@ -504,7 +511,12 @@ def calibrate(study, measured_path, joint_range, parameters, out_path, json_path
                                                f"{loaded.name} calibrated against {Path(measured_path).name}"))
     if json_path != "-":
         click.echo(calibration_text(result, joint))
-        click.echo(f"calibrated study written to {out_path}")
+        if written:
+            click.echo(f"calibrated study written to {out_path}")
+    if not verdict.passed:
+        if not force:
+            raise SolverError(f"calibration refused: {verdict.summary()} (no study written; --force writes it anyway)")
+        click.echo(f"warning: calibration refused but written (--force): {verdict.summary()}", err=True)
     for a, b, rho in result.not_identifiable:
         click.echo(f"warning: {a} and {b} are not identifiable separately from this data (correlation {rho:+.4f})",
                    err=True)

@@ -414,3 +414,120 @@ def test_table1_range_is_out_of_reach_of_a_single_parameter_but_a_model_range_is
 def test_joint_range_option_errors(capsys, options, message):
     code, _, err = run(capsys, "calibrate", TPU, *options)
     assert code == 2 and len(error_lines(err)) == 1 and message in err
+
+
+# ------------------------------------------------------------------------ the fit check
+def rad_under_deg(data):
+    """The same rig log with radians written under an angle_deg header."""
+    return Measurement(np.radians(data.angle_rad), data.torque_Nmm, source=data.source)
+
+
+@pytest.fixture(scope="module")
+def model_data(coarse):
+    return static_data(truth(coarse, E_MPa=TRUE_E_MPA), seed=11)
+
+
+def test_model_made_data_pass_the_fit_check(coarse, model_data):
+    result = calibrate(coarse, model_data, ["E_MPa"])
+    verdict = result.verdict
+    assert verdict.passed and verdict.reasons == () and verdict.slip is None
+    # the data's scatter is the noise put in; the residual is that noise
+    peak = model_data.peak_torque_Nmm
+    assert verdict.scatter_Nmm == pytest.approx(NOISE * peak, rel=0.25)
+    assert 0.8 < result.residual_rms_Nmm / verdict.scatter_Nmm < 1.25
+
+
+@pytest.mark.parametrize("slip, expected", [
+    (lambda d: dataclasses.replace(d, torque_Nmm=d.torque_Nmm / 1000), "logged in N*m, not N*mm (x 1000)"),
+    (lambda d: dataclasses.replace(d, torque_Nmm=d.torque_Nmm / 10), "logged in N*cm, not N*mm (x 10)"),
+    (lambda d: dataclasses.replace(d, torque_Nmm=d.torque_Nmm * 1000), "mN*mm or N*um, not N*mm (x 1/1000)"),
+    (lambda d: dataclasses.replace(d, torque_Nmm=-d.torque_Nmm), "sign looks reversed"),
+    (rad_under_deg, "logged in rad under an angle_deg header"),
+], ids=["N*m", "N*cm", "mN*mm", "sign", "rad as deg"])
+def test_a_slipped_rig_log_is_refused_and_the_slip_named(coarse, model_data, slip, expected):
+    data = slip(model_data)
+    result = calibrate(coarse, data, ["E_MPa"])
+    verdict = result.verdict
+    assert not verdict.passed
+    # as logged the fit runs E to a bound (or, for N*cm, to a 12 times smaller E)
+    assert any("ran to its search bound" in r or "scales the study's torque by 0.0" in r for r in verdict.reasons)
+    assert expected in verdict.slip and expected in verdict.summary()
+    # corrected, the data fit at the true E within the noise
+    assert verdict.slip_E_MPa == pytest.approx(TRUE_E_MPA, rel=0.01)
+    assert verdict.slip_residual_fraction == pytest.approx(NOISE, rel=0.3)
+
+
+def test_a_curve_shape_the_spring_cannot_make_is_refused(coarse, tpu_study):
+    # the printable spring stiffens 3.1 times from 0 to -15 deg, the TPU study's spring 1.4 times:
+    # its curve (elastic roots, so quick) is no E of the TPU study, whatever the scale
+    other = load_study(STUDIES / "elbow_tpu_printable.toml").replace_analysis(root_model="elastic", elements=20)
+    data = static_data(other, seed=12)
+    result = calibrate(coarse, data, ["E_MPa"])
+    verdict = result.verdict
+    assert not verdict.passed and verdict.slip is None
+    assert result.residual_fraction > 0.05
+    assert any("misses the data" in r or "shape the study's spring cannot make" in r for r in verdict.reasons)
+
+
+def test_a_linear_spring_is_a_shape_the_stiffening_spring_cannot_make(coarse, model_data):
+    # the same peak torque on a straight line: residual about 3 % of the peak, 3+ times the 1 % scatter
+    angle = model_data.angle_rad
+    slope = model_data.torque_Nmm @ angle / (angle @ angle)
+    rng = np.random.default_rng(13)
+    line = slope * angle
+    data = Measurement(angle, line + rng.normal(0.0, NOISE * np.abs(line).max(), angle.size), source="line.csv")
+    verdict = calibrate(coarse, data, ["E_MPa"]).verdict
+    assert not verdict.passed
+    assert any("shape the study's spring cannot make" in r for r in verdict.reasons), verdict.reasons
+
+
+def test_data_at_one_angle_leave_E_undetermined_with_infinite_uncertainty(coarse):
+    # at 0 deg the torque is zero for every E: 30 rows there determine nothing
+    rng = np.random.default_rng(14)
+    data = Measurement(np.zeros(30), rng.normal(0.0, 10.0, 30), source="zero.csv")
+    result = calibrate(coarse, data, ["E_MPa"])
+    (E,) = result.parameters
+    assert E.standard_error == math.inf and not E.determined
+    assert E.to_dict()["standard_error"] is None
+    assert not result.verdict.passed
+    assert "E_MPa is not determined by the data (infinite uncertainty): every point is at +0 deg" in result.verdict.reasons
+
+
+def test_E_and_H_at_one_angle_pin_only_their_combination(coarse):
+    # 20 rows at 5 deg: one torque for two parameters; each alone is undetermined (infinite), the
+    # combination E*H^n (n near 3, bending) is determined to about the noise over sqrt(20)
+    model = truth(coarse, E_MPa=TRUE_E_MPA, thickness_mm=TRUE_H_MM)
+    angle = np.full(20, math.radians(5.0))
+    clean = static_model(model)(angle)
+    rng = np.random.default_rng(15)
+    data = Measurement(angle, clean + rng.normal(0.0, 0.01 * abs(clean[0]), 20), source="five.csv")
+    result = calibrate(coarse, data, ["E_MPa", "thickness_mm"])
+    assert all(p.standard_error == math.inf for p in result.parameters)
+    assert abs(result.correlation[0, 1]) == 1.0
+    combination = result.combination
+    assert 2.5 < combination["exponent"] < 3.0
+    assert 0 < combination["relative_standard_error"] < 0.01
+    pinned = TRUE_E_MPA * TRUE_H_MM ** combination["exponent"]
+    assert combination["value"] == pytest.approx(pinned, rel=4 * combination["relative_standard_error"])
+    assert not result.verdict.passed and "not determined separately" in result.verdict.reasons[0]
+
+
+def test_calibrate_refuses_a_slipped_log_in_one_line_and_writes_no_study(capsys, tmp_path):
+    study = load_study(TPU)
+    data = static_data(truth(study, E_MPa=TRUE_E_MPA), seed=16, points=41)
+    rig = tmp_path / "rig_Nm.csv"
+    rig.write_text(measurement_csv(dataclasses.replace(data, torque_Nmm=data.torque_Nmm / 1000)))
+    out = tmp_path / "cal.toml"
+    code, text, err = run(capsys, "calibrate", TPU, "--measured", str(rig), "--out", str(out),
+                          "--json", str(tmp_path / "cal.json"))
+    assert code == 1 and not out.exists()
+    (line,) = error_lines(err)
+    assert line.startswith("error: calibration refused: the torque looks logged in N*m, not N*mm (x 1000)")
+    assert "VERDICT: FAIL" in text and "AT BOUND" in text and "written to" not in text
+    document = json.loads((tmp_path / "cal.json").read_text())
+    assert document["verdict"]["passed"] is False and document["output"] is None
+    assert document["verdict"]["slip_factor"] == 1000.0
+    code, text, err = run(capsys, "calibrate", TPU, "--measured", str(rig), "--out", str(out), "--force")
+    assert code == 0 and out.exists()
+    assert "warning: calibration refused but written (--force)" in err
+    assert "REFUSED by the fit check" in out.read_text().splitlines()[0]

@@ -42,11 +42,17 @@ def calibration_text(result: CalibrationResult, joint: dict | None = None) -> st
     elif not result.identifiable:
         lines.append("the correlated parameters trade off against each other: fix one and fit the rest")
     lines.append("standard errors are one sigma (about 68 % confidence) from the Jacobian at the fit, "
-                 f"{result.evaluations} model evaluations ({result.status})")
+                 f"{result.evaluations} model evaluations ({result.status}); inf: not determined by the data")
     if joint:
         for label, value in joint.items():
             text = "none within the range" if value is None else f"{value[0]:.1f} .. {value[1]:.1f} N*mm/rad"
             lines.append(f"reachable joint stiffness as validate finds it, {label}: {text}")
+    verdict = result.verdict
+    if verdict is not None:
+        scatter = ("" if verdict.scatter_Nmm is None or not verdict.scatter_Nmm > 0
+                   else f", {result.residual_rms_Nmm / verdict.scatter_Nmm:.3g} times the data's scatter")
+        lines.append(f"VERDICT: PASS (the fit is accepted: residual {100 * result.residual_fraction:.3g} % of the peak"
+                     f"{scatter})" if verdict.passed else f"VERDICT: FAIL ({verdict.summary()})")
     return "\n".join(lines)
 
 

@@ -16,9 +16,18 @@ A measurement is a CSV file whose header names each column with its unit: an ang
 
 Uncertainty: the covariance s^2 (J^T J)^-1 from the Jacobian J at the solution, s^2 the residual
 variance with m - p degrees of freedom (one standard error; about 68 % of repeated calibrations fall
-within it when the model is right and the noise is independent). A pair of parameters whose
-estimates correlate beyond :data:`IDENTIFIABLE_CORRELATION` is reported as not identifiable from the
-data; for E and H the combination E*H^n the data does pin down is given (n = 3 for pure bending).
+within it when the model is right and the noise is independent). A direction of the parameters the
+data do not change (a singular value of J below :data:`RANK_TOLERANCE` of the largest) has infinite
+uncertainty, and so has every parameter along it. A pair of parameters whose estimates correlate
+beyond :data:`IDENTIFIABLE_CORRELATION` is reported as not identifiable from the data; for E and H
+the combination E*H^n the data does pin down is given (n = 3 for pure bending).
+
+The fit is judged before it is used (:func:`judge_fit`): it is refused when a parameter ends at its
+search bound, when a parameter is not determined at all, or when the residual is beyond
+:data:`RESIDUAL_PEAK_LIMIT` of the peak torque or beyond :data:`RESIDUAL_SCATTER_FACTOR` times the
+data's own scatter (a curve shape the study's spring cannot make). A refused fit is then tried
+against the usual slips of a rig log (torque in another unit by a power of ten, a reversed sign,
+radians under an ``angle_deg`` header) and the one the data fit is named.
 Pure functions, no printing.
 """
 
@@ -65,6 +74,30 @@ RANGE_TOLERANCE_RAD = 1e-9
 MEASURED_DEGREE = 4
 #: degree in the angle of the viscous coefficient of a measured loop (rate * angle^k terms)
 VISCOUS_DEGREE = 2
+#: a singular value of the (start-scaled) Jacobian below this fraction of the largest is a direction
+#: the data do not determine: a finite-difference Jacobian is good to about DIFF_STEP, a determined
+#: but correlated pair (E and H over a curve) sits near 1e-3
+RANK_TOLERANCE = 1e-6
+#: a residual RMS above this fraction of the peak torque refuses the fit whatever the data's scatter
+RESIDUAL_PEAK_LIMIT = 0.10
+#: a residual RMS above this many times the data's scatter (and above RESIDUAL_FLOOR of the peak)
+#: is a curve shape the model cannot make: with the right model the ratio is 1 within about 20 %
+RESIDUAL_SCATTER_FACTOR = 3.0
+#: residuals below this fraction of the peak torque never refuse a fit (a mesh or model error of a
+#: few tenths of a percent against noise-free data is not a wrong calibration)
+RESIDUAL_FLOOR = 0.02
+#: a calibration that scales the model's torque by more than this factor (either way) is checked
+#: for a slip of the rig log: when a power of ten brings the scale within the factor, the fit is refused
+PLAUSIBLE_SCALE = 3.0
+#: torque slips tried on a refused fit: factor the logged torque must be multiplied by -> what it means
+TORQUE_SLIPS = {1000.0: "the torque looks logged in N*m, not N*mm (x 1000)",
+                10.0: "the torque looks logged in N*cm, not N*mm (x 10)",
+                100.0: "the torque looks 100 times too small (x 100)",
+                0.001: "the torque looks logged in mN*mm or N*um, not N*mm (x 1/1000)",
+                0.1: "the torque looks 10 times too large (x 1/10)",
+                0.01: "the torque looks 100 times too large (x 1/100)",
+                -1.0: "the torque's sign looks reversed (the model's torque holds a positive angle with a positive "
+                      "torque)"}
 
 
 # --------------------------------------------------------------------------------- measurement
@@ -296,6 +329,11 @@ class FittedParameter:
     identifiable: bool = True
 
     @property
+    def determined(self) -> bool:
+        """Whether the data determine this parameter at all (a finite standard error)."""
+        return math.isfinite(self.standard_error)
+
+    @property
     def at_bound(self) -> bool:
         low, high = self.bounds
         return bool(np.isclose(self.value, low, rtol=1e-6, atol=1e-12) or np.isclose(self.value, high, rtol=1e-6))
@@ -337,6 +375,7 @@ class CalibrationResult:
     combination: dict | None = None
     evaluations: int = 0
     status: str = ""
+    verdict: "FitVerdict | None" = None
 
     @property
     def residual_Nmm(self) -> np.ndarray:
@@ -383,6 +422,7 @@ class CalibrationResult:
             "peak_torque_Nmm": self.measurement.peak_torque_Nmm,
             "evaluations": self.evaluations,
             "status": self.status,
+            "verdict": None if self.verdict is None else self.verdict.to_dict(),
         }
 
 
@@ -435,13 +475,20 @@ def calibrate(study, measurement: Measurement, parameters=None, progress=None) -
         values = ", ".join(f"{n} = {v:.6g}" for n, v in zip(names, failed.values))
         raise SolverError(f"calibration: the model failed at {values}: {failed.error}") from None
     values = solution.x * scale
-    jacobian = solution.jac * (1.0 / scale)  # d residual / d parameter, in N*mm per unit
     dof = measurement.points - len(names)
     variance = float(np.sum(solution.fun**2)) / dof
-    covariance = variance * np.linalg.pinv(jacobian.T @ jacobian)
+    covariance, undetermined = _covariance(solution.jac, variance, float(np.linalg.norm(measurement.torque_Nmm)))
+    covariance = covariance * np.outer(scale, scale)  # in the parameters' units
     errors = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
+    errors[np.any(np.abs(undetermined) > 1e-9, axis=1)] = math.inf
     with np.errstate(invalid="ignore", divide="ignore"):
         correlation = covariance / np.outer(errors, errors)
+    for i in range(len(names)):  # a pair along an undetermined direction moves together: +-1
+        for j in range(len(names)):
+            along = undetermined[i] * undetermined[j]
+            if i != j and np.any(np.abs(along) > 1e-9):
+                correlation[i, j] = float(np.sign(along[np.argmax(np.abs(along))]))
+    np.fill_diagonal(correlation, 1.0)
     pairs = [(names[i], names[j], float(correlation[i, j])) for i in range(len(names)) for j in range(i + 1, len(names))
              if not abs(correlation[i, j]) < IDENTIFIABLE_CORRELATION]
     unidentified = {n for pair in pairs for n in pair[:2]}
@@ -450,11 +497,139 @@ def calibrate(study, measurement: Measurement, parameters=None, progress=None) -
     calibrated = _with(study, dict(zip(names, values)))
     combination = None
     if "E_MPa" in names and "thickness_mm" in names:
-        combination = _combination(names, values, covariance)
-    return CalibrationResult(study=calibrated, original=study, measurement=measurement, parameters=fitted,
-                             correlation=correlation, model_Nmm=model(solution.x), initial_model_Nmm=initial,
-                             drive=drive, not_identifiable=pairs, combination=combination,
-                             evaluations=count[0], status=solution.message)
+        combination = _combination(names, values, covariance, undetermined * scale[:, None])
+    result = CalibrationResult(study=calibrated, original=study, measurement=measurement, parameters=fitted,
+                               correlation=correlation, model_Nmm=model(solution.x), initial_model_Nmm=initial,
+                               drive=drive, not_identifiable=pairs, combination=combination,
+                               evaluations=count[0], status=solution.message)
+    result.verdict = judge_fit(result)
+    return result
+
+
+def _covariance(jacobian: np.ndarray, variance: float, data_norm_Nmm: float) -> tuple[np.ndarray, np.ndarray]:
+    """Covariance ``variance`` (J^T J)^-1 over the directions the data determine, and the
+    directions they do not (columns, unit length): singular values of J (torque per relative change
+    of the parameters) below :data:`RANK_TOLERANCE` of the largest or of the data's norm (a model
+    whose torque at the measured angles does not move, such as every angle at 0)."""
+    _, singular, rows = np.linalg.svd(jacobian, full_matrices=True)
+    singular = np.concatenate((singular, np.zeros(len(rows) - len(singular))))
+    determined = singular > RANK_TOLERANCE * max(singular[0], data_norm_Nmm)
+    basis = rows[determined].T
+    covariance = variance * (basis / singular[determined] ** 2) @ basis.T
+    return covariance, rows[~determined].T
+
+
+@dataclass(frozen=True)
+class FitVerdict:
+    """Whether a calibration can be used: ``reasons`` why not (empty: it can), the data's scatter
+    (N*mm, None when too few points tell it) and, for a refused fit, the slip of the rig log the data
+    fit with (``slip``: what it means, ``slip_factor``: the torque factor or angle conversion,
+    ``slip_residual_fraction``: the residual of the corrected data, a fraction of their peak,
+    ``slip_E_MPa``: the E of the study that fits them)."""
+
+    reasons: tuple[str, ...]
+    scatter_Nmm: float | None
+    slip: str | None = None
+    slip_factor: float | None = None
+    slip_residual_fraction: float | None = None
+    slip_E_MPa: float | None = None
+
+    @property
+    def passed(self) -> bool:
+        return not self.reasons
+
+    def summary(self) -> str:
+        """One line: why the fit is refused and, when found, the likely slip."""
+        if self.passed:
+            return "the fit is accepted"
+        text = "; ".join(self.reasons)
+        if self.slip:
+            text = (f"{self.slip}: so corrected, the data fit the study within {100 * self.slip_residual_fraction:.2g} % "
+                    f"of their peak torque at E_MPa = {self.slip_E_MPa:.4g}; as logged, {text}")
+        return text
+
+    def to_dict(self) -> dict:
+        return {"passed": self.passed, "reasons": list(self.reasons), "scatter_Nmm": self.scatter_Nmm,
+                "slip": self.slip, "slip_factor": self.slip_factor,
+                "slip_residual_fraction": self.slip_residual_fraction, "slip_E_MPa": self.slip_E_MPa}
+
+
+def judge_fit(result: CalibrationResult) -> FitVerdict:
+    """The goodness-of-fit gate of a calibration (see the module docstring)."""
+    m = result.measurement
+    scatter = data_scatter_Nmm(m)
+    reasons = [f"{p.name} is not determined by the data (infinite uncertainty)"
+               + (f": every point is at {math.degrees(m.angle_rad[0]):+.3g} deg" if np.ptp(m.angle_rad) == 0 else "")
+               for p in result.parameters if not p.determined]
+    if result.combination and result.combination.get("exponent") is not None and reasons:
+        reasons = [f"E_MPa and thickness_mm are not determined separately (infinite uncertainty; the data pin down "
+                   f"only {result.combination['expression']}): fix one and fit the other"]
+    for p in result.parameters:
+        if p.at_bound and p.determined:
+            edge = p.bounds[0] if np.isclose(p.value, p.bounds[0], rtol=1e-6, atol=1e-12) else p.bounds[1]
+            reasons.append(f"{p.name} ran to its search bound {edge:.4g} {p.unit} (the study has {p.initial:.4g})")
+    misfit = _misfit(result.residual_rms_Nmm, m.peak_torque_Nmm, scatter)
+    if misfit:
+        reasons.append(misfit)
+    initial = result.initial_model_Nmm
+    scale = float(initial @ result.model_Nmm) / float(initial @ initial) if initial @ initial > 0 else 1.0
+    implausible = not 1 / PLAUSIBLE_SCALE <= scale <= PLAUSIBLE_SCALE
+    if not reasons and not implausible:
+        return FitVerdict((), scatter)
+    if misfit or implausible or any(p.at_bound for p in result.parameters):
+        slip = _slip(result, scatter)
+        if not reasons:  # a good fit at an implausible scale: refused only when a slip explains it
+            if slip[0] is None or not 1 / PLAUSIBLE_SCALE <= slip[3] / result.original.material.E_MPa <= PLAUSIBLE_SCALE:
+                return FitVerdict((), scatter)
+            reasons.append(f"the calibration scales the study's torque by {scale:.3g} "
+                           f"({', '.join(f'{p.name} {p.initial:.4g} -> {p.value:.4g} {p.unit}' for p in result.parameters)})")
+        return FitVerdict(tuple(reasons), scatter, *slip)
+    return FitVerdict(tuple(reasons), scatter)
+
+
+def _misfit(residual_Nmm: float, peak_Nmm: float, scatter_Nmm: float | None) -> str | None:
+    """Why a residual RMS refuses a fit (None: it does not)."""
+    fraction = residual_Nmm / peak_Nmm
+    if fraction > RESIDUAL_PEAK_LIMIT:
+        return (f"the calibrated model misses the data by {100 * fraction:.3g} % of the peak torque (residual RMS "
+                f"{residual_Nmm:.4g} N*mm; at most {100 * RESIDUAL_PEAK_LIMIT:g} % is accepted)")
+    if scatter_Nmm is not None and fraction > RESIDUAL_FLOOR and residual_Nmm > RESIDUAL_SCATTER_FACTOR * scatter_Nmm:
+        return (f"the data's curve has a shape the study's spring cannot make: residual RMS {residual_Nmm:.4g} N*mm "
+                f"({100 * fraction:.3g} % of the peak) is {residual_Nmm / scatter_Nmm:.3g} times the data's own "
+                f"scatter {scatter_Nmm:.3g} N*mm")
+    return None
+
+
+def _slip(result: CalibrationResult, scatter: float | None):
+    """(what, factor, residual fraction, E) of the rig-log slip whose correction the uncalibrated
+    model fits within the gate with the torque scaled by a gain inside E's search bounds (the torque
+    is proportional to E); of those that fit, the one whose E is nearest the study's (a power of ten
+    in the torque is otherwise a power of ten in E); Nones when no slip fits. Torque slips use the model at the
+    measured samples; radians under angle_deg (static data) the static curve at the corrected angles."""
+    m = result.measurement
+    candidates = [(None, 1.0, result.initial_model_Nmm, m.torque_Nmm)]  # as logged: no slip if it fits
+    candidates += [(what, factor, result.initial_model_Nmm, factor * m.torque_Nmm)
+                   for factor, what in TORQUE_SLIPS.items()]
+    if not m.dynamic:
+        low, high = result.original.analysis.min_angle_rad, result.original.analysis.max_angle_rad
+        angle = np.degrees(m.angle_rad)  # the logged numbers were radians
+        if np.ptp(angle) > 0 and angle.min() >= low - RANGE_TOLERANCE_RAD and angle.max() <= high + RANGE_TOLERANCE_RAD:
+            candidates.append(("the angle looks logged in rad under an angle_deg header", math.degrees(1.0),
+                               static_model(result.original)(angle), m.torque_Nmm))
+    best, distance = (None, None, None, None), math.inf
+    for what, factor, model, torque in candidates:
+        size = float(model @ model)
+        if not size > 0:
+            continue
+        gain = float(model @ torque) / size  # E factor that fits the corrected data best
+        if not E_BOUND_FACTORS[0] < gain < E_BOUND_FACTORS[1]:
+            continue
+        residual = float(np.sqrt(np.mean((gain * model - torque) ** 2)))
+        peak = float(np.max(np.abs(torque)))
+        corrected_scatter = None if scatter is None else scatter * (1 if what and "angle" in what else abs(factor))
+        if _misfit(residual, peak, corrected_scatter) is None and abs(math.log(gain)) < distance:
+            best, distance = (what, factor, residual / peak, gain * result.original.material.E_MPa), abs(math.log(gain))
+    return best if best[0] is not None else (None, None, None, None)
 
 
 class _Failed(Exception):
@@ -463,13 +638,21 @@ class _Failed(Exception):
         self.values, self.error = values, error
 
 
-def _combination(names, values, covariance) -> dict:
+def _combination(names, values, covariance, undetermined) -> dict:
     """E*H^n pinned by the data: n from the direction along which the fit is least determined
-    (the largest eigenvector of the covariance of ln E, ln H), its value and relative error."""
+    (one the data do not determine at all, else the largest eigenvector of the covariance of
+    ln E, ln H), its value and relative error."""
     i, j = names.index("E_MPa"), names.index("thickness_mm")
     block = covariance[np.ix_((i, j), (i, j))] / np.outer(values[[i, j]], values[[i, j]])
-    eigenvalues, vectors = np.linalg.eigh(block)
-    sloppy = vectors[:, -1]
+    loose = undetermined[[i, j]] / values[[i, j], None]  # the undetermined directions in ln E, ln H
+    loose = loose[:, np.linalg.norm(loose, axis=0) > 1e-12]
+    if loose.shape[1] > 1:
+        return {"expression": "E_MPa * thickness_mm^n", "exponent": None, "value": None,
+                "relative_standard_error": None}  # nothing of the pair is determined
+    if loose.shape[1] == 1:
+        sloppy = loose[:, 0] / np.linalg.norm(loose[:, 0])
+    else:
+        sloppy = np.linalg.eigh(block)[1][:, -1]
     if not abs(sloppy[1]) > 1e-12:  # the thickness is the determined one: E alone is loose
         return {"expression": "thickness_mm", "exponent": None, "value": float(values[j]),
                 "relative_standard_error": _finite(math.sqrt(block[1, 1]))}
@@ -593,19 +776,42 @@ def measured_characteristic(measurement: Measurement, curve, direction: int | No
 def measured_polynomial(measurement: Measurement) -> np.polynomial.Polynomial:
     """Elastic part of the measured torque (N*mm) as a polynomial in the angle (rad), see
     :func:`measured_characteristic`."""
+    matrix = _smooth_columns(measurement)
+    if measurement.points <= matrix.shape[1]:
+        raise StudyError(f"{measurement.source}: {measurement.points} points are too few for the measured curve "
+                         f"(a degree-{MEASURED_DEGREE} fit needs more than {matrix.shape[1]})")
+    solution = _smooth_fit(matrix, measurement.torque_Nmm)[0]
+    return np.polynomial.Polynomial(solution[:MEASURED_DEGREE + 1])
+
+
+def data_scatter_Nmm(measurement: Measurement) -> float | None:
+    """The data's own scatter (N*mm): RMS deviation from the smooth curve of :func:`measured_polynomial`
+    (for a loop with its viscous terms), with the degrees of freedom it leaves; None when the points
+    are too few to tell (at most twice the curve's coefficients)."""
+    matrix = _smooth_columns(measurement)
+    solution, rank = _smooth_fit(matrix, measurement.torque_Nmm)
+    if measurement.points <= 2 * rank:
+        return None
+    deviation = measurement.torque_Nmm - matrix @ solution
+    return float(math.sqrt(np.sum(deviation**2) / (measurement.points - rank)))
+
+
+def _smooth_columns(measurement: Measurement) -> np.ndarray:
+    """Columns angle^k (k <= MEASURED_DEGREE) and, for a loop, rate * angle^k (k <= VISCOUS_DEGREE)."""
     angle = measurement.angle_rad
     columns = [angle**k for k in range(MEASURED_DEGREE + 1)]
     if measurement.dynamic:  # Kelvin-Voigt: viscous torque ~ tau_d k(angle) rate, k varying with the angle
         rate = measurement.sine().rate_rad_per_s(measurement.time_s)
         columns += [rate * angle**k for k in range(VISCOUS_DEGREE + 1)]
-    matrix = np.column_stack(columns)
-    if measurement.points <= matrix.shape[1]:
-        raise StudyError(f"{measurement.source}: {measurement.points} points are too few for the measured curve "
-                         f"(a degree-{MEASURED_DEGREE} fit needs more than {matrix.shape[1]})")
+    return np.column_stack(columns)
+
+
+def _smooth_fit(matrix: np.ndarray, torque: np.ndarray) -> tuple[np.ndarray, int]:
+    """Least-squares coefficients of ``matrix``'s columns (scaled for conditioning) and their rank."""
     scale = np.abs(matrix).max(axis=0)
     scale[scale == 0] = 1.0
-    solution, *_ = np.linalg.lstsq(matrix / scale, measurement.torque_Nmm, rcond=None)
-    return np.polynomial.Polynomial((solution / scale)[:MEASURED_DEGREE + 1])
+    solution, _, rank, _ = np.linalg.lstsq(matrix / scale, torque, rcond=None)
+    return solution / scale, int(rank)
 
 
 @dataclass
