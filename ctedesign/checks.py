@@ -70,3 +70,13 @@ def _fmt(value) -> str:
     if value is None or not math.isfinite(value):
         return "-"
     return f"{value:.1f}" if abs(value) >= 100 else f"{value:.4g}"
+
+
+def verdict_line(failures: list[str], caveats: list[str] = ()) -> str:
+    """The one vocabulary of a verdict: ``VERDICT: FAIL (what failed)``, ``VERDICT: PASS with N
+    caveat(s) (what to read)`` or ``VERDICT: PASS``."""
+    if failures:
+        return f"VERDICT: FAIL ({'; '.join(failures)})"
+    if caveats:
+        return f"VERDICT: PASS with {len(caveats)} caveat(s) (read them before using the result)"
+    return "VERDICT: PASS"

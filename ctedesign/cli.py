@@ -320,10 +320,11 @@ def fit(study, thickness, material, max_angle, step, elements, degree, fit_range
 def validate(ctx, study, thickness, material, max_angle, step, elements, model, with_verify, verify_tolerance,
              json_path, measured_path, quiet):
     """Pass/fail of the study's [requirements] (a joint of two such CTEs, or a wrist study's coupler);
-    exit 1 on any fail."""
+    exit 1 on any fail. A CTE verdict is checked on a refined beam mesh and, where it would change,
+    taken on the refined mesh."""
     _check_writable(json_path)
     from .errors import StudyError
-    from .elbow.validation import validate_study
+    from .elbow.validation import validate_converged
     from .checks import validation_table
     from .study.wrist import is_wrist_study
 
@@ -341,12 +342,15 @@ def validate(ctx, study, thickness, material, max_angle, step, elements, model, 
         from .spring.verify import verify_study
 
         verification = verify_study(loaded, _range_ends(loaded), tolerance=verify_tolerance / 100.0)
-    result = validate_study(loaded, model, verification, simulated)
-    measured = _measured(loaded, simulated, measured_path)
-    _emit_json(json_path, {"study": loaded.name, **result.to_dict(),
+    result, judged, simulated, mesh = validate_converged(loaded, model, verification, simulated,
+                                                         solve=lambda s: _simulate(s, "validate", quiet))
+    measured = _measured(judged, simulated, measured_path)
+    _emit_json(json_path, {"study": loaded.name, **result.to_dict(), "elements": judged.analysis.elements,
+                           "mesh": mesh.to_dict(),
                            **({"measured": measured.to_dict()} if measured else {})})
     if json_path != "-":
-        click.echo(f"{loaded.name}: joint of two CTEs, {loaded.material.name}, H = {loaded.cte.thickness_mm:g} mm")
+        click.echo(f"{loaded.name}: joint of two CTEs, {loaded.material.name}, H = {loaded.cte.thickness_mm:g} mm, "
+                   f"{judged.analysis.elements} beam elements")
         click.echo(validation_table(result))
         if measured:
             from .report.calibration import measured_text
@@ -444,6 +448,10 @@ def optimize(study, out_path, report_path, plot_path, method, workers, seed, max
         detail = result.best.error or f"{blocking} = {result.best.constraints[blocking]:.3g}, needs >= 0"
         raise SolverError(f"infeasible: the closest design found violates {blocking} ({detail}); "
                           f"it is written to {out_path}")
+    if result.mesh_changed:
+        raise SolverError(f"not converged in the mesh: the optimum's {', '.join(result.mesh_changed)} constraint turns between held and violated on "
+                          f"{result.mesh['refined_elements']} beam elements (the study has {result.mesh['elements']}); "
+                          f"re-run with [analysis] elements = {result.mesh['refined_elements']}; it is written to {out_path}")
     if result.target_met is False:
         raise SolverError(f"target missed: the closest design found is {100 * result.best.metrics['target_error']:.3g} % "
                           f"off the objective's target; it is written to {out_path}")
@@ -725,8 +733,10 @@ def control_wrist(study, preloads, sample_rate, quick, radius, center, json_path
 @click.option("--measured", "measured_path", metavar="RIG.csv", help="Rig data: the measured spring beside the model.")
 @click.option("--html", "with_html", is_flag=True, help="Also write report.html, self-contained (figures inline).")
 @quiet_option
-def report_command(study, out_dir, quick, verify, measured_path, with_html, quiet):
-    """Run the whole chain for a study and write one Markdown report with its figures into DIR."""
+@click.pass_context
+def report_command(ctx, study, out_dir, quick, verify, measured_path, with_html, quiet):
+    """Run the whole chain for a study and write one Markdown report with its figures into DIR;
+    exit 1 when its verdict is FAIL (as validate)."""
     from .report.document import build_report
 
     _check_output_options()
@@ -744,6 +754,12 @@ def report_command(study, out_dir, quick, verify, measured_path, with_html, quie
     if with_html:
         _write(str(out / "report.html"), document.html)
         click.echo(f"wrote {out / 'report.html'}")
+    if document.failures is not None:
+        click.echo(document.verdict)
+        for caveat in document.caveats:
+            click.echo(f"caveat: {caveat}")
+    if not document.passed:
+        ctx.exit(EXIT_FAILED)
 
 
 @cli.command()

@@ -20,8 +20,9 @@ def _figures_linked(markdown: str) -> list[str]:
 def test_cte_report_quick(capsys, tmp_path):
     out = tmp_path / "tpu"
     code, text, err = run(capsys, "report", TPU, "--out", str(out), "--quick")
-    assert code == 0, err
+    assert code == 1, err  # the verdict, as validate's: Table 2's spring is outside the domain, not printable
     assert "wrote" in text and "report.md" in text
+    assert "VERDICT: FAIL (validation: beam model validity: tightest bend R/(H/2); printable:" in text
     markdown = (out / "report.md").read_text()
     linked = _figures_linked(markdown)
     assert linked == ["curve.png", "hysteresis.png", "control_sine.png"]
@@ -123,7 +124,7 @@ def test_report_of_the_table2_tpu_spring_shows_every_caveat_before_its_verdict(t
 def _html_report(capsys, tmp_path):
     out = tmp_path / "tpu"
     code, text, err = run(capsys, "report", TPU, "--out", str(out), "--quick", "--html")
-    assert code == 0, err
+    assert code == 1, err  # a FAIL verdict; the report is written all the same
     assert f"wrote {out / 'report.html'}" in text.splitlines()
     return out / "report.html"
 

@@ -8,6 +8,12 @@ factor and under the motor torque limit; the reachable stiffness range is taken 
 
 Each row judges one quantity: the stress, motor-torque and travel rows over the needed settings that
 hold the load; the external-torque row fails when any needed setting cannot hold it at all.
+
+A verdict is only as good as the beam mesh behind it (:func:`validate_converged`): the curve is
+solved again on a mesh of :data:`MESH_REFINEMENT` times the elements at a few check angles (the
+range ends, their halves and 0); the study's curve corrected by the change there is validated again,
+and when a row's pass or fail changes, the whole validation moves to the refined mesh, up to
+:data:`MAX_MESH_REFINEMENTS` times; a verdict that still changes fails its own row.
 """
 
 import math
@@ -16,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import StudyError
+from ..mechanics.cte_statics import MAX_ELEMENTS
 from .joint import PRELOAD_GRID_POINTS, AntagonisticJoint, CTECharacteristic
 from ..materials import Material
 from ..checks import Check, ValidationResult
@@ -183,6 +190,120 @@ def validate_study(study, model: str = "curve", verification=None, curve=None,
                      "run validate --verify")
     result.notes[:0] = notes
     return result
+
+
+#: the mesh check solves the curve on this many times the elements behind the verdict
+MESH_REFINEMENT = 2
+#: a verdict that still changes after this many refinements of the mesh fails
+MAX_MESH_REFINEMENTS = 2
+#: name of the validation row of a verdict that changes with the mesh
+MESH_ROW = "verdict unchanged on a refined beam mesh"
+
+
+@dataclass(frozen=True)
+class MeshCheck:
+    """The verdict's rows on the study's curve against the same curve corrected to a refined mesh.
+
+    Attributes:
+        elements, refined_elements: beam elements of the verdict's mesh and of the refined one.
+        angles_deg: the check angles, where the refined mesh was solved.
+        torque_change, stress_change: largest change there, as a fraction of the curve's largest
+            torque and of its peak stress.
+        changed: names of the rows whose pass or fail the refined mesh changes.
+        converged: False when the refined curve did not converge (nothing could be compared).
+    """
+
+    elements: int
+    refined_elements: int
+    angles_deg: tuple[float, ...]
+    torque_change: float
+    stress_change: float
+    changed: tuple[str, ...]
+    converged: bool = True
+
+    def note(self) -> str:
+        angles = ", ".join(f"{a:+g}" for a in self.angles_deg)
+        if not self.converged:
+            return (f"mesh: the curve on {self.refined_elements} elements did not converge at {angles} deg; "
+                    f"the verdict on {self.elements} elements is unchecked")
+        change = (f"{self.elements} -> {self.refined_elements} elements at {angles} deg: torque within "
+                  f"{100 * self.torque_change:.2g} %, stress within {100 * self.stress_change:.2g} %")
+        if self.changed:
+            return f"mesh: {change}; that changes the verdict of {'; '.join(self.changed)}"
+        return f"mesh: {change}; the verdict is the same"
+
+    def to_dict(self) -> dict:
+        return {"elements": self.elements, "refined_elements": self.refined_elements,
+                "angles_deg": list(self.angles_deg), "torque_change": self.torque_change,
+                "stress_change": self.stress_change, "changed": list(self.changed), "converged": self.converged}
+
+
+def check_mesh(study, curve, result: ValidationResult, model: str = "curve", verification=None,
+               printability=None) -> MeshCheck:
+    """Does the verdict ``result`` (of ``curve``) hold on a refined mesh? The refined curve is solved
+    at the check angles only; the study's curve plus the interpolated change there is validated
+    again and the rows compared (see the module docstring)."""
+    import dataclasses
+
+    from scipy.interpolate import CubicSpline
+
+    analysis = study.analysis
+    refined_elements = min(MESH_REFINEMENT * analysis.elements, MAX_ELEMENTS)
+    half = 0.5 * max(abs(analysis.min_angle_rad), analysis.max_angle_rad)
+    refined = study.torque_curve(dataclasses.replace(analysis, elements=refined_elements, step_rad=half))
+    angles = tuple(float(math.degrees(a)) for a in refined.angle_rad)
+    if not refined.all_converged:
+        return MeshCheck(analysis.elements, refined_elements, angles, math.nan, math.nan, (), converged=False)
+    ok = curve.converged
+    at = refined.angle_rad
+    torque_change = refined.torque_per_beam_Nmm - CubicSpline(curve.angle_rad[ok], curve.torque_per_beam_Nmm[ok])(at)
+    # the peak stress has kinks where its location jumps: read it piecewise linearly
+    stress_change = refined.max_stress_MPa - np.interp(at, curve.angle_rad[ok], curve.max_stress_MPa[ok])
+    corrected = dataclasses.replace(
+        curve, torque_per_beam_Nmm=curve.torque_per_beam_Nmm + np.interp(curve.angle_rad, at, torque_change),
+        max_stress_MPa=curve.max_stress_MPa + np.interp(curve.angle_rad, at, stress_change),
+        tangent_stiffness_per_beam_Nmm_per_rad=None)
+    again = validate_study(study, model, verification, corrected, printability)
+    changed = tuple(c.name for c, d in zip(result.checks, again.checks) if c.passed != d.passed)
+    torque_scale = float(np.nanmax(np.abs(curve.torque_per_beam_Nmm))) or 1.0
+    stress_scale = float(np.nanmax(curve.max_stress_MPa)) or 1.0
+    return MeshCheck(analysis.elements, refined_elements, angles, float(np.max(np.abs(torque_change))) / torque_scale,
+                     float(np.max(np.abs(stress_change))) / stress_scale, changed)
+
+
+def validate_converged(study, model: str = "curve", verification=None, curve=None, printability=None,
+                       solve=None):
+    """:func:`validate_study` with the mesh behind its verdict checked (:func:`check_mesh`) and, where
+    a row would change, the validation repeated on the refined mesh. Returns (result, study it was
+    judged on, its curve, the last :class:`MeshCheck`); the result's notes say what the mesh check
+    found, and a verdict that still changes after :data:`MAX_MESH_REFINEMENTS` refinements fails
+    the row :data:`MESH_ROW`. ``solve(study)``: how a refined study's curve is solved (default
+    ``study.torque_curve()``)."""
+    from ..geometry.printability import check_printability
+
+    solve = solve or (lambda s: s.torque_curve())
+    curve = curve if curve is not None else solve(study)
+    printability = printability if printability is not None else check_printability(study.cte, study.export)
+    result = validate_study(study, model, verification, curve, printability)
+    history = []
+    for refinement in range(MAX_MESH_REFINEMENTS + 1):
+        mesh = check_mesh(study, curve, result, model, verification, printability)
+        history.append(mesh)
+        if not mesh.changed or refinement == MAX_MESH_REFINEMENTS or mesh.refined_elements == mesh.elements:
+            break
+        study = study.replace_analysis(elements=mesh.refined_elements)
+        curve = solve(study)
+        result = validate_study(study, model, verification, curve, printability)
+    notes = [m.note() for m in history]
+    if len(history) > 1:
+        notes.append(f"mesh: the verdict is taken on {history[-1].elements} elements (the study asks "
+                     f"{history[0].elements}), where the refined mesh no longer changes it"
+                     if not history[-1].changed else
+                     f"mesh: the verdict still changes on {history[-1].refined_elements} elements")
+    if history[-1].changed:
+        result.checks.append(Check(MESH_ROW, "yes", math.nan, math.nan, "-", False))
+    result.notes.extend(notes)
+    return result, study, curve, history[-1]
 
 
 def validity_check(validity, verification=None) -> Check:

@@ -116,6 +116,12 @@ class DesignProblem:
         (``curve``: the design's :meth:`curve`)."""
         return []
 
+    def mesh_check(self, study, best: Evaluation) -> dict | None:
+        """The ``best`` design (``study``) scored again on a refined mesh: ``elements``,
+        ``refined_elements``, ``constraints`` (name -> margin there) and ``changed`` (constraints
+        the refined mesh turns from held to violated or back); None for a problem without a mesh."""
+        return None
+
 
 #: ``optimize.problem`` -> its DesignProblem class; filled by :func:`register_problem` (the package
 #: :mod:`ctedesign.optimize` registers the CTE and the wrist problem on import)
@@ -154,6 +160,13 @@ class OptimizationResult:
     evaluations: int = field(default=0)
     #: what the best design breaks beyond the enforced constraints (validity, printability)
     caveats: list[str] = field(default_factory=list)
+    #: the best design scored on a refined mesh (:meth:`DesignProblem.mesh_check`), None without one
+    mesh: dict | None = None
+
+    @property
+    def mesh_changed(self) -> list[str]:
+        """Constraints whose verdict the refined mesh changes (empty when it changes none)."""
+        return list(self.mesh["changed"]) if self.mesh else []
 
     @property
     def verdict(self) -> str:
@@ -170,6 +183,9 @@ class OptimizationResult:
                         f"tolerance {100 * TARGET_TOLERANCE:g} %)")
         if self.status != "converged":
             verdict += f"; the solver stopped ({self.message}): the best design seen, not an optimum"
+        if self.mesh_changed:
+            verdict += (f"; NOT CONVERGED IN THE MESH: on {self.mesh['refined_elements']} beam elements "
+                        f"{', '.join(self.mesh_changed)} turns between held and violated")
         return verdict
 
     @property
@@ -185,6 +201,7 @@ class OptimizationResult:
             "method": self.method, "objective": self.study.optimize.objective, "status": self.status,
             "message": self.message, "feasible": self.feasible, "target_met": self.target_met,
             "caveats": list(self.caveats), "verdict": self.verdict, "evaluations": self.evaluations,
+            "mesh": self.mesh,
             "active_constraints": self.active_constraints, "blocking_constraint": self.blocking_constraint,
             "initial": self.initial.to_dict(), "best": self.best.to_dict(),
             "history": [e.to_dict() for e in self.history],
@@ -235,7 +252,8 @@ def optimize_study(study, progress: ProgressCallback | None = None) -> Optimizat
         study=best_study, initial=initial, best=best, history=history, method=settings.method,
         status=status, message=message, feasible=feasible, active_constraints=active,
         blocking_constraint=blocking, initial_curve=problem.curve(study), best_curve=best_curve,
-        evaluations=len(history), caveats=[] if best_curve is None else problem.caveats(best_study, best_curve))
+        evaluations=len(history), caveats=[] if best_curve is None else problem.caveats(best_study, best_curve),
+        mesh=None if best.error is not None else problem.mesh_check(best_study, best))
 
 
 def _best(history: list[Evaluation]) -> Evaluation:

@@ -24,8 +24,9 @@ from ..geometry.printability import check_printability
 from ..mechanics.cte_statics import TorqueCurve
 from ..mechanics.validity import bend_margin
 from ..study.cte import Study
-from ..elbow.validation import Requirements, validate_joint
-from .core import CONSTRAINT_MARGIN, DesignProblem, Evaluation
+from ..elbow.validation import MESH_REFINEMENT, Requirements, validate_joint
+from ..mechanics.cte_statics import MAX_ELEMENTS
+from .core import CONSTRAINT_MARGIN, FEASIBILITY_TOLERANCE, DesignProblem, Evaluation
 
 
 class CTEProblem(DesignProblem):
@@ -115,6 +116,25 @@ class CTEProblem(DesignProblem):
             constraints["printable"] = margin if printability.printable or margin < 0 else -1.0
         # kept a little inside the bounds, as the stress: the result must pass the strict checks
         return {name: value - CONSTRAINT_MARGIN for name, value in constraints.items()}
+
+    def mesh_check(self, study: Study, best: Evaluation) -> dict:
+        """The best design scored on MESH_REFINEMENT times its beam elements (a full curve: one
+        evaluation's cost at the finer mesh); which constraints change between held and violated
+        there (held: down to FEASIBILITY_TOLERANCE, as for the search)."""
+        elements = study.analysis.elements
+        refined_elements = min(MESH_REFINEMENT * elements, MAX_ELEMENTS)
+        try:
+            refined = self.score(best.values, study.replace_analysis(elements=refined_elements))
+        except CtedesignError as error:
+            return {"elements": elements, "refined_elements": refined_elements, "constraints": None,
+                    "changed": [f"the curve ({error})"]}
+        def held(margin):
+            return margin >= -FEASIBILITY_TOLERANCE
+
+        changed = [name for name, margin in best.constraints.items()
+                   if held(margin) != held(refined.constraints.get(name, -1.0))]
+        return {"elements": elements, "refined_elements": refined_elements, "constraints": refined.constraints,
+                "changed": changed}
 
     def caveats(self, study: Study, curve: TorqueCurve) -> list[str]:
         """The beam model's validity failures (of its ``curve``) and the printability problems of ``study``."""

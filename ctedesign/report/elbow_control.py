@@ -109,3 +109,68 @@ def elbow_control_plot_png(result, experiment: str, title: str = "") -> bytes:
         ax.grid(True, alpha=0.3)
     figure.suptitle(title or f"{experiment} experiment")
     return _png(figure)
+
+
+def control_findings(result, curve, direction: int, tolerance: float, judged_case: str = "c"):
+    """(failures, caveats) of what the controller achieved: per run, the RMS stiffness error against
+    the RMS setpoint; beyond ``tolerance`` a failure for ``judged_case`` on the nominal model, else a
+    caveat; motor saturation and CTE deflection beyond the simulated range are caveats. A miss is
+    given its cause when the controller's quadratic CTE model explains it: the preload the model
+    sets for each setpoint (2 psi'(sigma) = k_d with psi = a1 e + a2 e^2) and the joint stiffness the
+    simulated ``curve`` (its ``direction``) gives there."""
+    from ..elbow.joint import CTECharacteristic
+
+    failures, caveats = [], []
+    misses = []
+    for run in result.runs:
+        reference = run.stiffness_reference_Nmm_per_rad
+        error = run.stiffness_error_Nmm_per_rad
+        relative = float(np.sqrt(np.mean(error**2)) / np.sqrt(np.mean(reference**2)))
+        name = f"{run.experiment} {run.case} ({run.label})"
+        if relative > tolerance:
+            misses.append((run, name, relative, float(error.min()), float(error.max())))
+        if run.saturated_fraction > 0:
+            caveats.append(f"control {name}: the motors are at their torque limit {100 * run.saturated_fraction:.2g} % "
+                           "of the run")
+        if not run.within_cte_range:
+            caveats.append(f"control {name}: the CTE deflection leaves the simulated range (the plant is extrapolated)")
+    if not misses:
+        return failures, caveats
+    for run, name, relative, low, high in misses:
+        text = (f"control {name}: the joint stiffness misses its setpoint by {100 * relative:.3g} % RMS "
+                f"({low:+.0f} .. {high:+.0f} N*mm/rad; at most {100 * tolerance:g} % is accepted)")
+        nominal = run.label == result.runs[0].label
+        (failures if run.case == judged_case and nominal else caveats).append(text)
+    cause = _stiffness_model_cause(result, CTECharacteristic.from_curve(curve, direction))
+    (failures if failures else caveats).append(
+        f"control: cause of the stiffness misses: {cause}" if cause else
+        "control: no cause found for the stiffness misses (the controller's quadratic CTE model explains under "
+        "half of them)")
+    return failures, caveats
+
+
+def _stiffness_model_cause(result, cte) -> str | None:
+    """The stiffness offset the controller's quadratic CTE model makes at the study's setpoints,
+    when it is at least half the size of the nominal runs' mean error, in words (else None)."""
+    model, settings = result.model, result.settings
+    a1, a2 = model.a1_Nmm_per_rad, model.a2_Nmm_per_rad2
+    setpoints = sorted({settings.stiffness_initial_Nmm_per_rad, *(k for _, k in settings.stiffness_steps_Nmm_per_rad)})
+    if not a2:
+        return None
+    offsets = []
+    for k in setpoints:
+        preload = (0.5 * k - a1) / (2.0 * a2)  # where the model's 2 psi'(sigma) is k
+        if not cte.range_rad[0] <= preload <= cte.range_rad[1]:
+            continue  # beyond the simulated curve: nothing to compare with
+        offsets.append(2.0 * float(cte.stiffness(preload)) - k)
+    nominal = [r for r in result.runs if r.label == result.runs[0].label]
+    if not offsets:
+        return None
+    observed = float(np.mean([np.mean(r.stiffness_error_Nmm_per_rad) for r in nominal]))
+    mean_offset = float(np.mean(offsets))
+    if not (mean_offset * observed > 0 and abs(mean_offset) >= 0.5 * abs(observed)):
+        return None
+    return (f"the controller's quadratic CTE model (eq 4: a1 = {a1:.0f} N*mm/rad, a2 = {a2:.0f} N*mm/rad^2) "
+            f"sets the preload for {setpoints[0]:.0f} .. {setpoints[-1]:.0f} N*mm/rad where the simulated spring "
+            f"gives {min(offsets):+.0f} .. {max(offsets):+.0f} N*mm/rad off the setpoint (the runs' mean error: "
+            f"{observed:+.0f} N*mm/rad)")

@@ -20,6 +20,15 @@ def optimization_text(result) -> str:
         lines.append(f"{'constraint ' + name + ' (>= 0)':<44} {result.initial.constraints.get(name, float('nan')):12.4g} {value:12.4g}")
     lines.append(f"objective (lower is better){'':<17} {result.initial.objective:12.6g} {result.best.objective:12.6g}")
     lines.append(f"active constraints: {', '.join(result.active_constraints) or 'none'}")
+    mesh = result.mesh
+    if mesh and mesh["constraints"] is not None:
+        margins = ", ".join(f"{name} {value:.4g}" for name, value in mesh["constraints"].items())
+        lines.append(f"mesh: the best design on {mesh['refined_elements']} beam elements (it was found on "
+                     f"{mesh['elements']}): constraints {margins}; "
+                     + (f"{', '.join(mesh['changed'])} turns between held and violated" if mesh["changed"]
+                        else "each holds or is violated as on the search's mesh"))
+    elif mesh:
+        lines.append(f"mesh: the best design on {mesh['refined_elements']} beam elements failed: {mesh['changed'][0]}")
     lines.append(f"result: {result.verdict}")
     return "\n".join(lines)
 
