@@ -34,15 +34,18 @@ def quadratic_plant(model: ModelParameters, limit=math.inf) -> ElbowPlant:
                       model.gravity_torque_Nmm, limit)
 
 
-def test_lie_derivatives_match_finite_differences_along_the_plant(rng):
+@pytest.mark.parametrize("b1", [TPU_B1, 0.05, 1e-5])
+def test_lie_derivatives_match_finite_differences_along_the_plant(rng, b1):
     """d/dt L_f^i h(x(t)) along the plant's own trajectory (motor coordinates, eqs 7-10, not the
-    sympy model) equals L_f^{i+1} h + L_g L_f^i h u, by central differences, at random states."""
-    plant = quadratic_plant(MODEL)
-    controller = ElbowController("c", MODEL, -30.0, -30.0)
+    sympy model) equals L_f^{i+1} h + L_g L_f^i h u, by central differences, at random states;
+    also where the damping nearly vanishes (ABS's b1 scaled down 100x, and 1e-5)."""
+    model = dataclasses.replace(MODEL, b1_Nmms_per_rad=b1)
+    plant = quadratic_plant(model)
+    controller = ElbowController("c", model, -30.0, -30.0)
     terms = lie_terms()
-    p = MODEL.vector
+    p = model.vector
     names = {n: i for i, n in enumerate(TERM_NAMES)}
-    h = 1e-6  # central differences: error ~ h^2, below 1e-6 relative here
+    h = 1e-5  # fourth-order central differences: error ~ h^4, far below 1e-6 relative here
     for _ in range(5):
         X = list(rng.normal(0, [0.3, 1.0, 0.3, 1.0, 0.3, 1.0]))
         tau, tau_k = rng.normal(0, 300.0, 2)
@@ -56,20 +59,39 @@ def test_lie_derivatives_match_finite_differences_along_the_plant(rng):
             return [s + dt / 6 * (a + 2 * b + 2 * c + d) for s, a, b, c, d in zip(state, k1, k2, k3, k4)]
 
         now = terms(controller.model_state(X), p)
-        ahead = terms(controller.model_state(step(X, h)), p)
-        behind = terms(controller.model_state(step(X, -h)), p)
+        at = {n: terms(controller.model_state(step(X, n * h)), p) for n in (-2, -1, 1, 2)}
+
+        def rate_of(name):
+            j = names[name]
+            return (8 * (at[1][j] - at[-1][j]) - (at[2][j] - at[-2][j])) / (12 * h)
+
         for i in range(4):
-            rate = (ahead[names[f"Lf{i}_hq"]] - behind[names[f"Lf{i}_hq"]]) / (2 * h)
+            rate = rate_of(f"Lf{i}_hq")
             expected = now[names[f"Lf{i + 1}_hq"]]
             if i >= 2:
                 expected += now[names[f"Lg_tau_Lf{i}_hq"]] * tau + now[names[f"Lg_tauk_Lf{i}_hq"]] * tau_k
             assert rate == pytest.approx(expected, rel=2e-6)
         for i in range(2):
-            rate = (ahead[names[f"Lf{i}_hk"]] - behind[names[f"Lf{i}_hk"]]) / (2 * h)
+            rate = rate_of(f"Lf{i}_hk")
             expected = now[names[f"Lf{i + 1}_hk"]]
             if i == 1:
                 expected += now[names["Lg_tau_Lf1_hk"]] * tau + now[names["Lg_tauk_Lf1_hk"]] * tau_k
             assert rate == pytest.approx(expected, rel=2e-6)
+
+
+def test_lie_terms_tend_to_the_undamped_ones(rng):
+    """Every term is continuous in b1 at 0 (eq 50's limit): at b1 = 1e-9 they equal the b1 = 0
+    terms case a uses to 1e-6 of their scale, and q1 = L_g L_f^2 h_q vanishes with b1."""
+    terms = lie_terms()
+    names = {n: i for i, n in enumerate(TERM_NAMES)}
+    undamped = MODEL.without_damping().vector
+    for _ in range(5):
+        x = tuple(rng.normal(0, [0.3, 1.0, 0.3, 1.0, 3000.0, 5000.0]) + [0, 0, 0, 0, 12000.0, 0])
+        at_zero = terms(x, undamped)
+        near_zero = terms(x, dataclasses.replace(MODEL, b1_Nmms_per_rad=1e-9).vector)
+        scale = max(abs(v) for v in at_zero)
+        assert near_zero == pytest.approx(at_zero, abs=1e-6 * scale)
+        assert at_zero[names["Lg_tau_Lf2_hq"]] == 0.0
 
 
 def test_printed_third_derivative_misses_the_stiffness_rate_term():
@@ -216,3 +238,44 @@ def test_sine_experiment_case_a_clearly_worse_than_b_and_c(tpu_elbow):
         for case in "bc":
             assert a > 3 * rows[(label, case)]["rms_position_error_deg"]
         assert all(rows[(label, c)]["within_cte_range"] for c in "abc")
+
+
+def test_case_c_tends_to_case_a_as_the_damping_vanishes():
+    """Eq 50's limit: with b_theta -> 0 (plant and model) case c's run approaches case a's, the
+    gap shrinking in proportion to b1, and at b1 = 0 it is case a's run (1 kHz sampling)."""
+    settings = SimulationSettings(duration_s=1.0)
+    gaps = []
+    for b1 in (1.0, 0.1, 0.01, 0.0):
+        model = dataclasses.replace(MODEL, b1_Nmms_per_rad=b1)
+        plant = quadratic_plant(model)
+        run_a = simulate(plant, ElbowController("a", model, -40.0, -40.0), SINE, STIFFNESS_STEP, settings)
+        run_c = simulate(plant, ElbowController("c", model, -40.0, -40.0), SINE, STIFFNESS_STEP, settings)
+        gaps.append(np.abs(run_c.position_rad - run_a.position_rad).max())
+        assert np.abs(run_c.position_error_rad).max() < math.radians(0.05)
+    assert gaps[-1] == 0.0
+    assert 0.08 < gaps[1] / gaps[0] < 0.12 and 0.08 < gaps[2] / gaps[1] < 0.12
+
+
+#: b1 of the ABS spring with its retardation time scaled down 100x (2.5e-5 s), as `ctedesign
+#: hysteresis` identifies it on studies/elbow_abs.toml so changed: 0.0503 N*mm*s/rad
+ABS_VANISHING_B1 = 0.0503
+
+
+def test_case_c_tracks_where_the_damping_vanishes(abs_study, tpu_study):
+    """The ABS spring with damping scaled down 100x on the TPU study's elbow, stiffness setpoints
+    in the ABS joint's range, sine experiment at 1 kHz on the simulated curve: case b (dividing
+    by b_theta) saturates the motors, case c tracks (RMS position error < 0.05 deg, stiffness
+    error < 150 N*mm/rad, no saturation)."""
+    curve = torque_curve(abs_study.cte, abs_study.material, abs_study.analysis)
+    fit = fit_curve(curve)
+    plant = device_plant(tpu_study.elbow, TabulatedCTE.from_characteristic(CTECharacteristic.from_curve(curve)),
+                         ABS_VANISHING_B1)
+    model = nominal_model(tpu_study.elbow, fit.a1_Nmm_per_rad, fit.a2_Nmm_per_rad2, ABS_VANISHING_B1)
+    settings = dataclasses.replace(tpu_study.elbow_control, stiffness_initial_Nmm_per_rad=4000.0,
+                                   stiffness_steps_Nmm_per_rad=((2.0, 5000.0), (5.0, 3500.0)))
+    result = run_elbow_experiments(plant, model, settings, cases=("b", "c"), uncertainties=(Uncertainty(),),
+                                   experiments=("sine",))
+    b, c = result.table()
+    assert b["saturated_fraction"] > 0.5
+    assert c["rms_position_error_deg"] < 0.05 and c["rms_stiffness_error_Nmm_per_rad"] < 150.0
+    assert c["saturated_fraction"] == 0.0 and c["within_cte_range"]

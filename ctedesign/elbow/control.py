@@ -17,11 +17,17 @@ Controllers (on the quadratic model of :mod:`.elbow_model`, with possibly wrong 
 - case ``c``: dynamic feedback linearisation (eqs 47-63): tau = u_q becomes a controller state and
   its rate the new input; q'''' = L_f^4 h_q + L_g L_f^3 h_q u + q1 du_q/dt. The linear coordinate
   z4 = q''' is L_f^3 h_q + q1 u_q (eq 53 prints only L_f^3 h_q, which is q''' only when u_q = 0).
+  With x held, eq 54 relaxes u_q exponentially to a target at the rate r1/q1 + K3, about
+  k/b_theta: stiff when the damping is small (about 40 000 1/s for ABS damping scaled down 100x,
+  against the 2000 1/s that explicit Euler at 1 kHz can follow). So each sample integrates it
+  exactly (:class:`HeldLaw`), which needs no division by b_theta; as b_theta -> 0 the target is
+  case a's law and the relaxation immediate, eq 50's limit.
 
 Outer loops v = v_d + K (z_d - z) with gains from pole placement (:mod:`.linear`). Motor torques
 tau_a = (tau_k + tau)/2, tau_b = (tau_k - tau)/2 are clipped to the motor limit. The controller runs
-at a sample rate (zero-order hold; case c ramps tau with its held rate, which is its own exact
-integration) or, with ``sample_rate_Hz=None``, continuously (evaluated at every integrator stage).
+at a sample rate (zero-order hold; case c moves tau as its compensator does with x held) or, with
+``sample_rate_Hz=None``, continuously (evaluated at every integrator stage; case c only while its
+relaxation is slow enough for the step).
 The plant is integrated with fixed-step RK4.
 """
 
@@ -38,6 +44,8 @@ from .linear import hurwitz_gains
 #: most integration steps or samples (duration x rate) of one closed-loop run
 MAX_STEPS_PER_RUN = 200_000
 CASES = ("a", "b", "c")
+#: largest lambda h at which RK4 integrates dy/dt = -lambda y stably
+RK4_STABLE_STEP = 2.78
 CASE_TITLES = {"a": "static FL, damping neglected", "b": "static FL with damping",
                "c": "dynamic FL with damping"}
 
@@ -244,8 +252,6 @@ class ElbowController:
             raise StudyError(f"unknown controller case {case!r} (known: {', '.join(CASES)})")
         self.case = case
         self.model = model.without_damping() if case == "a" else model
-        if case == "c" and not self.model.b1_Nmms_per_rad > 0:
-            raise StudyError("case c (dynamic feedback linearisation) needs b1 > 0 in the model")
         self.position_order = 3 if case == "b" else 4
         self.position_gains = _gains(position_poles, self.position_order, "position")
         self.stiffness_gains = _gains(stiffness_poles, 2, "stiffness")
@@ -260,13 +266,14 @@ class ElbowController:
         a1, a2 = self.model.a1_Nmm_per_rad, self.model.a2_Nmm_per_rad2
         return (q, dq, 0.5 * (ta - tb), 0.5 * (dta - dtb), 2.0 * (a2 * (ta + tb) + a1), 2.0 * a2 * (dta + dtb))
 
-    def initial_state(self, X, position_reference) -> list[float]:
-        """Case c: the u_q = tau that makes z4 equal the reference's third derivative (at rest, the
-        torque holding the equilibrium)."""
+    def initial_state(self, X) -> list[float]:
+        """Case c: u_q = k (theta - q) + b_theta (theta' - q'), the torque that holds the model's
+        motor coordinate unaccelerated; at the model's rest it makes z4 = 0, and it needs no
+        division by q1 (solving z4 = q_d(3) for u_q does)."""
         if not self.states:
             return []
-        terms = self._terms(self.model_state(X), self._p)
-        return [(position_reference[3] - terms[3]) / terms[5]]
+        q, dq, theta, dtheta, k, _ = self.model_state(X)
+        return [k * (theta - q) + 2.0 * self.model.b1_Nmms_per_rad * (dtheta - dq)]
 
     def linear_coordinates(self, X, controller_state) -> tuple[list[float], list[float]]:
         """(z_q, z_k): (q, q', q''[, q''']) and (k - k0, k') of the linearised system."""
@@ -279,28 +286,74 @@ class ElbowController:
         return z_q, [t[9], t[10]]
 
     def control(self, X, controller_state, position_reference, stiffness_reference):
-        """(tau, tau_k, dtau/dt): inputs in N*mm and, for case c, the rate of its state (N*mm/s)."""
+        """(tau, tau_k, dtau/dt): inputs in N*mm and, for case c, the rate of its state (N*mm/s),
+        eq 54; the continuous-feedback form (it divides by q1, i.e. by b_theta)."""
+        law = self.held_law(X, controller_state, position_reference, stiffness_reference)
+        return law.start_Nmm, law.stiffness_input_Nmm, law.rate_Nmm_per_s
+
+    def held_law(self, X, controller_state, position_reference, stiffness_reference) -> "HeldLaw":
+        """The inputs of one sample: tau_k held, tau as case c's compensator moves it while x is held.
+
+        Case c (eq 54 with v_q's own dependence on u_q through z4 = L_f^3 h_q + q1 u_q) reads
+        q1 du/dt = c - (r1 + K3 q1) u: with x held, u relaxes exponentially to the target
+        u* = c / (r1 + K3 q1) at the rate lambda = r1 / q1 + K3. Neither u* nor exp(-lambda t) needs
+        a division by b_theta that can blow up: as b_theta -> 0, q1 -> 0, u* becomes the undamped
+        static law of case a and the relaxation is immediate (eq 50's limit)."""
         t = self._terms(self.model_state(X), self._p)
         n = self.position_order
-        if self.case == "b":
-            z_q = (t[0], t[1], t[2])
-        elif self.case == "a":
-            z_q = (t[0], t[1], t[2], t[3])
-        else:
-            tau = controller_state[0]
-            z_q = (t[0], t[1], t[2], t[3] + t[5] * tau)
-        v_q = position_reference[n] + sum(g * (position_reference[i] - z_q[i])
-                                          for i, g in enumerate(self.position_gains))
         k0 = 2.0 * self.model.a1_Nmm_per_rad
         v_k = (stiffness_reference[2] + self.stiffness_gains[0] * (stiffness_reference[0] - k0 - t[9])
                + self.stiffness_gains[1] * (stiffness_reference[1] - t[10]))
         # the k row: L_g L_f h_k = (0, 1/J_k), so tau_k follows alone
         tau_k = (v_k - t[11]) / t[13]
+        # v_q without case c's u_q term (z4's q1 u_q part)
+        z_q = (t[0], t[1], t[2], t[3])[:n]
+        v_q = position_reference[n] + sum(g * (position_reference[i] - z_q[i])
+                                          for i, g in enumerate(self.position_gains))
         if self.case == "b":
-            return (v_q - t[3] - t[6] * tau_k) / t[5], tau_k, 0.0
+            tau = (v_q - t[3] - t[6] * tau_k) / t[5]
+            return HeldLaw(tau, tau, 0.0, tau_k)
         if self.case == "a":
-            return (v_q - t[4] - t[8] * tau_k) / t[7], tau_k, 0.0
-        return tau, tau_k, (v_q - t[4] - t[7] * tau - t[8] * tau_k) / t[5]
+            tau = (v_q - t[4] - t[8] * tau_k) / t[7]
+            return HeldLaw(tau, tau, 0.0, tau_k)
+        u = controller_state[0]
+        q1, r1, gain = t[5], t[7], self.position_gains[3]
+        drive = v_q - t[4] - t[8] * tau_k
+        target = drive / (r1 + gain * q1)
+        rate = (drive - (r1 + gain * q1) * u) / q1 if q1 > 0 else math.inf
+        return HeldLaw(u, target, (r1 + gain * q1) / q1 if q1 > 0 else math.inf, tau_k, rate)
+
+
+@dataclass(frozen=True)
+class HeldLaw:
+    """One sample of a controller: tau(s) = target + (start - target) exp(-relaxation s) for s (s)
+    after the sample (N*mm; cases a, b: constant) and tau_k held (N*mm). ``rate_Nmm_per_s``: dtau/dt
+    at s = 0 (case c's eq 54; infinite when b_theta = 0)."""
+
+    start_Nmm: float
+    target_Nmm: float
+    relaxation_per_s: float
+    stiffness_input_Nmm: float
+    rate_Nmm_per_s: float = 0.0
+
+    def torque_Nmm(self, after_s: float) -> float:
+        """tau at ``after_s`` seconds after the sample (N*mm)."""
+        if self.relaxation_per_s == 0.0:
+            return self.start_Nmm
+        if self.relaxation_per_s == math.inf:  # b_theta = 0: the undamped static law at once
+            return self.target_Nmm
+        return self.target_Nmm + (self.start_Nmm - self.target_Nmm) * math.exp(-self.relaxation_per_s * after_s)
+
+    def mean_torque_Nmm(self, start_s: float, end_s: float) -> float:
+        """The mean of tau over [start_s, end_s] after the sample (N*mm): tends to the target as
+        the relaxation grows (at b_theta -> 0), where tau's value at the sample does not."""
+        rate = self.relaxation_per_s
+        if rate == 0.0:
+            return self.start_Nmm
+        if rate == math.inf:
+            return self.target_Nmm
+        decay = math.exp(-rate * start_s) * -math.expm1(-rate * (end_s - start_s)) / (rate * (end_s - start_s))
+        return self.target_Nmm + (self.start_Nmm - self.target_Nmm) * decay
 
 
 def _gains(poles, order: int, what: str):
@@ -404,10 +457,14 @@ def simulate(plant: ElbowPlant, controller: ElbowController, position_reference,
     """Run the closed loop from rest on the reference (plus the initial offset)."""
     r_q0, r_k0 = position_reference(0.0), stiffness_reference(0.0)
     X = list(plant.rest_state(r_q0[0] + settings.initial_position_offset_rad, r_k0[0]))
-    xc = controller.initial_state(X, r_q0)
+    xc = controller.initial_state(X)
     rng = np.random.default_rng(settings.seed)
     if settings.sample_rate_Hz is None:
         substeps, step = 1, settings.step_s
+        relaxation = controller.held_law(X, xc, r_q0, r_k0).relaxation_per_s
+        if relaxation * step > RK4_STABLE_STEP:
+            raise StudyError(f"case {controller.case}: its compensator relaxes at {relaxation:.3g} 1/s, too fast for "
+                             f"continuous feedback with a {step:g} s step; give a sample rate")
         samples = math.ceil(settings.duration_s / step - 1e-9)
     else:
         period = 1.0 / settings.sample_rate_Hz
@@ -432,8 +489,9 @@ def simulate(plant: ElbowPlant, controller: ElbowController, position_reference,
         if settings.position_noise_rad or settings.velocity_noise_rad_per_s:
             noise = rng.standard_normal(6) * np.tile([settings.position_noise_rad, settings.velocity_noise_rad_per_s], 3)
             measured = [a + b for a, b in zip(X, noise)]
-        tau, tau_k, rate = controller.control(measured, xc, r_q, r_k)
-        record.add(t, X, xc, r_q, r_k, plant.limit(tau, tau_k)[:2], plant, controller)
+        law = controller.held_law(measured, xc, r_q, r_k)
+        record.add(t, X, xc, r_q, r_k, plant.limit(law.mean_torque_Nmm(0.0, step), law.stiffness_input_Nmm)[:2], plant,
+                   controller)
         q, _, ta, _, tb, _ = X
         deflection = [min(deflection[0], ta - q, tb + q), max(deflection[1], ta - q, tb + q)]
         if n == samples:
@@ -443,21 +501,23 @@ def simulate(plant: ElbowPlant, controller: ElbowController, position_reference,
             X, xc = _rk4_continuous(X, xc, t, step, controller, position_reference, stiffness_reference, derivative)
         else:
             for i in range(substeps):
-                X = _rk4_held(X, i * step, step, tau, tau_k, rate, derivative)
+                X = _rk4_held(X, i * step, step, law, derivative)
             if xc:
-                xc = [xc[0] + rate * step * substeps]
+                xc = [law.torque_Nmm(step * substeps)]
         saturated += clipped
         if not all(math.isfinite(v) for v in X):
             raise SolverError(f"case {controller.case}: the closed loop diverged at t = {t:.3f} s")
     return record.result(controller.case, saturated / max(samples, 1), tuple(deflection), plant.cte.range_rad)
 
 
-def _rk4_held(X, offset, h, tau, tau_k, rate, derivative):
-    """One RK4 step with tau_k held and tau = tau + rate * (time since the sample)."""
-    k1 = derivative(X, tau + rate * offset, tau_k)
-    k2 = derivative([x + 0.5 * h * d for x, d in zip(X, k1)], tau + rate * (offset + 0.5 * h), tau_k)
-    k3 = derivative([x + 0.5 * h * d for x, d in zip(X, k2)], tau + rate * (offset + 0.5 * h), tau_k)
-    k4 = derivative([x + h * d for x, d in zip(X, k3)], tau + rate * (offset + h), tau_k)
+def _rk4_held(X, offset, h, law, derivative):
+    """One RK4 step with the sample's law: tau_k held, tau its mean over the step (a compensator
+    that relaxes within the step acts through that mean)."""
+    tau, tau_k = law.mean_torque_Nmm(offset, offset + h), law.stiffness_input_Nmm
+    k1 = derivative(X, tau, tau_k)
+    k2 = derivative([x + 0.5 * h * d for x, d in zip(X, k1)], tau, tau_k)
+    k3 = derivative([x + 0.5 * h * d for x, d in zip(X, k2)], tau, tau_k)
+    k4 = derivative([x + h * d for x, d in zip(X, k3)], tau, tau_k)
     return [x + h / 6.0 * (a + 2 * b + 2 * c + d) for x, a, b, c, d in zip(X, k1, k2, k3, k4)]
 
 
