@@ -13,10 +13,12 @@ from dataclasses import dataclass
 
 from ..errors import StudyError
 from .control import CASES, ElbowController, ElbowDevice, ElbowPlant, ElbowRun, SimulationSettings, simulate
+from .linear import equal_bandwidth_pole
 from .model import ModelParameters
 from ..references import SmoothSine, SmoothSteps
 
 EXPERIMENTS = ("sine", "step")
+POLE_PLACEMENTS = ("equal_poles", "equal_bandwidth")
 
 
 @dataclass(frozen=True)
@@ -66,7 +68,10 @@ class ElbowControlSettings:
     """Controller and experiment settings (study table ``[elbow_control]``; rad, s, N*mm/rad).
 
     Poles: every pole of the position chain at -position_pole_rad_per_s, of the stiffness chain at
-    -stiffness_pole_rad_per_s (eqs 41-42 and 63 by pole placement).
+    -stiffness_pole_rad_per_s (eqs 41-42 and 63 by pole placement). ``pole_placement``
+    "equal_poles" puts the position poles there whatever the chain's order; "equal_bandwidth"
+    there for case b's order-3 chain and, for the order-4 chains of cases a and c, at the pole of
+    the same -3 dB bandwidth (:func:`~.linear.equal_bandwidth_pole`, 1.172x further out).
     """
 
     position_pole_rad_per_s: float = 60.0
@@ -85,8 +90,12 @@ class ElbowControlSettings:
     position_noise_rad: float = 0.0
     velocity_noise_rad_per_s: float = 0.0
     seed: int = 0
+    pole_placement: str = "equal_poles"
 
     def __post_init__(self):
+        if self.pole_placement not in POLE_PLACEMENTS:
+            raise StudyError(f"elbow_control.pole_placement must be one of {', '.join(POLE_PLACEMENTS)}, "
+                             f"got {self.pole_placement!r}")
         for name, unit in (("position_pole_rad_per_s", "rad/s"), ("stiffness_pole_rad_per_s", "rad/s"),
                            ("duration_s", "s"), ("sine_frequency_Hz", "Hz"), ("sine_ramp_s", "s"),
                            ("transition_s", "s"), ("stiffness_initial_Nmm_per_rad", "N*mm/rad")):
@@ -97,6 +106,12 @@ class ElbowControlSettings:
             raise StudyError("elbow_control.stiffness_steps: every stiffness must be positive (N*mm/rad)")
         self.references("sine"), self.references("step")  # validates the step lists
         self.simulation()
+
+    def position_pole_rad_per_s_of(self, case: str) -> float:
+        """The repeated position pole of a case's chain (rad/s, positive: the pole is at minus it)."""
+        if self.pole_placement == "equal_poles" or case == "b":
+            return self.position_pole_rad_per_s
+        return equal_bandwidth_pole(self.position_pole_rad_per_s, 4, 3)
 
     def simulation(self) -> SimulationSettings:
         return SimulationSettings(duration_s=self.duration_s, sample_rate_Hz=self.sample_rate_Hz, step_s=self.step_s,
@@ -155,7 +170,7 @@ def run_elbow_experiments(plant: ElbowPlant, model: ModelParameters, settings: E
         for uncertainty in uncertainties:
             wrong = model.perturbed(b1=uncertainty.b1, a2=uncertainty.a2, J_q=uncertainty.J_q)
             for case in cases:
-                controller = ElbowController(case, wrong, -settings.position_pole_rad_per_s,
+                controller = ElbowController(case, wrong, -settings.position_pole_rad_per_s_of(case),
                                              -settings.stiffness_pole_rad_per_s)
                 run = simulate(plant, controller, position, stiffness, settings.simulation())
                 run.label, run.experiment = uncertainty.label, experiment

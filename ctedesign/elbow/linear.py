@@ -26,3 +26,17 @@ def closed_loop_matrix(gains) -> np.ndarray:
     matrix = np.eye(n, k=1)
     matrix[-1, :] = -gains
     return matrix
+
+
+def chain_bandwidth_factor(order: int) -> float:
+    """-3 dB bandwidth of n poles at -w, (w / (s + w))^n, as a fraction of w: sqrt(2^(1/n) - 1)."""
+    if isinstance(order, bool) or not isinstance(order, int) or order < 1:
+        raise StudyError(f"a chain's order must be a whole number >= 1, got {order!r}")
+    return float(np.sqrt(2.0 ** (1.0 / order) - 1.0))
+
+
+def equal_bandwidth_pole(pole_rad_per_s: float, order: int, reference_order: int) -> float:
+    """The repeated pole (rad/s) that gives a chain of ``order`` integrators the -3 dB bandwidth of
+    ``reference_order`` poles at ``pole_rad_per_s``: the order-4 chain of cases a and c needs
+    poles 1.172x further out than the order-3 chain of case b."""
+    return pole_rad_per_s * chain_bandwidth_factor(reference_order) / chain_bandwidth_factor(order)

@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 
+from ..elbow.control import CASES
 from ..study.cte import Study
 from .common import _png
 
@@ -17,8 +18,8 @@ def elbow_control_text(result, identified) -> str:
         f"b1 = {model.b1_Nmms_per_rad:.2f} N*mm*s/rad, G = {model.gravity_torque_Nmm:.1f} N*mm",
         f"plant: {result.plant.cte.source} + b1; motor limit {result.plant.motor_torque_limit_Nmm:.0f} N*mm; "
         f"controller {'continuous' if result.settings.sample_rate_Hz is None else f'at {result.settings.sample_rate_Hz:g} Hz'}, "
-        f"poles -{result.settings.position_pole_rad_per_s:g} (position), -{result.settings.stiffness_pole_rad_per_s:g} "
-        "(stiffness) rad/s",
+        f"poles -{result.settings.position_pole_rad_per_s:g} (position{_order_four_poles(result.settings)}), "
+        f"-{result.settings.stiffness_pole_rad_per_s:g} (stiffness) rad/s",
         f"{'experiment':<10} {'case':<4} {'model':<22} {'RMS q err':>10} {'peak q err':>10} {'RMS k err':>10} "
         f"{'peak k err':>10} {'peak tau':>9} {'sat':>5}",
         f"{'':<10} {'':<4} {'':<22} {'deg':>10} {'deg':>10} {'N*mm/rad':>10} {'N*mm/rad':>10} {'N*mm':>9} {'%':>5}",
@@ -35,6 +36,13 @@ def elbow_control_text(result, identified) -> str:
 
 #: time series in the JSON are thinned to at most this rate (Hz)
 JSON_SERIES_RATE_HZ = 100.0
+
+
+def _order_four_poles(settings) -> str:
+    """What the text says of the order-4 chains' pole when it differs from case b's."""
+    if settings.pole_placement == "equal_poles":
+        return ""
+    return f"; cases a, c -{settings.position_pole_rad_per_s_of('c'):.1f}, the same bandwidth"
 
 
 def elbow_control_json(result, identified, study: Study) -> str:
@@ -64,6 +72,8 @@ def elbow_control_json(result, identified, study: Study) -> str:
         "motor_torque_limit_Nmm": result.plant.motor_torque_limit_Nmm,
         "sample_rate_Hz": result.settings.sample_rate_Hz,
         "position_pole_rad_per_s": -result.settings.position_pole_rad_per_s,
+        "pole_placement": result.settings.pole_placement,
+        "position_pole_by_case_rad_per_s": {case: -result.settings.position_pole_rad_per_s_of(case) for case in CASES},
         "stiffness_pole_rad_per_s": -result.settings.stiffness_pole_rad_per_s,
         "runs": runs,
     }

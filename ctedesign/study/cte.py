@@ -69,7 +69,7 @@ _ELBOW_CONTROL_NUMBERS = {
     "transition_s": "s", "velocity_noise_rad_per_s": "rad/s"}
 _ELBOW_CONTROL_KEYS = tuple(_ELBOW_CONTROL_NUMBERS) + (
     "sample_rate_Hz", "sine_amplitude_deg", "sine_amplitude_rad", "position_steps_deg", "position_steps_rad",
-    "stiffness_steps_Nmm_per_rad", "position_noise_deg", "position_noise_rad", "seed")
+    "stiffness_steps_Nmm_per_rad", "position_noise_deg", "position_noise_rad", "seed", "pole_placement")
 _SWEEP_KEYS = ("method", "samples", "seed", "parameters")
 _SWEEP_PARAMETER_KEYS = ("values", "range", "count", "bounds")
 #: what a command's progress says while a continuum root model's zones are built (FE, seconds)
@@ -577,6 +577,10 @@ def _elbow_control(table: dict) -> ElbowControlSettings:
         values["stiffness_steps_Nmm_per_rad"] = _pairs(table, "stiffness_steps_Nmm_per_rad", "[time_s, N*mm/rad]")
     if "seed" in table:
         values["seed"] = _whole(table, "seed", "elbow_control.")
+    if "pole_placement" in table:
+        if not isinstance(table["pole_placement"], str):
+            raise StudyError("elbow_control.pole_placement must be a string (equal_poles or equal_bandwidth)")
+        values["pole_placement"] = table["pole_placement"]
     return ElbowControlSettings(**values)
 
 
