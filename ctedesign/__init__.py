@@ -7,8 +7,10 @@ lower layers; two packages on one layer do not import each other. Each package's
 its layer; tests/test_layout.py holds the code to this list.
 
   0  errors                                   the project's exceptions
-  1  units fileio materials references        angles and magnitudes, atomic writes, built-in
-                                              materials, smooth reference signals
+  1  units fileio processes materials references  angles and magnitudes, atomic writes and the
+                                              output rule, signals kept through native
+                                              libraries and workers bound to their parent,
+                                              built-in materials, smooth reference signals
   2  checks geometry                          a check's verdict and its table; the CTE's shape
   3  mechanics                                Exudyn statics and dynamics of a CTE, curve fits
   4  elbow wrist continuum                    the two joints (neither imports the other); the

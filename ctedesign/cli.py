@@ -26,7 +26,7 @@ class AngleType(click.ParamType):
         if isinstance(value, float):
             return value
         try:
-            return parse_angle(value, field=f"--{param.name.replace('_', '-')}" if param else "angle")
+            return parse_angle(value, field=param.opts[0] if param and param.opts else "angle")
         except CtedesignError as error:
             self.fail(str(error), param, ctx)
 
@@ -68,7 +68,19 @@ MAX_WHOLE_DIGITS = 20
 WHOLE = WholeType()
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]}, invoke_without_command=True)
+class PipeClosed(Exception):
+    """stdout's reader went away (``ctedesign ... | head``): raised in place of click's silent exit 1."""
+
+
+class _Group(click.Group):
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except BrokenPipeError:
+            raise PipeClosed() from None
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]}, invoke_without_command=True)
 @click.version_option(__version__, prog_name="ctedesign")
 @click.pass_context
 def cli(ctx):
@@ -146,39 +158,58 @@ def _echo_model_warnings(loaded, result):
 OUTPUT_SUFFIXES = {"plot_path": ".png", "stl_path": ".stl", "threemf_path": ".3mf"}
 
 
-def _check_output_options():
-    """Refuse, naming the option, an empty output path, a file name whose suffix is not the format
-    written (OUTPUT_SUFFIXES), and one file given to two outputs."""
+#: command parameters that name files the command reads (a sweep-report DIRECTORY holds its store)
+INPUT_PARAMS = ("study", "measured_path", "directory")
+
+
+def _check_output_options(*derived, new_folder=None):
+    """Refuse, naming the option, before any work: an empty output path, a file name whose suffix is
+    not the format written (OUTPUT_SUFFIXES), and any output that breaks the output rule of
+    :func:`ctedesign.fileio.check_output_paths` (it would replace an input or another output, is a
+    folder, a dangling symlink, in a missing folder, or holds a control character). The outputs are
+    the command's ``*_path`` options and ``derived`` ``(label, path)`` pairs: default names (--out)
+    and names made from a prefix or in the folder ``new_folder`` that the command creates; the inputs
+    are the INPUT_PARAMS the command has."""
     from pathlib import Path
+
+    from .fileio import OutputPathError, check_output_paths
 
     ctx = click.get_current_context()
-    seen = {}
+    outputs, inputs = [], []
     for param in ctx.command.params:
         value = ctx.params.get(param.name)
-        if not param.name.endswith(("_path", "_prefix", "_dir")) or value is None:
+        if value is None:
             continue
-        option = param.opts[0]
+        label = param.opts[0] if param.opts[0].startswith("-") else param.name.upper()
+        if param.name in INPUT_PARAMS:
+            inputs.append((label, value))
+            if param.name == "directory":
+                from .sweep.core import DATABASE_NAME
+
+                inputs.append((f"the store of {label}", str(Path(value) / DATABASE_NAME)))
+            continue
+        if not param.name.endswith(("_path", "_prefix", "_dir")):
+            continue
         if value == "":
-            raise click.UsageError(f"{option}: the path is empty")
+            raise click.UsageError(f"{label}: the path is empty")
         suffix = OUTPUT_SUFFIXES.get(param.name)
         if suffix and Path(value).suffix.lower() != suffix:
-            raise click.UsageError(f"{option} writes {suffix[1:].upper()}: {value} must end in {suffix}")
-        if value != "-" and param.name.endswith("_path"):
-            target = Path(value).resolve()
-            if target in seen:
-                raise click.UsageError(f"{seen[target]} and {option} name the same file {value}")
-            seen[target] = option
+            raise click.UsageError(f"{label} writes {suffix[1:].upper()}: {value} must end in {suffix}")
+        if param.name.endswith("_path"):
+            outputs.append((label, value))
+    try:
+        every = {(label, str(path)): path for label, path in outputs + list(derived) if path is not None}
+        check_output_paths([(label, path) for (label, _), path in every.items()], inputs,
+                           () if new_folder is None else (new_folder,))
+    except OutputPathError as error:
+        raise click.UsageError(str(error)) from None
 
 
-def _check_writable(*paths):
-    """Refuse, before any work, output paths whose folder does not exist ('-' is stdout; a plot
-    prefix names files beside it) and the output options :func:`_check_output_options` refuses."""
-    from pathlib import Path
-
-    _check_output_options()
-    for path in paths:
-        if path and path != "-" and not Path(path).resolve().parent.is_dir():
-            raise click.UsageError(f"cannot write {path}: no such folder {Path(path).resolve().parent}")
+def _check_writable(*paths, derived=()):
+    """Refuse, before any work, the output options :func:`_check_output_options` refuses (``paths``
+    are the command's output options, checked there by name) and the ``derived`` outputs."""
+    del paths  # the options are read from the command's parameters, with their names
+    _check_output_options(*derived)
 
 
 def _check_out_dir(out_dir):
@@ -191,16 +222,6 @@ def _check_out_dir(out_dir):
     if not out.resolve().parent.is_dir():
         raise click.UsageError(f"--out: cannot create {out}: no such folder {out.resolve().parent}")
     return out
-
-
-def _emit_text(path, text: str):
-    """Write ``text`` to ``path``, or to stdout for '-'."""
-    if not path:
-        return
-    if path == "-":
-        click.echo(text, nl=False)
-    else:
-        _write(path, text)
 
 
 def _wrote(paths, data_on_stdout: bool):
@@ -217,22 +238,24 @@ def _one_stdout(**paths):
         raise click.UsageError(f"{' and '.join(dashes)}: only one output can go to stdout ('-')")
 
 
+def _printable_name(path) -> str:
+    """A file's name for a comment or a line of text: control characters (a TOML comment may not hold
+    them, a newline would split the line) written as Python escapes."""
+    from pathlib import Path
+
+    name = Path(path).name
+    return name if name.isprintable() else repr(name)[1:-1]
+
+
 def _range_ends(loaded) -> list[float]:
     """The non-zero ends of a study's analysis range (rad): the angles a check compares by default."""
     return [a for a in (loaded.analysis.min_angle_rad, loaded.analysis.max_angle_rad) if a != 0]
 
 
 def _emit_json(path, document):
-    """Write a JSON document (a dict, or text already formatted) to ``path``, or stdout for '-'."""
-    import json
-
-    if not path:
-        return
-    text = document if isinstance(document, str) else json.dumps(document, indent=2, allow_nan=False) + "\n"
-    if path == "-":
-        click.echo(text, nl=False)
-    else:
-        _write(path, text)
+    """Write a JSON document (:func:`_json_text`) to ``path``, or stdout for '-'."""
+    if path:
+        _write_all([(path, _json_text(document))])
 
 
 @cli.command()
@@ -251,12 +274,10 @@ def curve(study, thickness, material, max_angle, step, elements, json_path, csv_
     result = _study_curve(loaded, "curve", quiet)
     _echo_model_warnings(loaded, result)
 
-    if json_path:
-        _emit_json(json_path, curve_json(result, loaded))
-    _emit_text(csv_path, curve_csv(result))
-    if plot_path:
-        title = f"{loaded.name}: {loaded.material.name}, H = {loaded.cte.thickness_mm:g} mm, B = {loaded.cte.width_mm:g} mm"
-        _write(plot_path, curve_plot_png(result, title))
+    title = f"{loaded.name}: {loaded.material.name}, H = {loaded.cte.thickness_mm:g} mm, B = {loaded.cte.width_mm:g} mm"
+    _write_all([(json_path, json_path and _json_text(curve_json(result, loaded))),
+                (csv_path, csv_path and curve_csv(result)),
+                (plot_path, plot_path and curve_plot_png(result, title))])
     data_on_stdout = "-" in (json_path, csv_path)
     if not data_on_stdout:
         click.echo(f"{loaded.name}: {loaded.cte.beams} beams, {loaded.material.name}, "
@@ -406,8 +427,10 @@ def _validate_wrist(ctx, study, json_path):
 @quiet_option
 def optimize(study, out_path, report_path, plot_path, method, workers, seed, max_iterations, quiet):
     """Optimise the design (CTE, or a wrist study's transmission) over the study's [optimize] variables."""
-    _check_writable(out_path, report_path, plot_path)
     from pathlib import Path
+
+    out_path = out_path or f"{Path(study).stem}_optimized.toml"
+    _check_writable(report_path, plot_path, derived=[("--out", out_path)])
 
     from .report import optimize as report
     from .errors import StudyError
@@ -428,14 +451,13 @@ def optimize(study, out_path, report_path, plot_path, method, workers, seed, max
         loaded = dataclasses.replace(loaded, optimize=dataclasses.replace(loaded.optimize, **changes))
     with Progress("optimize", "evaluations", quiet) as progress:
         result = optimize_study(loaded, progress)
-    out_path = out_path or f"{Path(study).stem}_optimized.toml"
-    header = (f"optimised by ctedesign optimize from {Path(study).name}: objective "
+    header = (f"optimised by ctedesign optimize from {_printable_name(study)}: objective "
               f"{loaded.optimize.objective}, {result.method}, {result.status}; "
               f"{result.verdict if result.feasible else 'INFEASIBLE (closest design found)'}")
-    _write(out_path, to_toml(result.study, header))
-    _emit_json(report_path, {"study": loaded.name, "output": out_path, **result.to_dict()})
-    if plot_path and result.best_curve is not None:
-        _write(plot_path, plot_png(result))
+    _write_all([(out_path, to_toml(result.study, header)),
+                (report_path, report_path and _json_text({"study": loaded.name, "output": out_path,
+                                                          **result.to_dict()})),
+                (plot_path if result.best_curve is not None else None, plot_path and plot_png(result))])
     if report_path != "-":
         click.echo(report.optimization_text(result))
         click.echo(f"optimised study written to {out_path}")
@@ -466,8 +488,10 @@ def optimize(study, out_path, report_path, plot_path, method, workers, seed, max
 @click.option("--plot", "plot_path", metavar="PATH.png", help="Measured, calibrated and uncalibrated model.")
 def calibrate(study, measured_path, joint_range, parameters, out_path, json_path, plot_path):
     """Fit material and geometry to a spring measured on the rig; write the calibrated study."""
-    _check_writable(out_path, json_path, plot_path)
     from pathlib import Path
+
+    default_out = None if out_path or joint_range is not None else f"{Path(study).stem}_calibrated.toml"
+    _check_writable(json_path, plot_path, derived=[("--out", default_out)])
 
     if (measured_path is None) == (joint_range is None):
         raise click.UsageError("give --measured RIG.csv or --joint-range LO,HI")
@@ -486,22 +510,23 @@ def calibrate(study, measured_path, joint_range, parameters, out_path, json_path
     names = [n.strip() for n in parameters.split(",")] if parameters is not None else None
     with Progress("calibrate", "model evaluations") as progress:
         result = fit(loaded, measurement, names, progress)
-    out_path = out_path or f"{Path(study).stem}_calibrated.toml"
+    out_path = out_path or default_out
     fitted = ", ".join(f"{p.name} {p.initial:.6g} -> {p.value:.6g} +- {p.standard_error:.3g} {p.unit}"
                        for p in result.parameters)
-    header = (f"calibrated by ctedesign calibrate from {Path(study).name} against {Path(measured_path).name}: "
+    header = (f"calibrated by ctedesign calibrate from {_printable_name(study)} against "
+              f"{_printable_name(measured_path)}: "
               f"{fitted}; residual RMS {result.residual_rms_Nmm:.4g} N*mm"
               + ("" if result.identifiable else "; NOT IDENTIFIABLE separately (see the correlation)"))
     calibrated_curve = static_curve(result.study)
     joint = joint_ranges(result)
-    _write(out_path, calibrated_toml(result, header))
-    _emit_json(json_path, {"study": loaded.name, "output": out_path, **result.to_dict(),
-                           "joint_stiffness_Nmm_per_rad": joint,
-                           "calibrated_curve": {k: v for k, v in calibrated_curve.to_dict().items()
-                                                if k in ("angle_deg", "torque_Nmm")}})
-    if plot_path:
-        _write(plot_path, calibration_plot_png(result, calibrated_curve, static_curve(loaded),
-                                               f"{loaded.name} calibrated against {Path(measured_path).name}"))
+    document = {"study": loaded.name, "output": out_path, **result.to_dict(), "joint_stiffness_Nmm_per_rad": joint,
+                "calibrated_curve": {k: v for k, v in calibrated_curve.to_dict().items()
+                                     if k in ("angle_deg", "torque_Nmm")}}
+    _write_all([(out_path, calibrated_toml(result, header)),
+                (json_path, json_path and _json_text(document)),
+                (plot_path, plot_path and calibration_plot_png(
+                    result, calibrated_curve, static_curve(loaded),
+                    f"{loaded.name} calibrated against {_printable_name(measured_path)}"))])
     if json_path != "-":
         click.echo(calibration_text(result, joint))
         click.echo(f"calibrated study written to {out_path}")
@@ -519,7 +544,11 @@ def _joint_range_check(study, joint_range, json_path):
     except ValueError:
         target = ()
     if len(target) != 2 or not (math.isfinite(target[0]) and 0 < target[0] < target[1] < math.inf):
-        raise click.UsageError(f"--joint-range: write LO,HI in N*mm/rad with 0 < LO < HI, got {joint_range!r}")
+        raise click.UsageError(f"--joint-range: write LO,HI in N*mm/rad with 0 < LO < HI, got {joint_range[:80]!r}")
+    for value in target:
+        problem = check_magnitude(value)
+        if problem:
+            raise click.UsageError(f"--joint-range: {problem} (N*mm/rad)")
     loaded = _load(study)
     with Progress("calibrate", "joint curves") as progress:
         check = table1_check(loaded, target, progress)
@@ -597,9 +626,9 @@ def hysteresis(study, thickness, material, max_angle, step, elements, json_path,
     loaded = _load(study, thickness, material, max_angle, step, elements)
     with Progress("hysteresis", quiet=quiet) as progress:
         identified = identify_cte(loaded, progress=progress)
-    _emit_json(json_path, hysteresis_json(identified, loaded))
-    if plot_path:
-        _write(plot_path, hysteresis_plot_png(identified, f"{loaded.name}: {loaded.material.name} hysteresis"))
+    _write_all([(json_path, json_path and _json_text(hysteresis_json(identified, loaded))),
+                (plot_path, plot_path and hysteresis_plot_png(identified,
+                                                              f"{loaded.name}: {loaded.material.name} hysteresis"))])
     if json_path != "-":
         click.echo(hysteresis_text(identified, loaded))
 
@@ -634,9 +663,12 @@ CASE_CHOICES = ["a", "b", "c", "all"]
 def control_elbow(study, case, uncertainties, experiment, plant_model, sample_rate, position_noise, velocity_noise,
                   seed, duration, json_path, plot_prefix, quiet):
     """Elbow position and stiffness control, cases a/b/c, the Sect. 6 experiments of seed 000."""
-    _check_writable(json_path, plot_prefix)
-    from .elbow.control import CASES
     from .elbow.experiments import DEFAULT_UNCERTAINTIES, EXPERIMENTS, ElbowControlSettings, Uncertainty
+
+    experiments = EXPERIMENTS if experiment == "all" else (experiment,)
+    plots = {name: f"{plot_prefix}_{name}.png" for name in experiments} if plot_prefix else {}
+    _check_writable(json_path, derived=[(f"--plot ({path})", path) for path in plots.values()])
+    from .elbow.control import CASES
     from .spring.pipeline import elbow_control_study
     from .report.elbow_control import elbow_control_json, elbow_control_plot_png, elbow_control_text
 
@@ -651,14 +683,12 @@ def control_elbow(study, case, uncertainties, experiment, plant_model, sample_ra
     loaded = dataclasses.replace(loaded, elbow_control=settings)
     scenarios = tuple(Uncertainty.parse(u) for u in uncertainties) or DEFAULT_UNCERTAINTIES
     cases = CASES if case == "all" else (case,)
-    experiments = EXPERIMENTS if experiment == "all" else (experiment,)
     with Progress("control elbow", "runs", quiet) as progress:
         result, identified = elbow_control_study(loaded, cases, scenarios, plant_model, progress,
                                                  experiments=experiments)
-    _emit_json(json_path, elbow_control_json(result, identified, loaded))
-    if plot_prefix:
-        _write_all([(f"{plot_prefix}_{name}.png", elbow_control_plot_png(result, name, f"{loaded.name}: {name} experiment"))
-                    for name in experiments])
+    _write_all([(json_path, json_path and _json_text(elbow_control_json(result, identified, loaded)))]
+               + [(path, elbow_control_plot_png(result, name, f"{loaded.name}: {name} experiment"))
+                  for name, path in plots.items()])
     if json_path != "-":
         click.echo(elbow_control_text(result, identified))
     outside = [r for r in result.runs if not r.within_cte_range]
@@ -681,7 +711,8 @@ def control_elbow(study, case, uncertainties, experiment, plant_model, sample_ra
 @quiet_option
 def control_wrist(study, preloads, sample_rate, quick, radius, center, json_path, plot_prefix, quiet):
     """Wrist P control and the Sect. 8.5 experiment of seed 001: circles loaded and unloaded, eq 28."""
-    _check_writable(json_path, plot_prefix)
+    plots = {name: f"{plot_prefix}_{name}.png" for name in ("circles", "series")} if plot_prefix else {}
+    _check_writable(json_path, derived=[(f"--plot ({path})", path) for path in plots.values()])
     from .wrist.experiments import WristControlSettings, run_wrist_experiment
     from .report.wrist_control import wrist_circles_plot_png, wrist_control_json, wrist_control_text, wrist_series_plot_png
     from .study.wrist import load_wrist_study
@@ -697,10 +728,9 @@ def control_wrist(study, preloads, sample_rate, quick, radius, center, json_path
                                        circle_radius_rad=settings.circle_radius_rad if radius is None else radius)
     with Progress("control wrist", "runs", quiet) as progress:
         result = run_wrist_experiment(loaded, settings, preloads or None, progress)
-    _emit_json(json_path, wrist_control_json(result))
-    if plot_prefix:
-        _write_all([(f"{plot_prefix}_circles.png", wrist_circles_plot_png(result, loaded.geometry, f"{loaded.name}: Sect. 8.5")),
-                    (f"{plot_prefix}_series.png", wrist_series_plot_png(result, f"{loaded.name}: stiffest preload"))])
+    _write_all([(json_path, json_path and _json_text(wrist_control_json(result)))]
+               + ([(plots["circles"], wrist_circles_plot_png(result, loaded.geometry, f"{loaded.name}: Sect. 8.5")),
+                   (plots["series"], wrist_series_plot_png(result, f"{loaded.name}: stiffest preload"))] if plots else []))
     if json_path != "-":
         click.echo(wrist_control_text(result))
 
@@ -715,10 +745,13 @@ def control_wrist(study, preloads, sample_rate, quick, radius, center, json_path
 @quiet_option
 def report_command(study, out_dir, quick, verify, measured_path, with_html, quiet):
     """Run the whole chain for a study and write one Markdown report with its figures into DIR."""
-    from .report.document import build_report
+    from pathlib import Path
 
-    _check_output_options()
+    from .report.document import REPORT_FILES, build_report
+
+    names = [name for name in REPORT_FILES if with_html or name != "report.html"]
     out = _check_out_dir(out_dir)
+    _check_output_options(*[(f"--out ({out / name})", str(out / name)) for name in names], new_folder=out_dir)
     with Progress("report", quiet=quiet) as progress:
         document = build_report(study, quick, verify, progress, measured_path)
     try:
@@ -726,11 +759,11 @@ def report_command(study, out_dir, quick, verify, measured_path, with_html, quie
     except OSError as error:
         raise click.UsageError(f"cannot create {out}: {error.strerror or error}") from None
     _write_all([(str(out / name), png) for name, png in document.figures.items()]
-               + [(str(out / "report.md"), document.markdown)])
+               + [(str(out / "report.md"), document.markdown)]
+               + ([(str(out / "report.html"), document.html)] if with_html else []))
     click.echo(f"wrote {out / 'report.md'} and {len(document.figures)} figures "
                f"({', '.join(document.figures)})")
     if with_html:
-        _write(str(out / "report.html"), document.html)
         click.echo(f"wrote {out / 'report.html'}")
 
 
@@ -766,9 +799,8 @@ def verify(ctx, study, thickness, material, max_angle, step, elements, angles, m
     with Progress("verify", quiet=quiet) as progress:
         result = verify_study(loaded, angle_list, mesh_size, int(order), tolerance / 100.0, not no_refine, progress,
                               law=law, solid=solid, layers=layers)
-    _emit_json(json_path, result.to_dict())
-    if plot_path:
-        _write(plot_path, verification_plot_png(result, _simulate(loaded, "verify", quiet)))
+    _write_all([(json_path, json_path and _json_text(result.to_dict())),
+                (plot_path, plot_path and verification_plot_png(result, _simulate(loaded, "verify", quiet)))])
     if json_path != "-":
         click.echo(verification_text(result))
     if not result.agrees:
@@ -787,11 +819,14 @@ def verify(ctx, study, thickness, material, max_angle, step, elements, angles, m
 @quiet_option
 def sweep(study, out_dir, jobs, scheduler, resume, quiet):
     """Simulate, fit and check every point of the study's [sweep]; rows go to DIR/sweep.sqlite."""
+    from pathlib import Path
+
     from .errors import StudyError
     from .sweep.core import DATABASE_NAME, run_sweep
 
-    _check_output_options()
     _check_out_dir(out_dir)
+    _check_output_options((f"--out ({Path(out_dir) / DATABASE_NAME})", str(Path(out_dir) / DATABASE_NAME)),
+                          new_folder=out_dir)
     loaded = _load(study)
     if loaded.sweep is None:
         raise StudyError(f"{study}: no [sweep] table")
@@ -822,19 +857,17 @@ def sweep_report(directory, csv_path, parquet_path, plot_path, sort_column, asce
 
     results = load_results(directory)
     best = best_rows(results, sort_column, top, ascending)
-    _emit_text(csv_path, sweep_csv(results))
     if parquet_path:
         try:
             import pyarrow  # noqa: F401
         except ImportError:
             raise click.UsageError("--parquet needs pyarrow: pip install 'ctedesign[parquet]'") from None
-        _write(parquet_path, sweep_parquet(results))
+    plot = None
     if plot_path:
-        curves = []
-        for row in best[:5]:
-            candidate = point_study(results, row)
-            curves.append(candidate.torque_curve())
-        _write(plot_path, sweep_plot_png(results, best[:5], curves))
+        curves = [point_study(results, row).torque_curve() for row in best[:5]]
+        plot = sweep_plot_png(results, best[:5], curves)
+    _write_all([(csv_path, csv_path and sweep_csv(results)),
+                (parquet_path, parquet_path and sweep_parquet(results)), (plot_path, plot)])
     if csv_path != "-":
         click.echo(sweep_text(results, best, sort_column, ascending))
 
@@ -876,9 +909,8 @@ def wrist_transmission(study, max_deflection, step, with_exudyn, json_path, plot
     curve = transmission_curve(loaded.transmission,
                                loaded.max_deflection_rad if max_deflection is None else max_deflection,
                                loaded.step_rad if step is None else step, with_exudyn)
-    _emit_json(json_path, curve)
-    if plot_path:
-        _write(plot_path, transmission_plot_png(curve, f"{loaded.name}: elastic transmission of one leg"))
+    _write_all([(json_path, json_path and _json_text(curve)),
+                (plot_path, plot_path and transmission_plot_png(curve, f"{loaded.name}: elastic transmission of one leg"))])
     if json_path != "-":
         click.echo(transmission_table(curve))
 
@@ -942,9 +974,8 @@ def wrist_stiffness(study, posture, preload, no_load, json_path, plot_path):
     reports = stiffness_sweep(loaded, posture, preloads, with_payload=not no_load, skipped=skipped)
     for message in skipped or ():
         click.echo(f"warning: left out: {message}", err=True)
-    _emit_json(json_path, reports)
-    if plot_path:
-        _write(plot_path, ellipse_plot_png(reports, f"{loaded.name}: compliance of the coupler"))
+    _write_all([(json_path, json_path and _json_text(reports)),
+                (plot_path, plot_path and ellipse_plot_png(reports, f"{loaded.name}: compliance of the coupler"))])
     if json_path != "-":
         click.echo(stiffness_table(reports))
 
@@ -972,23 +1003,37 @@ def wrist_workspace(study, preloads, step, no_load, json_path, plot_path):
     with Progress("wrist workspace", "postures") as progress:
         result = workspace_map(loaded, preloads or (0.0, 0.5), step, with_payload=not no_load, progress=progress)
     elapsed = time.perf_counter() - started
-    _emit_json(json_path, result)
-    if plot_path:
-        _write(plot_path, workspace_plot_png(result, f"{loaded.name}: workspace (reachable boundary in black)"))
+    _write_all([(json_path, json_path and _json_text(result)),
+                (plot_path, plot_path and workspace_plot_png(result,
+                                                             f"{loaded.name}: workspace (reachable boundary in black)"))])
     if json_path != "-":
         click.echo(workspace_text(result, elapsed))
 
 
 def _write(path: str, data: str | bytes):
+    """Write one output file whole (:func:`_write_all`)."""
     _write_all([(path, data)])
 
 
 def _write_all(files):
-    """Write every ``(path, data)`` whole, renamed together at the end (fileio.write_atomic_many)."""
+    """Write a command's outputs as one set: every ``(path, data)`` file whole, all renamed together
+    once all are complete (fileio.write_atomic_many), or none of them; then the one that is '-'
+    (stdout). A None path is skipped."""
+    files = [(path, data) for path, data in files if path]
     try:
-        write_atomic_many(files)
+        write_atomic_many([(path, data) for path, data in files if path != "-"])
     except OSError as error:
         raise click.UsageError(f"cannot write {error.filename}: {error.strerror or error}") from None
+    for path, data in files:
+        if path == "-":
+            click.echo(data, nl=False)
+
+
+def _json_text(document) -> str:
+    """A JSON document (a dict, or text already formatted), indented, with no NaN or inf."""
+    import json
+
+    return document if isinstance(document, str) else json.dumps(document, indent=2, allow_nan=False) + "\n"
 
 
 class Terminated(BaseException):
@@ -1004,6 +1049,19 @@ def _raise_terminated(signum, frame):
     raise Terminated(signum)
 
 
+def _stdout_to_devnull():
+    """After a broken pipe: point stdout at /dev/null, so that the interpreter's last flush of what is
+    still buffered does not fail again."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):  # stdout replaced by an object without a descriptor
+        pass
+
+
 def main(argv=None):
     """Entry point: run the CLI and turn every expected error into one line and an exit code.
     SIGTERM and SIGHUP end a command like Ctrl-C ("error: aborted"), with exit 128 + the signal."""
@@ -1012,7 +1070,8 @@ def main(argv=None):
     import warnings
 
     handled = (signal.SIGTERM, signal.SIGHUP) if threading.current_thread() is threading.main_thread() else ()
-    previous = {signum: signal.signal(signum, _raise_terminated) for signum in handled}
+    previous = {signum: signal.signal(signum, _raise_terminated) for signum in handled
+                if signal.getsignal(signum) is not signal.SIG_IGN}  # nohup's inherited 'ignore' holds
     try:
         with warnings.catch_warnings():
             # numerical warnings (overflow, invalid value): results are checked for NaN and inf and
@@ -1033,6 +1092,10 @@ def main(argv=None):
     except click.ClickException as error:
         click.echo(f"error: {error.format_message()}", err=True)
         code = error.exit_code
+    except (PipeClosed, BrokenPipeError):
+        _stdout_to_devnull()
+        click.echo("error: the output pipe was closed before the output ended (broken pipe)", err=True)
+        code = EXIT_FAILED
     except (SolverError, StoreError) as error:
         click.echo(f"error: {error}", err=True)
         code = EXIT_FAILED

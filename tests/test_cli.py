@@ -290,7 +290,7 @@ def test_binary_study_file_step_too_small_and_missing_output_folder_are_one_line
     binary = tmp_path / "bin.toml"
     binary.write_bytes(b"\xff\xfe\x00bad")
     for args, message in ((["curve", str(binary)], "not a text (UTF-8) study file"),
-                          (["curve", ABS, "--step", "1e-9deg"], "at most 100000"),
+                          (["curve", ABS, "--step", "1e-9deg"], "at most 5000"),
                           (["optimize", str(STUDIES / "optimize_thickness_tpu.toml"), "--out",
                             str(tmp_path / "no" / "x.toml")], "no such folder")):
         code, _, err = run(capsys, *args)

@@ -106,7 +106,8 @@ def test_optimize_with_an_unreachable_target_says_target_missed_and_exits_1(caps
     text = (head + '[optimize.variables]\n"cte.control_points[2][0]" = [15.0, 24.0]\n"cte.control_points[2][1]" = [1.4, 1.9]\n\n'
             + tail[tail.index("# The elbow device"):])
     out_path = tmp_path / "best.toml"
-    code, out, err = run(capsys, "optimize", write(tmp_path, text), "--out", out_path, "--report", tmp_path / "r.json")
+    code, out, err = run(capsys, "optimize", write(tmp_path, text), "--out", out_path, "--report", tmp_path / "r.json",
+                         "--quiet")
     assert code == 1
     assert "target missed" in error_line(err)
     assert "TARGET MISSED" in out and "result: FEASIBLE\n" not in out
@@ -184,8 +185,9 @@ def test_elements_beyond_the_bound_are_refused_with_the_bound(capsys):
                                                                         "most 20 digits, got 61 characters")
     refused(capsys, "fit", ABS, "--degree", "9" * 400, match="at most 20 digits")
     refused(capsys, "curve", ABS, "--elements", "2000", "--step", "0.01deg", match="element-steps a curve may take")
-    refused(capsys, "curve", ABS, "--step", "0.0001deg", match="at most 100000")
-    refused(capsys, "curve", ABS, "--step", "0.0005deg", match="40 elements x 60000 angle steps exceeds")
+    refused(capsys, "curve", ABS, "--step", "0.0001deg", match="at most 5000")
+    refused(capsys, "curve", ABS, "--elements", "1000", "--step", "0.01deg",
+            match="1000 elements x 3000 angle steps exceeds")
 
 
 @pytest.mark.parametrize("text, match", [
@@ -526,7 +528,7 @@ def test_sigterm_and_sighup_end_a_sweep_like_ctrl_c(capsys, sweep_folder, signum
     study = write_study(sweep_folder, GRID_64, name="grid64.toml")
     out = sweep_folder / f"signal_{signum}"
     sweep = subprocess.Popen([sys.executable, "-m", "ctedesign.cli", "sweep", str(study), "--out", str(out),
-                              "--jobs", "2"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                              "--jobs", "2", "--quiet"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60.0
     while _stored(out) < 6 and time.monotonic() < deadline and sweep.poll() is None:
         time.sleep(0.01)

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..processes import signal_handlers_kept
 from ..errors import DesignError, MissingDependencyError, SolverError
 
 #: polygon vertices closer than this are merged before meshing (mm)
@@ -78,7 +79,8 @@ def mesh_polygons(contours: list[np.ndarray], size: MeshSize, refine_points: np.
 
     if not contours:
         raise DesignError("the outline has no contour to mesh")
-    gmsh.initialize(readConfigFiles=False, interruptible=False)  # keep Python's Ctrl-C handling
+    with signal_handlers_kept():  # gmsh resets SIGTERM and SIGHUP; interruptible=False keeps Ctrl-C
+        gmsh.initialize(readConfigFiles=False, interruptible=False)
     try:
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.option.setNumber("General.Verbosity", 0)

@@ -36,6 +36,7 @@ from scipy.spatial import cKDTree
 from skfem import Basis, BilinearForm, ElementTriP2, ElementVector, MeshTri2, asm
 from skfem.helpers import ddot, sym_grad, trace, eye
 
+from ..processes import signal_handlers_kept
 from ..errors import DesignError, SolverError
 
 #: end-effect margin excluded from the "middle" of a bar, along its centre line (in units of H): the
@@ -667,7 +668,8 @@ def _mesh(curves: dict, size, order: int = 2):
     Returns (MeshTri2, {name: boundary node coordinates (k, 2) including the end points})."""
     import gmsh
 
-    gmsh.initialize(readConfigFiles=False)
+    with signal_handlers_kept():  # gmsh resets SIGTERM and SIGHUP; interruptible=False keeps Ctrl-C
+        gmsh.initialize(readConfigFiles=False, interruptible=False)
     try:
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.option.setNumber("General.Verbosity", 0)

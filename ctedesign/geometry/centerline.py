@@ -15,6 +15,9 @@ _TABLE_SAMPLES_PER_MM = 40
 _TABLE_MIN_SAMPLES = 2001
 #: points per chord at which chordal_parameters measures the spline's deviation from the chord
 _CHORD_PROBES = 15
+#: vertices a straight centre line adds to its chordal measure: a tiny slope that keeps the measure
+#: strictly increasing (a straight line is then one chord)
+STRAIGHT_MEASURE = 1e-9
 
 
 def polar_to_xy(points_polar) -> np.ndarray:
@@ -171,6 +174,8 @@ class CenterLine:
         density = np.sqrt(np.abs(table["curvature"]) / (8.0 * tolerance_mm))
         measure = np.concatenate(
             ([0.0], np.cumsum(0.5 * (density[1:] + density[:-1]) * np.diff(table["arc"]))))
+        # strictly increasing, so that a straight stretch (zero curvature) still maps back to u
+        measure += STRAIGHT_MEASURE * table["arc"] / table["arc"][-1]
         count = max(1, int(np.ceil(measure[-1])))
         u = np.interp(np.linspace(0.0, measure[-1], count + 1), measure, table["u"])
         probe = np.linspace(0.0, 1.0, _CHORD_PROBES + 2)[1:-1]

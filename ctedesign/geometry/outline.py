@@ -174,14 +174,20 @@ def circle_segments(radius_mm: float, tolerance_mm: float) -> int:
 def root_fillet_radius_mm(design: CTEDesign, options: OutlineOptions) -> float:
     """Radius (mm) of the root fillets the part is printed with: the option's value, or by default
     DEFAULT_ROOT_FILLET_PER_THICKNESS * H kept between the nozzle diameter and
-    DEFAULT_ROOT_FILLET_MAX_MM; either way at most ROOT_FILLET_PER_RING_WALL of the thinner ring wall."""
+    DEFAULT_ROOT_FILLET_MAX_MM; at most ROOT_FILLET_PER_RING_WALL of the thinner ring wall (the
+    default is cut to it, a given radius beyond it is a :class:`DesignError`)."""
     wall = min(design.inner_ring_radius_mm - design.bore_radius_mm,
                design.outer_ring_radius_mm - design.outer_ring_inner_radius_mm)
+    largest = ROOT_FILLET_PER_RING_WALL * wall
     radius = options.root_fillet_mm
     if radius is None:
         radius = min(max(DEFAULT_ROOT_FILLET_PER_THICKNESS * design.thickness_mm, design.print_limits.nozzle_mm),
                      DEFAULT_ROOT_FILLET_MAX_MM)
-    return min(radius, ROOT_FILLET_PER_RING_WALL * wall)
+        return min(radius, largest)
+    if radius > largest:
+        raise DesignError(f"export.root_fillet_mm = {radius:g} mm is larger than the ring walls allow: at most "
+                          f"{largest:.4g} mm ({ROOT_FILLET_PER_RING_WALL:g} of the thinner wall, {wall:.4g} mm)")
+    return radius
 
 
 def cte_outline(design: CTEDesign, options: OutlineOptions | None = None) -> CTEOutline:

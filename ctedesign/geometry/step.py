@@ -15,6 +15,7 @@ import tempfile
 import numpy as np
 
 from ..errors import DesignError, MissingDependencyError
+from ..processes import signals_deferred
 from .cte import CTEDesign
 from .outline import (ROOT_FILLET_REACH, OutlineOptions, root_fillet_radius_mm, _bolt_centers, _check_options_fit, _inner_bolt_radius, _outer_bolt_radius,
                       _beam_path)
@@ -30,9 +31,12 @@ VERTEX_TOLERANCE_MM = 1e-5
 
 
 def require_ocp():
-    """Raise :class:`MissingDependencyError` naming the extra unless OCP imports."""
+    """Raise :class:`MissingDependencyError` naming the extra unless OCP imports. The import (seconds
+    of native code loading every OpenCascade module) runs with the stop signals held back: one that
+    arrives meanwhile is delivered after it, never lost or taken for a missing OpenCascade."""
     try:
-        import OCP  # noqa: F401 (the check is the import)
+        with signals_deferred():
+            import OCP  # noqa: F401 (the check is the import)
     except ImportError:
         raise MissingDependencyError(
             f"STEP export needs OpenCascade (OCP): pip install 'ctedesign[{CAD_EXTRA}]'") from None

@@ -39,6 +39,8 @@ exu.config.printToConsole = False
 SPECTRAL_RADIUS = 0.8
 #: most time steps of one hysteresis run (ramp and cycles)
 MAX_TIME_STEPS = 100_000
+#: largest drive amplitude (rad): half a turn each way, far beyond any spring's range (15 deg in the paper)
+MAX_AMPLITUDE_RAD = math.pi
 NEWTON_RELATIVE_TOLERANCE = 1e-8
 #: Exudyn 1.13.6 reports a CoordinateConstraint's force (Lagrange multiplier) after SolveDynamic with
 #: the opposite sign to the one after SolveStatic, which the statics' torque formula is pinned to;
@@ -73,6 +75,9 @@ class HysteresisSettings:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise DesignError(f"hysteresis.{name} must be positive, got {value} {unit}")
+        if self.amplitude_rad > MAX_AMPLITUDE_RAD:
+            raise DesignError(f"hysteresis.amplitude is {math.degrees(self.amplitude_rad):.4g} deg, more than half a turn "
+                              f"(at most {math.degrees(MAX_AMPLITUDE_RAD):g} deg)")
         for name, low in (("ramp_cycles", 1), ("cycles", 1), ("steps_per_cycle", 40), ("elements", 2)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:

@@ -62,8 +62,9 @@ NEWTON_RELATIVE_TOLERANCE = 1e-8
 NEWTON_ABSOLUTE_TOLERANCE_PER_EA = 1e-10
 #: a peak stress below this fraction of the limit counts as unstressed (no location reported)
 UNSTRESSED_FRACTION = 1e-9
-#: most output angles a curve may have (a guard against a step typed in the wrong unit)
-MAX_CURVE_POINTS = 100_000
+#: most output angles a curve may have (a guard against a step typed in the wrong unit; a curve holds
+#: about 50 kB per angle while it is solved, so 5000 angles take about 300 MB)
+MAX_CURVE_POINTS = 5000
 #: most beam elements along a centre line (mesh convergence needs about 40 to 160)
 MAX_ELEMENTS = 2000
 #: most elements x output angles of one curve (about a minute on one core)

@@ -17,6 +17,8 @@ processes) on a penalised objective, polished by SLSQP from its best feasible po
 
 import math
 import multiprocessing
+import os
+import signal
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -24,6 +26,7 @@ import numpy as np
 from scipy.optimize import differential_evolution, minimize
 
 from ..errors import CtedesignError, StudyError
+from ..processes import bind_to_parent, stop_resource_tracker
 from ..units import finite_or_none
 
 #: constraint value below which a constraint counts as active at the solution
@@ -281,9 +284,18 @@ class _Penalised:
         return evaluation.objective + PENALTY_WEIGHT * violation
 
 
+def _start_worker(parent: int):
+    """A pool worker leaves Ctrl-C and a closed terminal to the optimisation's process (which stops the
+    pool) and ends with it (:func:`ctedesign.processes.bind_to_parent`)."""
+    for signum in (signal.SIGINT, signal.SIGHUP):
+        signal.signal(signum, signal.SIG_IGN)
+    bind_to_parent(parent)
+
+
 def _differential_evolution(problem: DesignProblem, evaluate, record, settings) -> tuple[str, str]:
     workers = multiprocessing.cpu_count() if settings.workers == -1 else settings.workers
-    pool = multiprocessing.get_context("spawn").Pool(workers) if workers > 1 else None
+    pool = multiprocessing.get_context("spawn").Pool(workers, initializer=_start_worker,
+                                                     initargs=(os.getpid(),)) if workers > 1 else None
 
     def mapper(_, population):
         population = list(population)
@@ -295,8 +307,14 @@ def _differential_evolution(problem: DesignProblem, evaluate, record, settings) 
             lambda z: _Penalised.value(evaluate(z)), bounds=[(0.0, 1.0)] * len(problem.paths),
             x0=problem.start, seed=settings.seed, maxiter=settings.max_iterations,
             popsize=settings.population, polish=False, updating="deferred", workers=mapper, tol=1e-6)
-    finally:
+    except BaseException:  # Ctrl-C, SIGTERM, an error: the workers stop now, mid-population
         if pool:
-            pool.close()
+            pool.terminate()
             pool.join()
+            stop_resource_tracker()
+        raise
+    if pool:
+        pool.close()
+        pool.join()
+        stop_resource_tracker()
     return ("converged" if result.success else "stopped"), f"differential evolution: {result.message}"

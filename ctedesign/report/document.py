@@ -23,6 +23,9 @@ from ..study.cte import _read_toml
 QUICK_ELBOW_DURATION_S = 4.0
 QUICK_HYSTERESIS_ELEMENTS = 20
 QUICK_HYSTERESIS_STEPS = 100
+#: every file a report may write into its folder (the document, its HTML form and the figures)
+REPORT_FILES = ("report.md", "report.html", "curve.png", "hysteresis.png", "control_sine.png", "control_step.png",
+                "measured.png", "transmission.png", "compliance.png", "wrist_circles.png", "wrist_series.png")
 #: stiffness sweep of the wrist report (rad)
 WRIST_REPORT_PRELOADS_RAD = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6)
 
@@ -131,6 +134,7 @@ class _Sections:
         self.html.append(f"<pre>{html.escape(text.rstrip())}</pre>")
 
     def figure(self, name: str, png: bytes, caption: str):
+        assert name in REPORT_FILES, name  # the CLI checks these names against the inputs before the work
         self.figures[name] = png
         self.lines += [f"![{caption}]({name})", ""]
         source = "data:image/png;base64," + base64.b64encode(png).decode("ascii")

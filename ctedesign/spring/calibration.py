@@ -34,6 +34,8 @@ from scipy.interpolate import CubicSpline
 from scipy.optimize import least_squares
 
 from ..errors import CtedesignError, DesignError, SolverError, StudyError
+from ..fileio import read_regular_file
+from ..units import check_magnitude
 
 #: what may be fitted: name -> (design path, unit)
 PARAMETERS = {
@@ -112,13 +114,18 @@ class Measurement:
         return fit_sine(self)
 
 
+#: largest rig CSV read (bytes): a day of 1 kHz samples of three columns is about 60 MB
+MAX_MEASUREMENT_BYTES = 64_000_000
+#: most data rows of a rig CSV (each one model evaluation per fit iteration)
+MAX_MEASUREMENT_ROWS = 1_000_000
+
+
 def read_measurement(path: str | Path) -> Measurement:
     """Read a rig CSV (see the module docstring); every error names the file, line and column."""
     path = Path(path)
+    raw = read_regular_file(path, MAX_MEASUREMENT_BYTES, "a measurement", "rig data is a CSV text file")
     try:
-        text = path.read_text(encoding="utf-8-sig")  # a spreadsheet's byte-order mark is no column name
-    except OSError as error:
-        raise StudyError(f"{path}: cannot read the measurement ({error.strerror or error})") from None
+        text = raw.decode("utf-8-sig")  # a spreadsheet's byte-order mark is no column name
     except UnicodeDecodeError:
         raise StudyError(f"{path}: not a text (UTF-8) CSV file") from None
     return parse_measurement(text, str(path))
@@ -150,6 +157,9 @@ def parse_measurement(text: str, source: str = "measurement") -> Measurement:
         raise StudyError(f"{source}: no angle column (angle_deg or angle_rad) in the header")
     if "torque_Nmm" not in names:
         raise StudyError(f"{source}: no torque column (torque_Nmm) in the header")
+    if len(rows) - 1 > MAX_MEASUREMENT_ROWS:
+        raise StudyError(f"{source}: {len(rows) - 1} data rows, more than a measurement may have "
+                         f"({MAX_MEASUREMENT_ROWS})")
     values = {name: [] for name in names}
     for number, row in rows[1:]:
         if len(row) != len(names):
@@ -163,6 +173,10 @@ def parse_measurement(text: str, source: str = "measurement") -> Measurement:
             if not math.isfinite(value):
                 raise StudyError(f"{source} line {number}, column {name}: {cell.strip()!r} is not a finite "
                                  f"number ({COLUMNS[name]})")
+            problem = check_magnitude(value)
+            if problem:
+                raise StudyError(f"{source} line {number}, column {name}: {cell.strip()[:40]!r} {problem} "
+                                 f"({COLUMNS[name]})")
             values[name].append(value)
     if not values["torque_Nmm"]:
         raise StudyError(f"{source}: a header (line {header_line}) but no data rows")
@@ -440,6 +454,10 @@ def calibrate(study, measurement: Measurement, parameters=None, progress=None) -
     variance = float(np.sum(solution.fun**2)) / dof
     covariance = variance * np.linalg.pinv(jacobian.T @ jacobian)
     errors = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
+    if not (np.all(np.isfinite(values)) and np.all(np.isfinite(solution.fun)) and np.all(np.isfinite(errors))):
+        raise SolverError(f"calibration: the fit of {', '.join(names)} to {measurement.source} gave no finite result "
+                          f"(residual RMS {math.sqrt(variance * dof / measurement.points) if math.isfinite(variance) else variance:.4g} N*mm); "
+                          "check that torque_Nmm is in N*mm and the angles in the column's unit")
     with np.errstate(invalid="ignore", divide="ignore"):
         correlation = covariance / np.outer(errors, errors)
     pairs = [(names[i], names[j], float(correlation[i, j])) for i in range(len(names)) for j in range(i + 1, len(names))

@@ -8,15 +8,16 @@ may be given in ``_deg`` or ``_rad``. Unknown tables or keys are rejected so tha
 silently. Wrist studies have their own loader, :mod:`ctedesign.study.wrist`.
 """
 
+import codecs
 import dataclasses
 import math
 import re
-import stat
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import CtedesignError, StudyError
+from ..fileio import read_regular_file
 from ..units import check_magnitude
 from ..elbow.control import ElbowDevice
 from ..elbow.experiments import ElbowControlSettings
@@ -27,7 +28,7 @@ from ..mechanics.cte_dynamics import HysteresisSettings
 from ..mechanics.cte_statics import ROOT_MODELS, STRESS_MODELS, AnalysisSettings, TorqueCurve, torque_curve
 from ..mechanics.root_zone import CONTINUUM_ROOT_MODELS
 from .optimize_settings import DESIGN_CHECKS, OBJECTIVES, OptimizeSettings
-from .sweep_settings import SweepParameter, SweepSettings
+from .sweep_settings import MAX_SWEEP_POINTS, SweepParameter, SweepSettings
 from ..elbow.validation import Requirements
 
 KNOWN_TABLES = ("study", "cte", "material", "analysis", "print", "export", "requirements", "optimize",
@@ -407,6 +408,8 @@ def _sweep_parameter(path: str, spec, study: Study) -> SweepParameter:
         count = spec.get("count")
         if isinstance(count, bool) or not isinstance(count, int) or count < 2:
             raise StudyError(f"{prefix}.count must be a whole number >= 2 with range, got {count!r}")
+        if count > MAX_SWEEP_POINTS:
+            raise StudyError(f"{prefix}.count is {count}, more than a sweep may have ({MAX_SWEEP_POINTS} points)")
         if not low < high:
             raise StudyError(f"{prefix}: empty range [{low}, {high}] (low must be below high)")
         step = (high - low) / (count - 1)
@@ -651,20 +654,11 @@ _INT64 = 2**63
 
 def _read_toml(path: Path) -> tuple[str, dict]:
     """The file's text and its parsed tables, every number in it checked by :func:`check_numbers`;
-    errors name the file. Only a regular file of at most MAX_STUDY_BYTES is read."""
-    try:
-        info = path.stat()
-        if not stat.S_ISREG(info.st_mode):
-            raise StudyError(f"{path}: not a regular file (a study is a TOML text file)")
-        if info.st_size > MAX_STUDY_BYTES:
-            raise StudyError(f"{path}: {info.st_size} bytes, larger than a study may be "
-                             f"({MAX_STUDY_BYTES} bytes)")
-        with open(path, "rb") as handle:
-            raw = handle.read(MAX_STUDY_BYTES + 1)
-    except OSError as error:
-        raise StudyError(f"{path}: cannot read study file ({error.strerror or error})") from None
-    if len(raw) > MAX_STUDY_BYTES:
-        raise StudyError(f"{path}: larger than a study may be ({MAX_STUDY_BYTES} bytes)")
+    errors name the file. Only a regular file of at most MAX_STUDY_BYTES is read; a UTF-8 byte-order
+    mark (a Windows editor's) is skipped."""
+    raw = read_regular_file(path, MAX_STUDY_BYTES, "a study", "a study is a TOML text file")
+    if raw.startswith(codecs.BOM_UTF8):
+        raw = raw[len(codecs.BOM_UTF8):]
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:

@@ -13,6 +13,9 @@ from dataclasses import dataclass
 from ..errors import StudyError
 
 METHODS = ("grid", "latin_hypercube", "sobol")
+#: most points of a sweep, in total over its axes and samples (at a few points per second a million
+#: is days of work; the bound keeps a typo such as count = 100000000 from allocating gigabytes)
+MAX_SWEEP_POINTS = 1_000_000
 SAMPLING_METHODS = ("latin_hypercube", "sobol")
 
 
@@ -66,6 +69,12 @@ class SweepSettings:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise StudyError(f"sweep.seed must be a whole number >= 0, got {self.seed!r}")
         sampled = [p.path for p in self.parameters if p.sampled]
+        if isinstance(self.samples, int) and self.samples > MAX_SWEEP_POINTS:
+            raise StudyError(f"sweep.samples is {self.samples}, more than a sweep may have ({MAX_SWEEP_POINTS} points)")
+        combinations = math.prod(len(p.values) for p in self.parameters if not p.sampled)
+        if combinations * (self.samples if isinstance(self.samples, int) and self.samples > 0 else 1) > MAX_SWEEP_POINTS:
+            raise StudyError(f"sweep: {combinations} grid combinations{f' x {self.samples} samples' if self.samples else ''}"
+                             f" is more points than a sweep may have ({MAX_SWEEP_POINTS})")
         if self.method == "grid":
             if sampled:
                 raise StudyError(f"sweep.parameters.{sampled[0]}: bounds are for sampling "

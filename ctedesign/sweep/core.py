@@ -26,8 +26,6 @@ import math
 import multiprocessing
 import os
 import sqlite3
-import sys
-import threading
 import time
 import tomllib
 import urllib.parse
@@ -39,9 +37,10 @@ import numpy as np
 
 from .. import __version__
 from ..errors import CtedesignError, DesignError, SolverError, StoreError, StudyError
-from ..study.cte import Study, study_from_dict
+from ..processes import bind_to_parent, stop_resource_tracker
+from ..study.cte import MAX_STUDY_BYTES, Study, parse_toml, study_from_dict
 from ..study.optimize_settings import MAX_WORKERS
-from ..study.sweep_settings import SweepSettings
+from ..study.sweep_settings import MAX_SWEEP_POINTS, SweepSettings
 
 DATABASE_NAME = "sweep.sqlite"
 LOCK_NAME = "sweep.lock"
@@ -52,10 +51,6 @@ TASKS_IN_FLIGHT_PER_WORKER = 4
 #: points per dask task: a 20 ms point is too short a task for the scheduler (each costs about a
 #: millisecond of its time); 8 make a task of about 0.2 s
 DASK_POINTS_PER_TASK = 8
-#: how often a local worker checks that the sweep that started it is still alive (s)
-PARENT_POLL_S = 0.5
-#: prctl option: signal sent to this process when its parent dies (linux/prctl.h)
-PR_SET_PDEATHSIG = 1
 #: how long to try to reach a dask scheduler given by address (s)
 SCHEDULER_CONNECT_TIMEOUT_S = 10
 
@@ -240,7 +235,10 @@ def _evaluator_from_text(text: str, name: str) -> _StudyEvaluator:
 
 
 def _study_from_text(text: str, name: str) -> Study:
-    return dataclasses.replace(study_from_dict(tomllib.loads(text), name), source_text=text)
+    """The study a store holds, read by the bounds of a study file (size, nesting, numbers)."""
+    if len(text.encode("utf-8", "surrogatepass")) > MAX_STUDY_BYTES:
+        raise StudyError(f"the stored study is larger than a study may be ({MAX_STUDY_BYTES} bytes)")
+    return dataclasses.replace(study_from_dict(parse_toml(text, "the stored study"), name), source_text=text)
 
 
 # --- the store ------------------------------------------------------------------------------------
@@ -257,6 +255,8 @@ class SweepStore:
         cannot keep its shared-memory file) is opened immutable."""
         self.directory = Path(directory)
         self.path = self.directory / DATABASE_NAME
+        if self.path.exists() and not self.path.is_file():
+            raise StudyError(f"{self.path}: not a regular file (a sweep store is an SQLite file)")
         try:
             if read_only:
                 self.connection = self._connect_read_only()
@@ -283,14 +283,18 @@ class SweepStore:
         self.connection.close()
 
     def meta(self) -> dict:
-        """The stored meta values, {} for a new store."""
+        """The stored meta values, {} for a new store; those of an existing store checked by
+        :func:`_check_meta`."""
         try:
             tables = {r[0] for r in self.connection.execute("SELECT name FROM sqlite_master WHERE type='table'")}
             if "meta" not in tables:
                 return {}
-            return {key: json.loads(value) for key, value in self.connection.execute("SELECT key, value FROM meta")}
-        except (sqlite3.Error, ValueError) as error:
-            raise StudyError(f"{self.path}: not a ctedesign sweep store ({error})") from None
+            meta = {key: json.loads(value) for key, value in self.connection.execute("SELECT key, value FROM meta")}
+        except (sqlite3.Error, ValueError, TypeError, RecursionError) as error:
+            raise StudyError(f"{self.path}: not a ctedesign sweep store ({str(error)[:200]})") from None
+        if meta.get("store_format") == STORE_FORMAT:
+            _check_meta(meta, self.path)
+        return meta
 
     def create(self, meta: dict, parameter_columns: list[tuple[str, str]]):
         """Create both tables and the meta values in one transaction (none of them on a full disk)."""
@@ -318,7 +322,10 @@ class SweepStore:
         self.connection.execute("COMMIT")
 
     def finished_ids(self) -> set[int]:
-        return {r[0] for r in self.connection.execute("SELECT point_id FROM points")}
+        try:
+            return {r[0] for r in self.connection.execute("SELECT point_id FROM points")}
+        except sqlite3.DatabaseError as error:
+            raise StudyError(f"{self.path}: not a usable ctedesign sweep store ({str(error)[:200]})") from None
 
     def insert(self, row: dict):
         """Store one row in its own committed transaction; a point id stored twice is an error. A
@@ -344,11 +351,68 @@ class SweepStore:
         for values in cursor:
             yield dict(zip(names, values))
 
+    def checked_rows(self, meta: dict) -> list[dict]:
+        """Every stored row (:meth:`rows`), refused unless the table has the result and parameter
+        columns, at most ``point_count`` rows and each value of its column's kind (a store edited by
+        hand or by another program)."""
+        columns = self.columns()
+        missing = [name for name in ("point_id", *meta["parameters"], *RESULT_NAMES) if name not in columns]
+        if missing:
+            raise StudyError(f"the points table has no column {missing[0]!r}")
+        stored = self.connection.execute("SELECT COUNT(*) FROM points").fetchone()[0]
+        if stored > meta["point_count"]:
+            raise StudyError(f"{stored} stored points, more than the sweep's {meta['point_count']}")
+        kinds = {name: kind.split()[0] for name, kind, _ in RESULT_COLUMNS}
+        rows = []
+        for row in self.rows():
+            _check_row(row, kinds, meta)
+            rows.append(row)
+        return rows
+
     def status_counts(self) -> dict:
         counts = dict.fromkeys(STATUSES, 0)
         counts.update(self.connection.execute("SELECT status, COUNT(*) FROM points GROUP BY status").fetchall())
         counts["passed"] = self.connection.execute("SELECT COUNT(*) FROM points WHERE passed = 1").fetchone()[0]
         return counts
+
+
+#: Python types a stored value of each SQLite column kind may have (None: no value)
+_KIND_TYPES = {"TEXT": (str,), "REAL": (int, float), "INTEGER": (int,)}
+#: meta values a store must hold, with their types
+_META_TYPES = {"study_name": str, "study_text": str, "definition": dict, "definition_sha256": str,
+               "points_sha256": str, "point_count": int, "parameters": list}
+
+
+def _check_meta(meta: dict, path: Path):
+    """Refuse a store whose meta values are missing or of the wrong type (StudyError naming the key)."""
+    for key, kind in _META_TYPES.items():
+        if key not in meta:
+            raise StudyError(f"{path}: not a usable ctedesign sweep store (no {key} in its meta table)")
+        if isinstance(meta[key], bool) or not isinstance(meta[key], kind):
+            raise StudyError(f"{path}: not a usable ctedesign sweep store (meta {key} is not a {kind.__name__})")
+    if not 0 < meta["point_count"] <= MAX_SWEEP_POINTS:
+        raise StudyError(f"{path}: not a usable ctedesign sweep store (meta point_count {meta['point_count']} "
+                         f"is not 1 .. {MAX_SWEEP_POINTS})")
+    if not meta["parameters"] or not all(isinstance(p, str) for p in meta["parameters"]):
+        raise StudyError(f"{path}: not a usable ctedesign sweep store (meta parameters is not a list of paths)")
+
+
+def _check_row(row: dict, kinds: dict, meta: dict):
+    point_id = row["point_id"]
+    if isinstance(point_id, bool) or not isinstance(point_id, int) or not 0 <= point_id < meta["point_count"]:
+        raise StudyError(f"a stored point_id {str(point_id)[:40]!r} is not 0 .. {meta['point_count'] - 1}")
+    if row["status"] not in STATUSES:
+        raise StudyError(f"point {point_id}: status {str(row['status'])[:40]!r} is not one of {', '.join(STATUSES)}")
+    for name, kind in kinds.items():
+        value = row[name]
+        if value is not None and (isinstance(value, bool) or not isinstance(value, _KIND_TYPES[kind])):
+            raise StudyError(f"point {point_id}: {name} holds {type(value).__name__} data, not {kind}")
+        if kind == "REAL" and value is not None and not math.isfinite(value):
+            raise StudyError(f"point {point_id}: {name} is {value!r}, not a finite number")
+    for name in meta["parameters"]:
+        value = row[name]
+        if value is None or isinstance(value, bytes) or (isinstance(value, float) and not math.isfinite(value)):
+            raise StudyError(f"point {point_id}: parameter {name} holds {str(value)[:40]!r}")
 
 
 def _storage_failure(error: sqlite3.Error) -> bool:
@@ -400,10 +464,14 @@ def _open_store(directory: Path, study: Study, points_hash: str) -> SweepStore:
         return store
     try:
         if meta.get("store_format") != STORE_FORMAT:
-            raise StudyError(f"{store.path}: store format {meta.get('store_format')} is not {STORE_FORMAT} "
+            raise StudyError(f"{store.path}: store format {str(meta.get('store_format'))[:40]} is not {STORE_FORMAT} "
                              "(written by another ctedesign version); sweep into a new --out directory")
         if meta["definition_sha256"] != _digest(definition):
-            old, new = _flatten(meta["definition"]), _flatten(definition)
+            try:
+                old = _flatten(meta["definition"])
+            except RecursionError:
+                raise StudyError(f"{store.path}: not a usable ctedesign sweep store (its definition nests too deep)") from None
+            new = _flatten(definition)
             changed = sorted(k for k in old.keys() | new.keys() if old.get(k) != new.get(k))
             raise StudyError(f"{directory} holds a sweep of a different study ({', '.join(changed[:4])}"
                              f"{', ...' if len(changed) > 4 else ''} changed since); refusing to mix results: "
@@ -476,6 +544,9 @@ def run_sweep(study: Study, directory: str | Path, jobs: int | None = None, sche
         store = _open_store(directory, study, points_digest(settings))
         try:
             finished = store.finished_ids()
+            if not all(isinstance(i, int) and not isinstance(i, bool) for i in finished) or len(finished) > total:
+                raise StudyError(f"{store.path}: not a usable ctedesign sweep store (its point ids are not "
+                                 f"0 .. {total - 1})")
             skipped = len(finished)
             pending = ((i, v) for i, v in iter_points(settings) if i not in finished)
             if progress:
@@ -526,20 +597,7 @@ def _local_rows(evaluator: _StudyEvaluator, pending, jobs: int | None) -> Iterat
     finally:
         pool.shutdown(wait=True, cancel_futures=True)  # joins the workers
         del pool
-        _stop_resource_tracker()
-
-
-def _stop_resource_tracker():
-    """Stop (and wait for) multiprocessing's resource-tracker process that the spawned pool started:
-    left alone it outlives the sweep until the interpreter exits. The pool's semaphores are collected
-    first, so that none restarts it; the next pool starts a new one."""
-    import gc
-    from multiprocessing import resource_tracker
-
-    gc.collect()
-    stop = getattr(resource_tracker._resource_tracker, "_stop", None)  # CPython 3.8+
-    if stop is not None:
-        stop()
+        stop_resource_tracker()
 
 
 def _worker_result(future) -> dict:
@@ -554,34 +612,11 @@ _worker_evaluator: _StudyEvaluator | None = None
 
 
 def _set_worker_evaluator(evaluator: _StudyEvaluator, parent: int):
-    """Initialise a pool worker: keep the evaluator, and exit when the sweep's process ``parent`` is
-    gone (a killed sweep must not leave its workers behind, waiting forever for work). The parent's
-    pid comes from the parent itself: a worker that starts after the kill has already been
-    reparented, so its own getppid() would name the wrong process."""
+    """Initialise a pool worker: keep the evaluator, and end with the sweep's process ``parent``
+    (:func:`ctedesign.processes.bind_to_parent`)."""
     global _worker_evaluator
     _worker_evaluator = evaluator
-    _die_with_parent()
-
-    def exit_with_parent():
-        while os.getppid() == parent:
-            time.sleep(PARENT_POLL_S)
-        os._exit(1)
-
-    threading.Thread(target=exit_with_parent, daemon=True, name="exit-with-parent").start()
-
-
-def _die_with_parent():
-    """Linux: have the kernel kill this worker the moment the process that started it dies (a
-    SIGKILLed sweep), instead of up to PARENT_POLL_S later; elsewhere the polling thread does it."""
-    if not sys.platform.startswith("linux"):
-        return
-    import ctypes
-    import signal
-
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
-    except (OSError, AttributeError):
-        pass
+    bind_to_parent(parent)
 
 
 def _evaluate_in_worker(point_id: int, values: dict) -> dict:
@@ -596,7 +631,7 @@ def local_cluster(workers: int | None = None):
     from distributed import LocalCluster
 
     return LocalCluster(n_workers=workers or default_jobs(), threads_per_worker=1, processes=True,
-                        host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR,
+                        host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR, preload=["ctedesign.processes"],
                         scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
 
 
@@ -679,13 +714,18 @@ def load_results(directory: str | Path) -> SweepResults:
     try:
         meta = store.meta()
         if meta.get("store_format") != STORE_FORMAT:
-            raise StudyError(f"{store.path}: not a ctedesign sweep store of format {STORE_FORMAT}")
+            raise StudyError(f"not a ctedesign sweep store of format {STORE_FORMAT}")
         study = _study_from_text(meta["study_text"], meta["study_name"])
+        if study.sweep is None or [p.path for p in study.sweep.parameters] != meta["parameters"]:
+            raise StudyError("the stored study's [sweep] parameters are not the store's columns")
+        rows = tuple(store.checked_rows(meta))
         return SweepResults(directory=directory, study=study, parameters=tuple(meta["parameters"]),
-                            columns=tuple(store.columns()), rows=tuple(store.rows()),
-                            point_count=meta["point_count"])
+                            columns=tuple(store.columns()), rows=rows, point_count=meta["point_count"])
     except CtedesignError as error:
-        raise type(error)(f"{store.path}: {error}") from None
+        message = str(error)
+        raise type(error)(message if message.startswith(str(store.path)) else f"{store.path}: {message}") from None
+    except (sqlite3.Error, RecursionError) as error:
+        raise StudyError(f"{store.path}: not a usable ctedesign sweep store ({str(error)[:200]})") from None
     finally:
         store.close()
 

@@ -23,6 +23,8 @@ from .statics import saturation_preload
 
 #: most grid postures per preload (a guard against a mistyped step)
 MAX_GRID_POINTS = 40_000
+#: most postures of one workspace run, over all its preloads
+MAX_WORKSPACE_POSTURES = 4 * MAX_GRID_POINTS
 #: quantities of each map, with their units (None where the posture is not reachable)
 QUANTITIES = {
     "stiffness_min_Nmm_per_rad": "smallest eigenvalue of K_u at the unloaded equilibrium",
@@ -98,10 +100,14 @@ def workspace_map(study, preloads, step_rad: float, with_payload: bool = True, p
     wrist = study.wrist
     if not (math.isfinite(step_rad) and step_rad > 0):
         raise DesignError(f"the workspace grid step must be positive (an angle), got {step_rad!r} rad")
-    axis = grid_axis(wrist.geometry.tilt_limit_rad, step_rad)
-    if axis.size**2 > MAX_GRID_POINTS:
-        raise DesignError(f"the workspace step {math.degrees(step_rad):g} deg gives {axis.size**2} postures per "
+    per_axis = 2 * math.floor(wrist.geometry.tilt_limit_rad / step_rad + 1e-9) + 1  # before allocating it
+    if per_axis**2 > MAX_GRID_POINTS:
+        raise DesignError(f"the workspace step {math.degrees(step_rad):g} deg gives {per_axis**2} postures per "
                           f"preload; at most {MAX_GRID_POINTS} (use a larger step)")
+    if per_axis**2 * len(preloads) > MAX_WORKSPACE_POSTURES:
+        raise DesignError(f"{len(preloads)} preloads of {per_axis**2} postures each are {per_axis**2 * len(preloads)} "
+                          f"postures; at most {MAX_WORKSPACE_POSTURES} in one run (fewer preloads or a larger step)")
+    axis = grid_axis(wrist.geometry.tilt_limit_rad, step_rad)
     highest = wrist.transmission.deflection_range_rad
     for preload in preloads:
         if not (math.isfinite(preload) and 0 <= preload <= highest):
