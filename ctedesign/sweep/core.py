@@ -371,7 +371,11 @@ class SweepStore:
 
     def status_counts(self) -> dict:
         counts = dict.fromkeys(STATUSES, 0)
-        counts.update(self.connection.execute("SELECT status, COUNT(*) FROM points GROUP BY status").fetchall())
+        for status, count in self.connection.execute("SELECT status, COUNT(*) FROM points GROUP BY status"):
+            if status not in counts:
+                raise StudyError(f"{self.path}: not a usable ctedesign sweep store (a point's status is "
+                                 f"{str(status)[:40]!r}, not one of {', '.join(STATUSES)})")
+            counts[status] = count
         counts["passed"] = self.connection.execute("SELECT COUNT(*) FROM points WHERE passed = 1").fetchone()[0]
         return counts
 
@@ -479,6 +483,10 @@ def _open_store(directory: Path, study: Study, points_hash: str) -> SweepStore:
         if meta["points_sha256"] != points_hash:
             raise StudyError(f"{directory}: the same study generates different points here (another SciPy "
                              "sampler?); refusing to mix results: use another --out directory")
+        columns = store.columns()
+        missing = [n for n in ("point_id", *(p.path for p in study.sweep.parameters), *RESULT_NAMES) if n not in columns]
+        if missing:
+            raise StudyError(f"{store.path}: not a usable ctedesign sweep store (no column {missing[0]!r})")
     except BaseException:
         store.close()
         raise
@@ -544,7 +552,7 @@ def run_sweep(study: Study, directory: str | Path, jobs: int | None = None, sche
         store = _open_store(directory, study, points_digest(settings))
         try:
             finished = store.finished_ids()
-            if not all(isinstance(i, int) and not isinstance(i, bool) for i in finished) or len(finished) > total:
+            if not all(isinstance(i, int) and not isinstance(i, bool) and 0 <= i < total for i in finished):
                 raise StudyError(f"{store.path}: not a usable ctedesign sweep store (its point ids are not "
                                  f"0 .. {total - 1})")
             skipped = len(finished)
