@@ -11,33 +11,84 @@ from .cli_progress import Progress, quiet_option
 from .errors import CtedesignError, SolverError, StoreError
 from .fileio import write_atomic_many
 from .materials import BUILTIN_MATERIALS, builtin_material
-from .units import check_magnitude, parse_angle
+from .units import QUANTITY_UNITS, check_magnitude, parse_angle, parse_quantity
 
 EXIT_FAILED = 1  # the design or the simulation failed
 EXIT_BAD_INPUT = 2  # the user's input is wrong
 
 
+def _field(param) -> str:
+    return f"--{param.name.replace('_', '-')}" if param else "value"
+
+
 class AngleType(click.ParamType):
-    """An angle such as 15deg or 0.26rad (plain numbers are degrees), converted to radians."""
+    """An angle such as 15deg or 0.26rad (plain numbers are degrees), converted to radians.
+
+    ``radian_like_below_deg``: for a range or a limit, a bare number below it reads like radians
+    written without the unit; it is taken as degrees, with a warning that says so."""
 
     name = "angle"
+
+    def __init__(self, radian_like_below_deg: float | None = None):
+        self.radian_like_below_deg = radian_like_below_deg
 
     def convert(self, value, param, ctx):
         if isinstance(value, float):
             return value
         try:
-            return parse_angle(value, field=f"--{param.name.replace('_', '-')}" if param else "angle")
+            angle = parse_angle(value, field=_field(param))
         except CtedesignError as error:
             self.fail(str(error), param, ctx)
+        bare = str(value).strip().lstrip("+-").replace(".", "", 1).isdigit()
+        if bare and self.radian_like_below_deg and 0 < abs(math.degrees(angle)) < self.radian_like_below_deg:
+            click.echo(f"warning: {_field(param)} {value} is read as {value} deg (a bare number is deg); "
+                       f"write {value}rad for radians", err=True)
+        return angle
 
 
 ANGLE = AngleType()
+#: a range or limit angle: a bare number below 1.6 (pi/2 as radians) gets the warning of AngleType
+LIMIT_ANGLE = AngleType(radian_like_below_deg=1.6)
+#: said in the help of every angle option
+ANGLE_UNIT_HELP = "A bare number is deg; or write e.g. 15deg, 0.26rad."
+
+
+class QuantityType(click.ParamType):
+    """A length, torque or stiffness with an optional unit (``3.5mm``, ``2N*m``, ``1.2N*m/rad``), in
+    the library's unit (mm, N*mm, N*mm/rad); a bare number is in the library's unit."""
+
+    def __init__(self, kind: str, positive: bool = False):
+        self.kind, self.name, self.positive = kind, kind, positive
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, float):
+            return value
+        try:
+            quantity = parse_quantity(value, self.kind, field=_field(param))
+        except CtedesignError as error:
+            self.fail(str(error), param, ctx)
+        if self.positive and not quantity > 0:
+            self.fail(f"must be positive, got {value}", param, ctx)
+        return quantity
+
+    def unit_help(self) -> str:
+        """The help's sentence on units: what a bare number is, what else may be written."""
+        units = list(QUANTITY_UNITS[self.kind])
+        return f"A bare number is {units[0]}; or write a unit ({', '.join(units[1:])})."
+
+
+LENGTH = QuantityType("length")
+TORQUE = QuantityType("torque")
+STIFFNESS = QuantityType("stiffness")
 
 
 class NumberType(click.FloatRange):
     """A float option that is finite and 0 or within units.NUMBER_MAGNITUDE (and the given range)."""
 
     name = "number"
+
+    def _describe_range(self) -> str:
+        return "" if self.min is None and self.max is None else super()._describe_range()
 
     def convert(self, value, param, ctx):
         value = super().convert(value, param, ctx)
@@ -56,6 +107,9 @@ class WholeType(click.IntRange):
 
     name = "integer"
 
+    def _describe_range(self) -> str:
+        return "" if self.min is None and self.max is None else super()._describe_range()
+
     def convert(self, value, param, ctx):
         if isinstance(value, str) and len(value.strip().lstrip("+-")) > MAX_WHOLE_DIGITS:
             self.fail(f"must be a whole number of at most {MAX_WHOLE_DIGITS} digits, got {len(value.strip())} "
@@ -68,7 +122,19 @@ MAX_WHOLE_DIGITS = 20
 WHOLE = WholeType()
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]}, invoke_without_command=True)
+class PipeClosed(Exception):
+    """stdout's reader went away (``ctedesign ... | head``): raised in place of click's silent exit 1."""
+
+
+class _Group(click.Group):
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except BrokenPipeError:
+            raise PipeClosed() from None
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]}, invoke_without_command=True)
 @click.version_option(__version__, prog_name="ctedesign")
 @click.pass_context
 def cli(ctx):
@@ -80,10 +146,10 @@ def cli(ctx):
 def _study_options(command):
     """Options shared by the commands that simulate a study: override its design and analysis."""
     for option in reversed((
-        click.option("--thickness", type=NUMBER, metavar="MM", help="Override cte.thickness_mm."),
+        click.option("--thickness", type=LENGTH, metavar="MM", help=f"Override cte.thickness_mm. {LENGTH.unit_help()}"),
         click.option("--material", metavar="NAME", help="Override the material by a built-in name."),
-        click.option("--max-angle", type=ANGLE, help="Symmetric range +-ANGLE, e.g. 15deg."),
-        click.option("--step", type=ANGLE, help="Output angle step, e.g. 1deg."),
+        click.option("--max-angle", type=LIMIT_ANGLE, help=f"Symmetric range +-ANGLE. {ANGLE_UNIT_HELP}"),
+        click.option("--step", type=ANGLE, help=f"Output angle step. {ANGLE_UNIT_HELP}"),
         click.option("--elements", type=WholeType(min=2), help="Beam elements along the centre line."),
     )):
         command = option(command)
@@ -146,39 +212,58 @@ def _echo_model_warnings(loaded, result):
 OUTPUT_SUFFIXES = {"plot_path": ".png", "stl_path": ".stl", "threemf_path": ".3mf"}
 
 
-def _check_output_options():
-    """Refuse, naming the option, an empty output path, a file name whose suffix is not the format
-    written (OUTPUT_SUFFIXES), and one file given to two outputs."""
+#: command parameters that name files the command reads (a sweep-report DIRECTORY holds its store)
+INPUT_PARAMS = ("study", "measured_path", "directory")
+
+
+def _check_output_options(*derived, new_folder=None):
+    """Refuse, naming the option, before any work: an empty output path, a file name whose suffix is
+    not the format written (OUTPUT_SUFFIXES), and any output that breaks the output rule of
+    :func:`ctedesign.fileio.check_output_paths` (it would replace an input or another output, is a
+    folder, a dangling symlink, in a missing folder, or holds a control character). The outputs are
+    the command's ``*_path`` options and ``derived`` ``(label, path)`` pairs: default names (--out)
+    and names made from a prefix or in the folder ``new_folder`` that the command creates; the inputs
+    are the INPUT_PARAMS the command has."""
     from pathlib import Path
+
+    from .fileio import OutputPathError, check_output_paths
 
     ctx = click.get_current_context()
-    seen = {}
+    outputs, inputs = [], []
     for param in ctx.command.params:
         value = ctx.params.get(param.name)
-        if not param.name.endswith(("_path", "_prefix", "_dir")) or value is None:
+        if value is None:
             continue
-        option = param.opts[0]
+        label = param.opts[0] if param.opts[0].startswith("-") else param.name.upper()
+        if param.name in INPUT_PARAMS:
+            inputs.append((label, value))
+            if param.name == "directory":
+                from .sweep.core import DATABASE_NAME
+
+                inputs.append((f"the store of {label}", str(Path(value) / DATABASE_NAME)))
+            continue
+        if not param.name.endswith(("_path", "_prefix", "_dir")):
+            continue
         if value == "":
-            raise click.UsageError(f"{option}: the path is empty")
+            raise click.UsageError(f"{label}: the path is empty")
         suffix = OUTPUT_SUFFIXES.get(param.name)
         if suffix and Path(value).suffix.lower() != suffix:
-            raise click.UsageError(f"{option} writes {suffix[1:].upper()}: {value} must end in {suffix}")
-        if value != "-" and param.name.endswith("_path"):
-            target = Path(value).resolve()
-            if target in seen:
-                raise click.UsageError(f"{seen[target]} and {option} name the same file {value}")
-            seen[target] = option
+            raise click.UsageError(f"{label} writes {suffix[1:].upper()}: {value} must end in {suffix}")
+        if param.name.endswith("_path"):
+            outputs.append((label, value))
+    try:
+        every = {(label, str(path)): path for label, path in outputs + list(derived) if path is not None}
+        check_output_paths([(label, path) for (label, _), path in every.items()], inputs,
+                           () if new_folder is None else (new_folder,))
+    except OutputPathError as error:
+        raise click.UsageError(str(error)) from None
 
 
-def _check_writable(*paths):
-    """Refuse, before any work, output paths whose folder does not exist ('-' is stdout; a plot
-    prefix names files beside it) and the output options :func:`_check_output_options` refuses."""
-    from pathlib import Path
-
-    _check_output_options()
-    for path in paths:
-        if path and path != "-" and not Path(path).resolve().parent.is_dir():
-            raise click.UsageError(f"cannot write {path}: no such folder {Path(path).resolve().parent}")
+def _check_writable(*paths, derived=()):
+    """Refuse, before any work, the output options :func:`_check_output_options` refuses (``paths``
+    are the command's output options, checked there by name) and the ``derived`` outputs."""
+    del paths  # the options are read from the command's parameters, with their names
+    _check_output_options(*derived)
 
 
 def _check_out_dir(out_dir):
@@ -191,16 +276,6 @@ def _check_out_dir(out_dir):
     if not out.resolve().parent.is_dir():
         raise click.UsageError(f"--out: cannot create {out}: no such folder {out.resolve().parent}")
     return out
-
-
-def _emit_text(path, text: str):
-    """Write ``text`` to ``path``, or to stdout for '-'."""
-    if not path:
-        return
-    if path == "-":
-        click.echo(text, nl=False)
-    else:
-        _write(path, text)
 
 
 def _wrote(paths, data_on_stdout: bool):
@@ -217,22 +292,24 @@ def _one_stdout(**paths):
         raise click.UsageError(f"{' and '.join(dashes)}: only one output can go to stdout ('-')")
 
 
+def _printable_name(path) -> str:
+    """A file's name for a comment or a line of text: control characters (a TOML comment may not hold
+    them, a newline would split the line) written as Python escapes."""
+    from pathlib import Path
+
+    name = Path(path).name
+    return name if name.isprintable() else repr(name)[1:-1]
+
+
 def _range_ends(loaded) -> list[float]:
     """The non-zero ends of a study's analysis range (rad): the angles a check compares by default."""
     return [a for a in (loaded.analysis.min_angle_rad, loaded.analysis.max_angle_rad) if a != 0]
 
 
 def _emit_json(path, document):
-    """Write a JSON document (a dict, or text already formatted) to ``path``, or stdout for '-'."""
-    import json
-
-    if not path:
-        return
-    text = document if isinstance(document, str) else json.dumps(document, indent=2, allow_nan=False) + "\n"
-    if path == "-":
-        click.echo(text, nl=False)
-    else:
-        _write(path, text)
+    """Write a JSON document (:func:`_json_text`) to ``path``, or stdout for '-'."""
+    if path:
+        _write_all([(path, _json_text(document))])
 
 
 @cli.command()
@@ -240,23 +317,25 @@ def _emit_json(path, document):
 @click.option("--json", "json_path", metavar="PATH|-", help="Write the curve as JSON ('-' for stdout).")
 @click.option("--csv", "csv_path", metavar="PATH|-", help="Write the curve as CSV ('-' for stdout).")
 @click.option("--plot", "plot_path", metavar="PATH.png", help="Plot torque, stiffness and stress.")
+@click.option("--check", "check_limits", is_flag=True,
+              help="Exit 1 when the stress limit, the validity domain or the beams' clearance is broken.")
 @quiet_option
-def curve(study, thickness, material, max_angle, step, elements, json_path, csv_path, plot_path, quiet):
-    """Torque, stiffness and peak stress against hub rotation, both directions."""
+def curve(study, thickness, material, max_angle, step, elements, json_path, csv_path, plot_path, check_limits, quiet):
+    """Torque, stiffness and peak stress against hub rotation, both directions. Exit 0 for a computed
+    curve (its summary says what it breaks); with --check, exit 1 when it breaks a limit."""
     _one_stdout(json=json_path, csv=csv_path)
     _check_writable(json_path, csv_path, plot_path)
-    from .report.cte import curve_csv, curve_json, curve_plot_png, curve_summary, curve_table, summary_text
+    from .report.cte import (curve_check_failures, curve_csv, curve_json, curve_plot_png, curve_summary, curve_table,
+                             summary_text)
 
     loaded = _load(study, thickness, material, max_angle, step, elements)
     result = _study_curve(loaded, "curve", quiet)
     _echo_model_warnings(loaded, result)
 
-    if json_path:
-        _emit_json(json_path, curve_json(result, loaded))
-    _emit_text(csv_path, curve_csv(result))
-    if plot_path:
-        title = f"{loaded.name}: {loaded.material.name}, H = {loaded.cte.thickness_mm:g} mm, B = {loaded.cte.width_mm:g} mm"
-        _write(plot_path, curve_plot_png(result, title))
+    title = f"{loaded.name}: {loaded.material.name}, H = {loaded.cte.thickness_mm:g} mm, B = {loaded.cte.width_mm:g} mm"
+    _write_all([(json_path, json_path and _json_text(curve_json(result, loaded))),
+                (csv_path, csv_path and curve_csv(result)),
+                (plot_path, plot_path and curve_plot_png(result, title))])
     data_on_stdout = "-" in (json_path, csv_path)
     if not data_on_stdout:
         click.echo(f"{loaded.name}: {loaded.cte.beams} beams, {loaded.material.name}, "
@@ -271,6 +350,9 @@ def curve(study, thickness, material, max_angle, step, elements, json_path, csv_
             f"{result.failures[0]}; {int((~result.converged).sum())} of {len(result.converged)} points "
             "failed (try a smaller --step, more --elements or a smaller --max-angle)"
         )
+    failures = curve_check_failures(curve_summary(result))
+    if check_limits and failures:
+        raise SolverError(f"curve check: FAIL ({'; '.join(failures)})")
 
 
 DIRECTIONS = {"auto": None, "clockwise": -1, "counterclockwise": 1}
@@ -280,8 +362,9 @@ DIRECTIONS = {"auto": None, "clockwise": -1, "counterclockwise": 1}
 @_study_options
 @click.option("--degree", type=WholeType(min=1, max=9), default=2, show_default=True,
               help="2 is the paper's psi = a2 e^2 + a1 e; higher is a monotone polynomial.")
-@click.option("--range", "fit_range", metavar="LO,HI", help="Deflection range to fit, e.g. -10deg,15deg.")
-@click.option("--floor", type=NUMBER, metavar="N*mm/rad", help="Lowest allowed fitted stiffness psi'(e).")
+@click.option("--range", "fit_range", metavar="LO,HI", help=f"Deflection range to fit, e.g. -10deg,15deg. {ANGLE_UNIT_HELP}")
+@click.option("--floor", type=STIFFNESS, metavar="N*mm/rad",
+              help=f"Lowest allowed fitted stiffness psi'(e). {STIFFNESS.unit_help()}")
 @click.option("--direction", type=click.Choice(list(DIRECTIONS)), default="auto", show_default=True,
               help="Hub rotation that counts as positive deflection e; auto: the stiffening one.")
 @click.option("--json", "json_path", metavar="PATH|-", help="Write the fit as JSON ('-' for stdout).")
@@ -410,8 +493,10 @@ def _validate_wrist(ctx, study, json_path):
 @quiet_option
 def optimize(study, out_path, report_path, plot_path, method, workers, seed, max_iterations, quiet):
     """Optimise the design (CTE, or a wrist study's transmission) over the study's [optimize] variables."""
-    _check_writable(out_path, report_path, plot_path)
     from pathlib import Path
+
+    out_path = out_path or f"{Path(study).stem}_optimized.toml"
+    _check_writable(report_path, plot_path, derived=[("--out", out_path)])
 
     from .report import optimize as report
     from .errors import StudyError
@@ -432,14 +517,13 @@ def optimize(study, out_path, report_path, plot_path, method, workers, seed, max
         loaded = dataclasses.replace(loaded, optimize=dataclasses.replace(loaded.optimize, **changes))
     with Progress("optimize", "evaluations", quiet) as progress:
         result = optimize_study(loaded, progress)
-    out_path = out_path or f"{Path(study).stem}_optimized.toml"
-    header = (f"optimised by ctedesign optimize from {Path(study).name}: objective "
+    header = (f"optimised by ctedesign optimize from {_printable_name(study)}: objective "
               f"{loaded.optimize.objective}, {result.method}, {result.status}; "
               f"{result.verdict if result.feasible else 'INFEASIBLE (closest design found)'}")
-    _write(out_path, to_toml(result.study, header))
-    _emit_json(report_path, {"study": loaded.name, "output": out_path, **result.to_dict()})
-    if plot_path and result.best_curve is not None:
-        _write(plot_path, plot_png(result))
+    _write_all([(out_path, to_toml(result.study, header)),
+                (report_path, report_path and _json_text({"study": loaded.name, "output": out_path,
+                                                          **result.to_dict()})),
+                (plot_path if result.best_curve is not None else None, plot_path and plot_png(result))])
     if report_path != "-":
         click.echo(report.optimization_text(result))
         click.echo(f"optimised study written to {out_path}")
@@ -466,7 +550,8 @@ def optimize(study, out_path, report_path, plot_path, method, workers, seed, max
 @click.option("--measured", "measured_path", metavar="RIG.csv",
               help="Rig data: angle_deg or angle_rad, torque_Nmm, optional time_s (a dynamic loop).")
 @click.option("--joint-range", metavar="LO,HI", help="Instead of rig data: a measured joint stiffness range "
-              "(N*mm/rad, e.g. 2417,15830 of Table 1); which single parameter reaches it?")
+              "(e.g. 2417,15830 of Table 1); which single parameter reaches it? "
+              f"{STIFFNESS.unit_help()}")
 @click.option("--parameters", metavar="A,B", help="What to fit, of E_MPa, thickness_mm, retardation_time_s "
               "(default E_MPa; E_MPa,retardation_time_s for a loop).")
 @click.option("--out", "out_path", metavar="PATH.toml", help="Calibrated study (default NAME_calibrated.toml here).")
@@ -477,8 +562,10 @@ def calibrate(study, measured_path, joint_range, parameters, out_path, json_path
     """Fit material and geometry to a spring measured on the rig; write the calibrated study.
     A fit that ends at a search bound, leaves a parameter undetermined or misses the data is
     refused (exit 1, no study; --force writes it anyway)."""
-    _check_writable(out_path, json_path, plot_path)
     from pathlib import Path
+
+    default_out = None if out_path or joint_range is not None else f"{Path(study).stem}_calibrated.toml"
+    _check_writable(json_path, plot_path, derived=[("--out", default_out)])
 
     if (measured_path is None) == (joint_range is None):
         raise click.UsageError("give --measured RIG.csv or --joint-range LO,HI")
@@ -497,26 +584,27 @@ def calibrate(study, measured_path, joint_range, parameters, out_path, json_path
     names = [n.strip() for n in parameters.split(",")] if parameters is not None else None
     with Progress("calibrate", "model evaluations") as progress:
         result = fit(loaded, measurement, names, progress)
-    out_path = out_path or f"{Path(study).stem}_calibrated.toml"
+    out_path = out_path or default_out
     fitted = ", ".join(f"{p.name} {p.initial:.6g} -> {p.value:.6g} +- {p.standard_error:.3g} {p.unit}"
                        for p in result.parameters)
     verdict = result.verdict
-    header = (f"calibrated by ctedesign calibrate from {Path(study).name} against {Path(measured_path).name}: "
+    header = (f"calibrated by ctedesign calibrate from {_printable_name(study)} against "
+              f"{_printable_name(measured_path)}: "
               f"{fitted}; residual RMS {result.residual_rms_Nmm:.4g} N*mm"
               + ("" if result.identifiable else "; NOT IDENTIFIABLE separately (see the correlation)")
               + ("" if verdict.passed else f"; REFUSED by the fit check, written with --force: {verdict.summary()}"))
     calibrated_curve = static_curve(result.study)
     joint = joint_ranges(result)
     written = verdict.passed or force
-    if written:
-        _write(out_path, calibrated_toml(result, header))
-    _emit_json(json_path, {"study": loaded.name, "output": out_path if written else None, **result.to_dict(),
-                           "joint_stiffness_Nmm_per_rad": joint,
-                           "calibrated_curve": {k: v for k, v in calibrated_curve.to_dict().items()
-                                                if k in ("angle_deg", "torque_Nmm")}})
-    if plot_path:
-        _write(plot_path, calibration_plot_png(result, calibrated_curve, static_curve(loaded),
-                                               f"{loaded.name} calibrated against {Path(measured_path).name}"))
+    document = {"study": loaded.name, "output": out_path if written else None, **result.to_dict(),
+                "joint_stiffness_Nmm_per_rad": joint,
+                "calibrated_curve": {k: v for k, v in calibrated_curve.to_dict().items()
+                                     if k in ("angle_deg", "torque_Nmm")}}
+    _write_all([(written and out_path, written and calibrated_toml(result, header)),
+                (json_path, json_path and _json_text(document)),
+                (plot_path, plot_path and calibration_plot_png(
+                    result, calibrated_curve, static_curve(loaded),
+                    f"{loaded.name} calibrated against {_printable_name(measured_path)}"))])
     if json_path != "-":
         click.echo(calibration_text(result, joint))
         if written:
@@ -535,11 +623,15 @@ def _joint_range_check(study, joint_range, json_path):
     from .report.calibration import table1_text
 
     try:
-        target = tuple(float(v) for v in joint_range.split(","))
-    except ValueError:
+        target = tuple(parse_quantity(v, "stiffness", field="--joint-range") for v in joint_range.split(","))
+    except CtedesignError:
         target = ()
     if len(target) != 2 or not (math.isfinite(target[0]) and 0 < target[0] < target[1] < math.inf):
-        raise click.UsageError(f"--joint-range: write LO,HI in N*mm/rad with 0 < LO < HI, got {joint_range!r}")
+        raise click.UsageError(f"--joint-range: write LO,HI in N*mm/rad with 0 < LO < HI, got {joint_range[:80]!r}")
+    for value in target:
+        problem = check_magnitude(value)
+        if problem:
+            raise click.UsageError(f"--joint-range: {problem} (N*mm/rad)")
     loaded = _load(study)
     with Progress("calibrate", "joint curves") as progress:
         check = table1_check(loaded, target, progress)
@@ -554,9 +646,9 @@ def _joint_range_check(study, joint_range, json_path):
 @click.option("--3mf", "threemf_path", metavar="PATH", help="Write the solid as 3MF.")
 @click.option("--outline", "outline_path", metavar="PATH.dxf|.svg", help="Write the planar outline.")
 @click.option("--step", "step_path", metavar="PATH.step", help="Write the exact solid as STEP for CAD (needs [cad]).")
-@click.option("--tolerance", type=NUMBER, metavar="MM", help="Override export.tolerance_mm (chordal).")
-@click.option("--root-fillet", type=NUMBER, metavar="MM", help="Override export.root_fillet_mm.")
-@click.option("--thickness", type=NUMBER, metavar="MM", help="Override cte.thickness_mm.")
+@click.option("--tolerance", type=LENGTH, metavar="MM", help=f"Override export.tolerance_mm (chordal). {LENGTH.unit_help()}")
+@click.option("--root-fillet", type=LENGTH, metavar="MM", help=f"Override export.root_fillet_mm. {LENGTH.unit_help()}")
+@click.option("--thickness", type=LENGTH, metavar="MM", help=f"Override cte.thickness_mm. {LENGTH.unit_help()}")
 @click.option("--force", is_flag=True, help="Write files even if printability limits are broken.")
 def export(study, stl_path, threemf_path, outline_path, step_path, tolerance, root_fillet, thickness, force):
     """Printable solid (STL, 3MF), exact solid (STEP) and outline (DXF, SVG) of exactly the simulated geometry."""
@@ -617,9 +709,9 @@ def hysteresis(study, thickness, material, max_angle, step, elements, json_path,
     loaded = _load(study, thickness, material, max_angle, step, elements)
     with Progress("hysteresis", quiet=quiet) as progress:
         identified = identify_cte(loaded, progress=progress)
-    _emit_json(json_path, hysteresis_json(identified, loaded))
-    if plot_path:
-        _write(plot_path, hysteresis_plot_png(identified, f"{loaded.name}: {loaded.material.name} hysteresis"))
+    _write_all([(json_path, json_path and _json_text(hysteresis_json(identified, loaded))),
+                (plot_path, plot_path and hysteresis_plot_png(identified,
+                                                              f"{loaded.name}: {loaded.material.name} hysteresis"))])
     if json_path != "-":
         click.echo(hysteresis_text(identified, loaded))
 
@@ -644,7 +736,7 @@ CASE_CHOICES = ["a", "b", "c", "all"]
               show_default=True, help="CTE torque of the plant: the simulated curve or the quadratic fit.")
 @click.option("--sample-rate", type=NumberType(min=0), metavar="HZ",
               help="Override the controller rate; 0 for continuous feedback.")
-@click.option("--position-noise", type=ANGLE, help="Measurement noise on the positions (std), e.g. 0.01deg.")
+@click.option("--position-noise", type=ANGLE, help=f"Measurement noise on the positions (std). {ANGLE_UNIT_HELP}")
 @click.option("--velocity-noise", type=NumberType(min=0), metavar="RAD/S", help="Noise on the velocities (std).")
 @click.option("--seed", type=WHOLE, help="Seed of the measurement noise.")
 @click.option("--duration", type=NumberType(min=0, min_open=True), metavar="S", help="Override the duration.")
@@ -654,9 +746,12 @@ CASE_CHOICES = ["a", "b", "c", "all"]
 def control_elbow(study, case, uncertainties, experiment, plant_model, sample_rate, position_noise, velocity_noise,
                   seed, duration, json_path, plot_prefix, quiet):
     """Elbow position and stiffness control, cases a/b/c, the Sect. 6 experiments of seed 000."""
-    _check_writable(json_path, plot_prefix)
-    from .elbow.control import CASES
     from .elbow.experiments import DEFAULT_UNCERTAINTIES, EXPERIMENTS, ElbowControlSettings, Uncertainty
+
+    experiments = EXPERIMENTS if experiment == "all" else (experiment,)
+    plots = {name: f"{plot_prefix}_{name}.png" for name in experiments} if plot_prefix else {}
+    _check_writable(json_path, derived=[(f"--plot ({path})", path) for path in plots.values()])
+    from .elbow.control import CASES
     from .spring.pipeline import elbow_control_study
     from .report.elbow_control import elbow_control_json, elbow_control_plot_png, elbow_control_text
 
@@ -671,14 +766,12 @@ def control_elbow(study, case, uncertainties, experiment, plant_model, sample_ra
     loaded = dataclasses.replace(loaded, elbow_control=settings)
     scenarios = tuple(Uncertainty.parse(u) for u in uncertainties) or DEFAULT_UNCERTAINTIES
     cases = CASES if case == "all" else (case,)
-    experiments = EXPERIMENTS if experiment == "all" else (experiment,)
     with Progress("control elbow", "runs", quiet) as progress:
         result, identified = elbow_control_study(loaded, cases, scenarios, plant_model, progress,
                                                  experiments=experiments)
-    _emit_json(json_path, elbow_control_json(result, identified, loaded))
-    if plot_prefix:
-        _write_all([(f"{plot_prefix}_{name}.png", elbow_control_plot_png(result, name, f"{loaded.name}: {name} experiment"))
-                    for name in experiments])
+    _write_all([(json_path, json_path and _json_text(elbow_control_json(result, identified, loaded)))]
+               + [(path, elbow_control_plot_png(result, name, f"{loaded.name}: {name} experiment"))
+                  for name, path in plots.items()])
     if json_path != "-":
         click.echo(elbow_control_text(result, identified))
     outside = [r for r in result.runs if not r.within_cte_range]
@@ -689,19 +782,20 @@ def control_elbow(study, case, uncertainties, experiment, plant_model, sample_ra
 
 @control.command("wrist", short_help="Wrist P control, the Sect. 8.5 experiment and eq 28.")
 @click.argument("study", type=click.Path(dir_okay=False))
-@click.option("--preload", "preloads", type=ANGLE, multiple=True,
-              help="delta_ref of a stiffness level; repeat (default: the study's four, e.g. 0rad 0.2rad ...).")
+@click.option("--preload", "preloads", type=LIMIT_ANGLE, multiple=True,
+              help=f"delta_ref of a stiffness level; repeat (default: the study's four, e.g. 0rad 0.2rad ...). {ANGLE_UNIT_HELP}")
 @click.option("--sample-rate", type=NumberType(min=0, min_open=True), metavar="HZ",
               help="Override the P-loop rate.")
 @click.option("--quick", is_flag=True, help="Coarse run: 50 Hz, a 2 s circle, 0.5 s ramps.")
-@click.option("--radius", type=ANGLE, help="Override the circle radius, e.g. 40deg.")
-@click.option("--center", nargs=2, type=ANGLE, metavar="AY AZ", help="Circle centre (alpha_y, alpha_z), e.g. 0 40deg.")
+@click.option("--radius", type=LIMIT_ANGLE, help=f"Override the circle radius. {ANGLE_UNIT_HELP}")
+@click.option("--center", nargs=2, type=ANGLE, metavar="AY AZ", help=f"Circle centre (alpha_y, alpha_z), e.g. 0 40deg. {ANGLE_UNIT_HELP}")
 @click.option("--json", "json_path", metavar="PATH|-", help="Write the runs (metrics and 50 Hz series) as JSON.")
 @click.option("--plot", "plot_prefix", metavar="PREFIX", help="Write PREFIX_circles.png and PREFIX_series.png.")
 @quiet_option
 def control_wrist(study, preloads, sample_rate, quick, radius, center, json_path, plot_prefix, quiet):
     """Wrist P control and the Sect. 8.5 experiment of seed 001: circles loaded and unloaded, eq 28."""
-    _check_writable(json_path, plot_prefix)
+    plots = {name: f"{plot_prefix}_{name}.png" for name in ("circles", "series")} if plot_prefix else {}
+    _check_writable(json_path, derived=[(f"--plot ({path})", path) for path in plots.values()])
     from .wrist.experiments import WristControlSettings, run_wrist_experiment
     from .report.wrist_control import wrist_circles_plot_png, wrist_control_json, wrist_control_text, wrist_series_plot_png
     from .study.wrist import load_wrist_study
@@ -717,10 +811,9 @@ def control_wrist(study, preloads, sample_rate, quick, radius, center, json_path
                                        circle_radius_rad=settings.circle_radius_rad if radius is None else radius)
     with Progress("control wrist", "runs", quiet) as progress:
         result = run_wrist_experiment(loaded, settings, preloads or None, progress)
-    _emit_json(json_path, wrist_control_json(result))
-    if plot_prefix:
-        _write_all([(f"{plot_prefix}_circles.png", wrist_circles_plot_png(result, loaded.geometry, f"{loaded.name}: Sect. 8.5")),
-                    (f"{plot_prefix}_series.png", wrist_series_plot_png(result, f"{loaded.name}: stiffest preload"))])
+    _write_all([(json_path, json_path and _json_text(wrist_control_json(result)))]
+               + ([(plots["circles"], wrist_circles_plot_png(result, loaded.geometry, f"{loaded.name}: Sect. 8.5")),
+                   (plots["series"], wrist_series_plot_png(result, f"{loaded.name}: stiffest preload"))] if plots else []))
     if json_path != "-":
         click.echo(wrist_control_text(result))
 
@@ -737,10 +830,13 @@ def control_wrist(study, preloads, sample_rate, quick, radius, center, json_path
 def report_command(ctx, study, out_dir, quick, verify, measured_path, with_html, quiet):
     """Run the whole chain for a study and write one Markdown report with its figures into DIR;
     exit 1 when its verdict is FAIL (as validate)."""
-    from .report.document import build_report
+    from pathlib import Path
 
-    _check_output_options()
+    from .report.document import REPORT_FILES, build_report
+
+    names = [name for name in REPORT_FILES if with_html or name != "report.html"]
     out = _check_out_dir(out_dir)
+    _check_output_options(*[(f"--out ({out / name})", str(out / name)) for name in names], new_folder=out_dir)
     with Progress("report", quiet=quiet) as progress:
         document = build_report(study, quick, verify, progress, measured_path)
     try:
@@ -748,11 +844,11 @@ def report_command(ctx, study, out_dir, quick, verify, measured_path, with_html,
     except OSError as error:
         raise click.UsageError(f"cannot create {out}: {error.strerror or error}") from None
     _write_all([(str(out / name), png) for name, png in document.figures.items()]
-               + [(str(out / "report.md"), document.markdown)])
+               + [(str(out / "report.md"), document.markdown)]
+               + ([(str(out / "report.html"), document.html)] if with_html else []))
     click.echo(f"wrote {out / 'report.md'} and {len(document.figures)} figures "
                f"({', '.join(document.figures)})")
     if with_html:
-        _write(str(out / "report.html"), document.html)
         click.echo(f"wrote {out / 'report.html'}")
     if document.failures is not None:
         click.echo(document.verdict)
@@ -764,8 +860,8 @@ def report_command(ctx, study, out_dir, quick, verify, measured_path, with_html,
 
 @cli.command()
 @_study_options
-@click.option("--angles", metavar="A,B,...", help="Hub angles to compare (default: both ends of the range).")
-@click.option("--mesh-size", type=NUMBER, metavar="MM", help="Starting fine element size (default H/2).")
+@click.option("--angles", metavar="A,B,...", help=f"Hub angles to compare (default: both ends of the range). {ANGLE_UNIT_HELP}")
+@click.option("--mesh-size", type=LENGTH, metavar="MM", help=f"Starting fine element size (default H/2). {LENGTH.unit_help()}")
 @click.option("--order", type=click.Choice(["1", "2"]), default="2", show_default=True, help="Triangle order.")
 @click.option("--no-refine", is_flag=True, help="One mesh only, no refinement study.")
 @click.option("--tolerance", type=NUMBER, default=5.0, show_default=True, metavar="PERCENT",
@@ -794,9 +890,8 @@ def verify(ctx, study, thickness, material, max_angle, step, elements, angles, m
     with Progress("verify", quiet=quiet) as progress:
         result = verify_study(loaded, angle_list, mesh_size, int(order), tolerance / 100.0, not no_refine, progress,
                               law=law, solid=solid, layers=layers)
-    _emit_json(json_path, result.to_dict())
-    if plot_path:
-        _write(plot_path, verification_plot_png(result, _simulate(loaded, "verify", quiet)))
+    _write_all([(json_path, json_path and _json_text(result.to_dict())),
+                (plot_path, plot_path and verification_plot_png(result, _simulate(loaded, "verify", quiet)))])
     if json_path != "-":
         click.echo(verification_text(result))
     if not result.agrees:
@@ -815,11 +910,14 @@ def verify(ctx, study, thickness, material, max_angle, step, elements, angles, m
 @quiet_option
 def sweep(study, out_dir, jobs, scheduler, resume, quiet):
     """Simulate, fit and check every point of the study's [sweep]; rows go to DIR/sweep.sqlite."""
+    from pathlib import Path
+
     from .errors import StudyError
     from .sweep.core import DATABASE_NAME, run_sweep
 
-    _check_output_options()
     _check_out_dir(out_dir)
+    _check_output_options((f"--out ({Path(out_dir) / DATABASE_NAME})", str(Path(out_dir) / DATABASE_NAME)),
+                          new_folder=out_dir)
     loaded = _load(study)
     if loaded.sweep is None:
         raise StudyError(f"{study}: no [sweep] table")
@@ -850,19 +948,17 @@ def sweep_report(directory, csv_path, parquet_path, plot_path, sort_column, asce
 
     results = load_results(directory)
     best = best_rows(results, sort_column, top, ascending)
-    _emit_text(csv_path, sweep_csv(results))
     if parquet_path:
         try:
             import pyarrow  # noqa: F401
         except ImportError:
             raise click.UsageError("--parquet needs pyarrow: pip install 'ctedesign[parquet]'") from None
-        _write(parquet_path, sweep_parquet(results))
+    plot = None
     if plot_path:
-        curves = []
-        for row in best[:5]:
-            candidate = point_study(results, row)
-            curves.append(candidate.torque_curve())
-        _write(plot_path, sweep_plot_png(results, best[:5], curves))
+        curves = [point_study(results, row).torque_curve() for row in best[:5]]
+        plot = sweep_plot_png(results, best[:5], curves)
+    _write_all([(csv_path, csv_path and sweep_csv(results)),
+                (parquet_path, parquet_path and sweep_parquet(results)), (plot_path, plot)])
     if csv_path != "-":
         click.echo(sweep_text(results, best, sort_column, ascending))
 
@@ -888,8 +984,8 @@ def wrist():
 
 @wrist.command("transmission")
 @click.argument("study", type=click.Path(dir_okay=False))
-@click.option("--max-deflection", type=ANGLE, help="Range +-ANGLE of delta, e.g. 0.6rad.")
-@click.option("--step", type=ANGLE, help="Deflection step, e.g. 0.05rad.")
+@click.option("--max-deflection", type=LIMIT_ANGLE, help=f"Range +-ANGLE of delta, e.g. 0.6rad. {ANGLE_UNIT_HELP}")
+@click.option("--step", type=ANGLE, help=f"Deflection step, e.g. 0.05rad. {ANGLE_UNIT_HELP}")
 @click.option("--exudyn", "with_exudyn", is_flag=True, help="Also solve the Exudyn model and compare.")
 @click.option("--json", "json_path", metavar="PATH|-", help="Write the curve as JSON ('-' for stdout).")
 @click.option("--plot", "plot_path", metavar="PATH.png", help="Plot torque and stiffness.")
@@ -904,9 +1000,8 @@ def wrist_transmission(study, max_deflection, step, with_exudyn, json_path, plot
     curve = transmission_curve(loaded.transmission,
                                loaded.max_deflection_rad if max_deflection is None else max_deflection,
                                loaded.step_rad if step is None else step, with_exudyn)
-    _emit_json(json_path, curve)
-    if plot_path:
-        _write(plot_path, transmission_plot_png(curve, f"{loaded.name}: elastic transmission of one leg"))
+    _write_all([(json_path, json_path and _json_text(curve)),
+                (plot_path, plot_path and transmission_plot_png(curve, f"{loaded.name}: elastic transmission of one leg"))])
     if json_path != "-":
         click.echo(transmission_table(curve))
 
@@ -914,8 +1009,8 @@ def wrist_transmission(study, max_deflection, step, with_exudyn, json_path, plot
 @wrist.command("ik")
 @click.argument("study", type=click.Path(dir_okay=False))
 @click.option("--posture", nargs=2, type=ANGLE, required=True, metavar="AY AZ",
-              help="alpha_y alpha_z, e.g. 20deg -10deg.")
-@click.option("--preload", type=ANGLE, default=0.0, help="delta_ref for the motor references (eq 22).")
+              help=f"alpha_y alpha_z, e.g. 20deg -10deg. {ANGLE_UNIT_HELP}")
+@click.option("--preload", type=LIMIT_ANGLE, default=0.0, help=f"delta_ref for the motor references (eq 22). {ANGLE_UNIT_HELP}")
 @click.option("--json", "json_path", metavar="PATH|-", help="Write the result as JSON ('-' for stdout).")
 def wrist_ik(study, posture, preload, json_path):
     """Joint angles of the three legs and motor references for a posture."""
@@ -933,8 +1028,8 @@ def wrist_ik(study, posture, preload, json_path):
 @wrist.command("fk")
 @click.argument("study", type=click.Path(dir_okay=False))
 @click.option("--q1", nargs=2, type=ANGLE, required=True, metavar="QA QB",
-              help="Measured first-joint angles of legs A and B (DH, 157.5deg is neutral).")
-@click.option("--calibrated-at", "preload", type=ANGLE, help="Apply the eq 27 correction at this preload.")
+              help=f"Measured first-joint angles of legs A and B (DH, 157.5deg is neutral). {ANGLE_UNIT_HELP}")
+@click.option("--calibrated-at", "preload", type=LIMIT_ANGLE, help=f"Apply the eq 27 correction at this preload. {ANGLE_UNIT_HELP}")
 @click.option("--json", "json_path", metavar="PATH|-", help="Write the result as JSON ('-' for stdout).")
 def wrist_fk(study, q1, preload, json_path):
     """Posture of the coupler from the two measured first-joint angles."""
@@ -952,8 +1047,8 @@ def wrist_fk(study, q1, preload, json_path):
 @wrist.command("stiffness")
 @click.argument("study", type=click.Path(dir_okay=False))
 @click.option("--posture", nargs=2, type=ANGLE, default=(0.0, 0.0), metavar="AY AZ",
-              help="Reference posture alpha_y alpha_z (default neutral).")
-@click.option("--preload", type=ANGLE, multiple=True, help="delta_ref; repeat for a sweep (default 0..0.6 rad).")
+              help=f"Reference posture alpha_y alpha_z (default neutral). {ANGLE_UNIT_HELP}")
+@click.option("--preload", type=LIMIT_ANGLE, multiple=True, help=f"delta_ref; repeat for a sweep (default 0..0.6 rad). {ANGLE_UNIT_HELP}")
 @click.option("--no-load", is_flag=True, help="Skip the [load] payload.")
 @click.option("--json", "json_path", metavar="PATH|-", help="Write the reports as JSON ('-' for stdout).")
 @click.option("--plot", "plot_path", metavar="PATH.png", help="Plot the compliance ellipses.")
@@ -970,18 +1065,17 @@ def wrist_stiffness(study, posture, preload, no_load, json_path, plot_path):
     reports = stiffness_sweep(loaded, posture, preloads, with_payload=not no_load, skipped=skipped)
     for message in skipped or ():
         click.echo(f"warning: left out: {message}", err=True)
-    _emit_json(json_path, reports)
-    if plot_path:
-        _write(plot_path, ellipse_plot_png(reports, f"{loaded.name}: compliance of the coupler"))
+    _write_all([(json_path, json_path and _json_text(reports)),
+                (plot_path, plot_path and ellipse_plot_png(reports, f"{loaded.name}: compliance of the coupler"))])
     if json_path != "-":
         click.echo(stiffness_table(reports))
 
 
 @wrist.command("workspace")
 @click.argument("study", type=click.Path(dir_okay=False))
-@click.option("--preload", "preloads", type=ANGLE, multiple=True,
-              help="delta_ref of one map; repeat (default 0rad and 0.5rad).")
-@click.option("--step", type=ANGLE, default="5deg", show_default=True, help="Grid step in alpha_y and alpha_z.")
+@click.option("--preload", "preloads", type=LIMIT_ANGLE, multiple=True,
+              help=f"delta_ref of one map; repeat (default 0rad and 0.5rad). {ANGLE_UNIT_HELP}")
+@click.option("--step", type=ANGLE, default="5deg", show_default=True, help=f"Grid step in alpha_y and alpha_z. {ANGLE_UNIT_HELP}")
 @click.option("--no-load", is_flag=True, help="Skip the [load] payload.")
 @click.option("--json", "json_path", metavar="PATH|-", help="Write the maps as JSON ('-' for stdout).")
 @click.option("--plot", "plot_path", metavar="PATH.png", help="Heat maps of the quantities, reachable boundary drawn.")
@@ -1000,23 +1094,37 @@ def wrist_workspace(study, preloads, step, no_load, json_path, plot_path):
     with Progress("wrist workspace", "postures") as progress:
         result = workspace_map(loaded, preloads or (0.0, 0.5), step, with_payload=not no_load, progress=progress)
     elapsed = time.perf_counter() - started
-    _emit_json(json_path, result)
-    if plot_path:
-        _write(plot_path, workspace_plot_png(result, f"{loaded.name}: workspace (reachable boundary in black)"))
+    _write_all([(json_path, json_path and _json_text(result)),
+                (plot_path, plot_path and workspace_plot_png(result,
+                                                             f"{loaded.name}: workspace (reachable boundary in black)"))])
     if json_path != "-":
         click.echo(workspace_text(result, elapsed))
 
 
 def _write(path: str, data: str | bytes):
+    """Write one output file whole (:func:`_write_all`)."""
     _write_all([(path, data)])
 
 
 def _write_all(files):
-    """Write every ``(path, data)`` whole, renamed together at the end (fileio.write_atomic_many)."""
+    """Write a command's outputs as one set: every ``(path, data)`` file whole, all renamed together
+    once all are complete (fileio.write_atomic_many), or none of them; then the one that is '-'
+    (stdout). A None path is skipped."""
+    files = [(path, data) for path, data in files if path]
     try:
-        write_atomic_many(files)
+        write_atomic_many([(path, data) for path, data in files if path != "-"])
     except OSError as error:
         raise click.UsageError(f"cannot write {error.filename}: {error.strerror or error}") from None
+    for path, data in files:
+        if path == "-":
+            click.echo(data, nl=False)
+
+
+def _json_text(document) -> str:
+    """A JSON document (a dict, or text already formatted), indented, with no NaN or inf."""
+    import json
+
+    return document if isinstance(document, str) else json.dumps(document, indent=2, allow_nan=False) + "\n"
 
 
 class Terminated(BaseException):
@@ -1032,6 +1140,19 @@ def _raise_terminated(signum, frame):
     raise Terminated(signum)
 
 
+def _stdout_to_devnull():
+    """After a broken pipe: point stdout at /dev/null, so that the interpreter's last flush of what is
+    still buffered does not fail again."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):  # stdout replaced by an object without a descriptor
+        pass
+
+
 def main(argv=None):
     """Entry point: run the CLI and turn every expected error into one line and an exit code.
     SIGTERM and SIGHUP end a command like Ctrl-C ("error: aborted"), with exit 128 + the signal."""
@@ -1040,7 +1161,8 @@ def main(argv=None):
     import warnings
 
     handled = (signal.SIGTERM, signal.SIGHUP) if threading.current_thread() is threading.main_thread() else ()
-    previous = {signum: signal.signal(signum, _raise_terminated) for signum in handled}
+    previous = {signum: signal.signal(signum, _raise_terminated) for signum in handled
+                if signal.getsignal(signum) is not signal.SIG_IGN}  # nohup's inherited 'ignore' holds
     try:
         with warnings.catch_warnings():
             # numerical warnings (overflow, invalid value): results are checked for NaN and inf and
@@ -1061,6 +1183,10 @@ def main(argv=None):
     except click.ClickException as error:
         click.echo(f"error: {error.format_message()}", err=True)
         code = error.exit_code
+    except (PipeClosed, BrokenPipeError):
+        _stdout_to_devnull()
+        click.echo("error: the output pipe was closed before the output ended (broken pipe)", err=True)
+        code = EXIT_FAILED
     except (SolverError, StoreError) as error:
         click.echo(f"error: {error}", err=True)
         code = EXIT_FAILED
