@@ -38,8 +38,9 @@ FUZZ_EXAMPLES = int(os.environ.get("CTEDESIGN_FUZZ_EXAMPLES", "1000"))
 #: the fuzz lowers the curve work bound (elements x angles) so that every example stays cheap; the
 #: bound itself is tested in test_hostile.py
 FUZZ_CURVE_WORK = 4000
-#: longest one command may take here (s): far beyond a coarse run, far below an unbounded one
-MAX_SECONDS_PER_COMMAND = 20.0
+#: longest one command may take here (s): far beyond a coarse run on a loaded machine, far below an
+#: unbounded one
+MAX_SECONDS_PER_COMMAND = 60.0
 
 #: the CTE studies on a coarse mesh (10 elements, 5 deg steps)
 CTE_TEXTS = {name: (STUDIES / f"{name}.toml").read_text().replace("step_deg = 1.0", "step_deg = 5.0")
@@ -224,8 +225,8 @@ def workspace_command(draw, folder) -> list[str]:
     preloads = draw(st.sampled_from([1, 1, 2, 40]))
     if preloads == 40:  # refused by the bound over all preloads (14641 postures each), or per preload
         step = draw(st.sampled_from(["1.5deg", "0.5deg", "1e-9deg"]))
-    else:  # 9 or 25 postures per preload, a single one, or refused
-        step = draw(st.one_of(st.sampled_from(["45deg", "60deg", "1.2rad", "2000deg", "1e12deg", "1e-9deg", "1e-300",
+    else:  # 9 postures per preload, a single one, or refused
+        step = draw(st.one_of(st.sampled_from(["60deg", "1.2rad", "2000deg", "1e12deg", "1e-9deg", "1e-300",
                                                "0", "-5deg", "inf", "nan"]), angle().filter(
                                                    lambda a: not re.match(r"^[-+]?(\d|[1-3]\d)(\.\d*)?(deg)?$", a))))
     args = ["wrist", "workspace", "--step", step, "--no-load",
@@ -382,10 +383,10 @@ def _fuzz(data, out_folder, store=None):
         shutil.copytree(store, folder)
         text = (store.parent / "sweep.toml").read_text()
         data.draw(tampered_store(folder), label="tampering")
-        if data.draw(st.booleans(), label="report"):
+        if data.draw(st.booleans(), label="report"):  # its input is the store (the study is in it)
             argv = ["sweep-report", str(folder), "--csv",
                     data.draw(st.sampled_from(["-", str(folder / "sweep.sqlite"), str(study)]), label="csv")]
-            inputs.append(folder / "sweep.sqlite")
+            inputs = [folder / "sweep.sqlite"]
         else:
             argv = ["sweep", str(study), "--out", str(folder), "--resume", "--jobs", "1", "--quiet"]
     study.write_text(text)

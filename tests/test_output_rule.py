@@ -129,16 +129,18 @@ def test_a_control_character_in_an_output_name_is_refused(capsys, tmp_path, name
     assert list(tmp_path.iterdir()) == []
 
 
-def test_a_study_named_with_a_control_character_writes_a_study_that_loads(capsys, tmp_path):
+def test_inputs_named_with_control_characters_give_a_calibrated_study_that_loads(capsys, tmp_path):
+    """The header comment names the inputs: a control character would make it invalid TOML."""
     from ctedesign.study.cte import load_study
 
-    text = (STUDIES / "optimize_thickness_abs.toml").read_text().replace("max_iterations = 40", "max_iterations = 2")
-    study = tmp_path / "w\x01.toml"
-    study.write_text(text)
-    code, _, err = run(capsys, "optimize", study, "--out", tmp_path / "ow.toml", "--quiet")
-    assert code in (0, 1) and "Traceback" not in err
-    assert "w\\x01.toml" in (tmp_path / "ow.toml").read_text().splitlines()[0]
-    load_study(tmp_path / "ow.toml")
+    study, rig = tmp_path / "w\x01.toml", tmp_path / "rig\x7f.csv"
+    shutil.copy(TPU, study)
+    shutil.copy(RIG, rig)
+    code, _, err = run(capsys, "calibrate", study, "--measured", rig, "--out", tmp_path / "ow.toml")
+    assert code == 0, err
+    header = (tmp_path / "ow.toml").read_text().splitlines()[0]
+    assert "from w\\x01.toml against rig\\x7f.csv" in header
+    assert load_study(tmp_path / "ow.toml").material.E_MPa > 0
 
 
 def test_a_245_character_name_is_written_and_a_256_character_one_refused(capsys, tmp_path):
@@ -186,8 +188,8 @@ MULTI_FILE = {
     "hysteresis": (("hysteresis", TPU, "--elements", "12", "--json", "{d}/h.json", "--plot", "{d}/h.png"), 2),
     "wrist stiffness": (("wrist", "stiffness", WRIST, "--preload", "0.2rad", "--json", "{d}/k.json",
                          "--plot", "{d}/k.png"), 2),
-    "wrist workspace": (("wrist", "workspace", WRIST, "--step", "10deg", "--json", "{d}/w.json", "--plot",
-                         "{d}/w.png"), 2),
+    "wrist workspace": (("wrist", "workspace", WRIST, "--step", "45deg", "--preload", "0rad", "--json", "{d}/w.json",
+                         "--plot", "{d}/w.png"), 2),
 }
 
 

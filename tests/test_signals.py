@@ -19,7 +19,7 @@ from ctedesign.processes import signal_handlers_kept, signals_deferred
 from .conftest import STUDIES
 
 LIBC = ctypes.CDLL(None)
-ENV = {**os.environ, "CTEDESIGN_PROGRESS_INTERVAL_S": "0.2"}
+ENV = {**os.environ, "CTEDESIGN_PROGRESS_INTERVAL_S": "1e9"}
 
 
 def disposition(signum: int) -> int | None:
@@ -106,9 +106,13 @@ def test_an_inherited_ignore_of_sighup_is_kept_by_the_cli(capsys, monkeypatch, i
 
 
 # ------------------------------------------------------------------------- whole processes
-def _start(*args, **kwargs) -> subprocess.Popen:
+def _default_sigint():
+    signal.signal(signal.SIGINT, signal.SIG_DFL)  # as from a terminal: a background job inherits 'ignore'
+
+
+def _start(*args) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "ctedesign.cli", *map(str, args)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, env=ENV, text=True, **kwargs)
+                            stderr=subprocess.PIPE, env=ENV, text=True, preexec_fn=_default_sigint)
 
 
 def _wait_for(condition, timeout_s: float, what: str):

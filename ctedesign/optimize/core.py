@@ -309,12 +309,12 @@ def _differential_evolution(problem: DesignProblem, evaluate, record, settings) 
             popsize=settings.population, polish=False, updating="deferred", workers=mapper, tol=1e-6)
     except BaseException:  # Ctrl-C, SIGTERM, an error: the workers stop now, mid-population
         if pool:
-            pool.terminate()
-            pool.join()
-            stop_resource_tracker()
+            pool.terminate()  # the resource tracker stays: the traceback still holds the pool's semaphores,
+            pool.join()       # and the tracker ends with this process
         raise
     if pool:
         pool.close()
         pool.join()
+        pool = None  # its semaphores are collected before the tracker stops (see stop_resource_tracker)
         stop_resource_tracker()
     return ("converged" if result.success else "stopped"), f"differential evolution: {result.message}"
