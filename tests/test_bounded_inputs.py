@@ -229,6 +229,7 @@ DEEP_TOML = "a = " + "[" * 5000 + "]" * 5000
     ("UPDATE points SET peak_stress_MPa = ?", ("high",), "peak_stress_MPa holds str data, not REAL"),
     ("UPDATE points SET point_id = point_id + ?", (1000,), "is not 0 .. 2"),
     ("DROP TABLE points", (), "the points table has no column 'point_id'"),
+    ("DROP TABLE meta", (), "not a ctedesign sweep store (it has no meta table)"),
     ("ALTER TABLE points DROP COLUMN status", (), "the points table has no column 'status'"),
 ])
 def test_a_tampered_sweep_store_is_one_line_in_sweep_report_and_resume(capsys, tmp_path, small_store, sql,

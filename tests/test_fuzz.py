@@ -17,6 +17,7 @@ import json
 import math
 import re
 import shutil
+import signal
 import sqlite3
 import time
 import tomllib
@@ -38,9 +39,19 @@ FUZZ_EXAMPLES = int(os.environ.get("CTEDESIGN_FUZZ_EXAMPLES", "1000"))
 #: the fuzz lowers the curve work bound (elements x angles) so that every example stays cheap; the
 #: bound itself is tested in test_hostile.py
 FUZZ_CURVE_WORK = 4000
-#: longest one command may take here (s): far beyond a coarse run on a loaded machine, far below an
-#: unbounded one
-MAX_SECONDS_PER_COMMAND = 60.0
+#: most CPU time one command may take here (s): far beyond a coarse run, far below an unbounded one
+MAX_SECONDS_PER_COMMAND = 20.0
+#: most wall time (s) before a command counts as hung (a blocking read takes no CPU time); far beyond
+#: any run on a machine shared by many processes
+MAX_WALL_SECONDS_PER_COMMAND = 600
+
+
+class Hung(Exception):
+    """A command ran past MAX_WALL_SECONDS_PER_COMMAND."""
+
+
+def _hung(signum, frame):
+    raise Hung(f"no end after {MAX_WALL_SECONDS_PER_COMMAND} s")
 
 #: the CTE studies on a coarse mesh (10 elements, 5 deg steps)
 CTE_TEXTS = {name: (STUDIES / f"{name}.toml").read_text().replace("step_deg = 1.0", "step_deg = 5.0")
@@ -394,9 +405,15 @@ def _fuzz(data, out_folder, store=None):
     if argv[0] != "sweep-report" and argv[0] != "sweep":
         argv = argv[:position] + [str(study)] + argv[position:]
     before = {path: _digest(path) for path in inputs}
-    start = time.perf_counter()
-    code, out, err, caught = run_command(argv)
-    elapsed = time.perf_counter() - start
+    start = time.process_time()
+    previous = signal.signal(signal.SIGALRM, _hung)
+    signal.alarm(MAX_WALL_SECONDS_PER_COMMAND)
+    try:
+        code, out, err, caught = run_command(argv)
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+    elapsed = time.process_time() - start
     RUNS[code] += 1
     FAMILIES[family] += 1
     FAMILY_SECONDS[family] += elapsed

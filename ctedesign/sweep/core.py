@@ -287,8 +287,10 @@ class SweepStore:
         :func:`_check_meta`."""
         try:
             tables = {r[0] for r in self.connection.execute("SELECT name FROM sqlite_master WHERE type='table'")}
-            if "meta" not in tables:
+            if not tables:
                 return {}
+            if "meta" not in tables:
+                raise StudyError(f"{self.path}: not a ctedesign sweep store (it has no meta table)")
             meta = {key: json.loads(value) for key, value in self.connection.execute("SELECT key, value FROM meta")}
         except (sqlite3.Error, ValueError, TypeError, RecursionError) as error:
             raise StudyError(f"{self.path}: not a ctedesign sweep store ({str(error)[:200]})") from None
