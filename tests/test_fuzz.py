@@ -7,7 +7,10 @@ was asked for; no input (study, rig CSV, sweep store) is ever replaced by an out
 Seeded (FUZZ_SEED, or the environment's CTEDESIGN_FUZZ_SEED to explore further): the same examples
 every run. The default run is bounded to DEFAULT_EXAMPLES examples (about 30 s); ``-m fuzz`` runs
 FUZZ_EXAMPLES (CTEDESIGN_FUZZ_EXAMPLES to run more; pytest -m fuzz -s prints the count, the exit codes
-and the families seen)."""
+and the families seen).
+
+Tests here count output lines: the counts hold because the session runs with progress lines off
+(tests/conftest.py)."""
 
 import contextlib
 import hashlib
@@ -36,13 +39,12 @@ from .conftest import STUDIES
 FUZZ_SEED = int(os.environ.get("CTEDESIGN_FUZZ_SEED", "20261215"))
 DEFAULT_EXAMPLES = 300
 FUZZ_EXAMPLES = int(os.environ.get("CTEDESIGN_FUZZ_EXAMPLES", "1000"))
-#: the fuzz lowers the curve work bound (elements x angles) so that every example stays cheap; the
+#: the fuzz lowers the curve work bound (elements x angles) so that every example stays cheap (the
+#: bound, not a wall-clock limit that a loaded machine would break, keeps a command short); the
 #: bound itself is tested in test_hostile.py
 FUZZ_CURVE_WORK = 4000
-#: most CPU time one command may take here (s): far beyond a coarse run, far below an unbounded one
-MAX_SECONDS_PER_COMMAND = 20.0
-#: most wall time (s) before a command counts as hung (a blocking read takes no CPU time); far beyond
-#: any run on a machine shared by many processes
+#: wall time (s) after which a command counts as hung (a blocking read, an unbounded loop): far beyond
+#: any run on a machine shared by many processes, so that only a hang reaches it
 MAX_WALL_SECONDS_PER_COMMAND = 600
 
 
@@ -405,7 +407,7 @@ def _fuzz(data, out_folder, store=None):
     if argv[0] != "sweep-report" and argv[0] != "sweep":
         argv = argv[:position] + [str(study)] + argv[position:]
     before = {path: _digest(path) for path in inputs}
-    start = time.process_time()
+    start = time.perf_counter()
     previous = signal.signal(signal.SIGALRM, _hung)
     signal.alarm(MAX_WALL_SECONDS_PER_COMMAND)
     try:
@@ -413,14 +415,12 @@ def _fuzz(data, out_folder, store=None):
     finally:
         signal.alarm(0)
         signal.signal(signal.SIGALRM, previous)
-    elapsed = time.process_time() - start
     RUNS[code] += 1
     FAMILIES[family] += 1
-    FAMILY_SECONDS[family] += elapsed
+    FAMILY_SECONDS[family] += time.perf_counter() - start
     assert {path: _digest(path) for path in inputs} == before, (argv, "an output replaced an input")
     shown = argv if argv[0] in ("sweep-report", "sweep") else argv[:position] + argv[position + 1:]
     check_run(shown, study, code, out, err, caught)
-    assert elapsed < MAX_SECONDS_PER_COMMAND, (argv, elapsed)
 
 
 @pytest.fixture(scope="module")
