@@ -16,7 +16,8 @@ chain's poles at -60 rad/s instead.
 
 Prints one row per (spring, b1, model error): RMS position error (deg), RMS stiffness error
 (N*mm/rad) and the fraction of samples with a motor at its limit, per case, and which case tracks
-the position best among the runs that did not saturate (over 1 % of the samples) or diverge.
+the position best (within 5 %) among the runs that did not saturate (over 1 % of the samples) or
+diverge.
 """
 
 import argparse
@@ -68,10 +69,14 @@ def cell_text(run):
 
 
 def best(cells):
-    fine = {c: r for c, r in cells.items() if r is not None and r["saturated_fraction"] <= SATURATED}
+    """The cases within 5 % of the lowest RMS position error among those that neither diverged nor
+    saturated."""
+    fine = {c: r["rms_position_error_deg"] for c, r in cells.items()
+            if r is not None and r["saturated_fraction"] <= SATURATED}
     if not fine:
         return "none"
-    return min(fine, key=lambda c: fine[c]["rms_position_error_deg"])
+    lowest = min(fine.values())
+    return ", ".join(c for c in "abc" if c in fine and fine[c] <= 1.05 * lowest)
 
 
 def main():
@@ -96,8 +101,8 @@ def main():
           f"(position poles: b -{settings_of(abs_study).position_pole_rad_per_s_of('b'):.1f}, a and c "
           f"-{settings_of(abs_study).position_pole_rad_per_s_of('c'):.1f} rad/s), noise {args.position_noise:g} deg / "
           f"{args.velocity_noise:g} rad/s; identified b1: TPU {b1_tpu:.2f}, ABS {b1_abs:.3f} N*mm*s/rad")
-    print(f"per case: RMS q error (deg), RMS k error (N*mm/rad), saturated samples; best: lowest q error "
-          f"without saturating over {SATURATED:.0%}")
+    print(f"per case: RMS q error (deg), RMS k error (N*mm/rad), saturated samples; best: within 5 % of the "
+          f"lowest q error, not saturating over {SATURATED:.0%}")
     header = f"{'spring':<6} {'b1 N*mm*s/rad':>13} {'model':<9} " + " ".join(
         f"{'case ' + c:^24}" for c in "abc") + "  best"
     print(header)

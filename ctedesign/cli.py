@@ -665,6 +665,8 @@ def control_elbow(study, case, uncertainties, experiment, plant_model, sample_ra
     if outside:
         click.echo(f"warning: {len(outside)} runs deflected a CTE beyond the simulated range "
                    "(widen [analysis] or lower the references)", err=True)
+    for warning in result.warnings:
+        click.echo(f"warning: {warning}", err=True)
 
 
 @control.command("wrist", short_help="Wrist P control, the Sect. 8.5 experiment and eq 28.")

@@ -229,6 +229,20 @@ def test_control_elbow_one_case_short_run(capsys, tmp_path):
     assert [(r["case"], r["model"]) for r in data["runs"]] == [("b", "exact"), ("b", "b1 +20%")]
     assert data["runs"][0]["rms_position_error_deg"] < 0.05
     assert (tmp_path / "c_sine.png").read_bytes()[:4] == b"\x89PNG"
+    assert "stiffness setpoints 12000, 14000, 11000 N*mm/rad; reachable" in out
+    assert data["stiffness_setpoints"]["warnings"] == [] and "warning: stiffness" not in err
+
+
+def test_control_elbow_warns_of_a_setpoint_the_joint_cannot_hold(capsys, tmp_path):
+    text = (STUDIES / "elbow_tpu.toml").read_text().replace(
+        "stiffness_steps_Nmm_per_rad = [[2.0, 14000.0], [5.0, 11000.0]]", "stiffness_steps_Nmm_per_rad = [[0.1, 40000.0]]")
+    study = tmp_path / "stiff.toml"
+    study.write_text(text)
+    code, out, err = run(capsys, "control", "elbow", str(study), "--case", "b", "--experiment", "sine",
+                         "--duration", "0.05", "--uncertainty", "exact")
+    assert code == 0, err
+    assert ("warning: stiffness setpoints 40000 N*mm/rad lie outside the joint's reachable range 8725..16979 N*mm/rad "
+            "under the references' gravity load up to 160 N*mm") in err
 
 
 def test_control_elbow_bad_uncertainty_is_one_line(capsys):

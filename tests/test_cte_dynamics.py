@@ -84,3 +84,35 @@ def test_bad_settings_and_a_loop_without_dissipation_are_errors(tpu_loop):
     reversed_loop = dataclasses.replace(tpu_loop, torque_Nmm=-tpu_loop.torque_Nmm)  # generates energy
     with pytest.raises(SolverError, match="dissipates no energy"):
         identify_damping(reversed_loop)
+
+
+def _hysteresis_of(study, material=None):
+    """The study's hysteresis loop on COARSE, its ends held by the study's root model."""
+    from ctedesign.mechanics.root_zone import CONTINUUM_ROOT_MODELS
+
+    analysis = study.analysis
+    zones = study.root_zones() if analysis.root_model in CONTINUUM_ROOT_MODELS else None
+    return simulate_hysteresis(study.cte, material or study.material, COARSE, direction=-1,
+                               root_model=analysis.root_model, root_zones=zones,
+                               root_fillet_mm=study.root_fillet_mm, stress_model=analysis.stress_model)
+
+
+@pytest.mark.parametrize("root_model", ["elastic", "continuum"])
+def test_hysteresis_spring_is_the_static_curves_spring(tpu_study, root_model):
+    """With elastic root springs or continuum root zones, the a1 identified on the loop equals the
+    static fit's a1 within 0.5 % (the rigid clamps the loop used before were 1.2 % and 3 % stiffer),
+    and without damping the loop lies on the static curve."""
+    from ctedesign.mechanics.fitting import fit_curve
+
+    study = tpu_study.replace_analysis(root_model=root_model, elements=COARSE.elements)
+    curve = study.torque_curve()
+    a1_static = fit_curve(curve).a1_Nmm_per_rad
+    identified = identify_damping(_hysteresis_of(study))
+    assert identified.elastic_coefficients[0] == pytest.approx(a1_static, rel=0.005)
+    rigid = identify_damping(_hysteresis_of(study.replace_analysis(root_model="rigid")))
+    assert abs(rigid.elastic_coefficients[0] / a1_static - 1) > 0.01
+    elastic = dataclasses.replace(study.material, retardation_time_s=0.0)
+    loop = _hysteresis_of(study, elastic)
+    cycle = loop.loop
+    expected = np.interp(loop.angle_rad[cycle], curve.angle_rad, curve.torque_Nmm)
+    assert np.abs(loop.torque_Nmm[cycle] - expected).max() < 0.005 * np.abs(curve.torque_Nmm).max()

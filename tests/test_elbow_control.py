@@ -279,3 +279,39 @@ def test_case_c_tracks_where_the_damping_vanishes(abs_study, tpu_study):
     assert b["saturated_fraction"] > 0.5
     assert c["rms_position_error_deg"] < 0.05 and c["rms_stiffness_error_Nmm_per_rad"] < 150.0
     assert c["saturated_fraction"] == 0.0 and c["within_cte_range"]
+
+
+def _cubic_joint(c1=6000.0, c3=30000.0, limit=math.radians(15.0)):
+    """A joint of two CTEs psi(e) = c1 e + c3 e^3 (no simulated curve: closed forms)."""
+    from ctedesign.elbow.joint import AntagonisticJoint
+
+    return AntagonisticJoint(CTECharacteristic(
+        torque=lambda e: c1 * np.asarray(e) + c3 * np.asarray(e) ** 3,
+        stiffness=lambda e: c1 + 3 * c3 * np.asarray(e) ** 2, stress=lambda e: 0 * np.asarray(e),
+        range_rad=(-limit, limit), source="cubic"))
+
+
+def test_stiffness_setpoints_against_the_joint_and_the_model():
+    """Unloaded, the reachable range is 2 psi' over the preloads (closed form); a load narrows it;
+    the spring's stiffness at the preload the quadratic model picks, sigma = (k_d / 2 - a1) / (2 a2),
+    is 2 psi'(sigma) (closed form), and a miss over 5 % is a warning, as is a setpoint out of reach."""
+    from ctedesign.elbow.experiments import stiffness_setpoints
+
+    c1, c3, limit = 6000.0, 30000.0, math.radians(15.0)
+    joint = _cubic_joint(c1, c3, limit)
+    settings = dataclasses.replace(ElbowControlSettings(), stiffness_initial_Nmm_per_rad=12500.0,
+                                   stiffness_steps_Nmm_per_rad=((2.0, 16000.0), (5.0, 26000.0)))
+    model = dataclasses.replace(MODEL, a1_Nmm_per_rad=c1, a2_Nmm_per_rad2=8000.0, gravity_torque_Nmm=0.0)
+    free = stiffness_setpoints(joint, model, settings)
+    assert free.reachable_Nmm_per_rad == pytest.approx((2 * c1, 2 * (c1 + 3 * c3 * limit**2)), rel=1e-9)
+    sigma = (16000.0 / 2 - c1) / (2 * 8000.0)
+    assert free.model_errors_Nmm_per_rad[1] == pytest.approx(2 * (c1 + 3 * c3 * sigma**2) - 16000.0, rel=1e-9)
+    assert free.unreachable == [26000.0]
+    out_of_reach, missed = free.warnings
+    assert "26000 N*mm/rad lie outside the joint's reachable range 12000..24337 N*mm/rad" in out_of_reach
+    assert "-1188 for 16000" in missed and "(beyond the curve) for 26000" in missed
+    assert "12500" not in missed  # within 5 %
+    loaded = stiffness_setpoints(joint, dataclasses.replace(model, gravity_torque_Nmm=600.0), settings)
+    assert loaded.load_Nmm == pytest.approx(300.0)  # G sin 30 deg, the sine's amplitude
+    low, high = loaded.reachable_Nmm_per_rad
+    assert low > free.reachable_Nmm_per_rad[0] + 100 and high < free.reachable_Nmm_per_rad[1] - 100

@@ -136,9 +136,118 @@ class ElbowControlResult:
     model: ModelParameters
     plant: ElbowPlant
     settings: ElbowControlSettings
+    setpoints: "StiffnessSetpoints | None" = None
+
+    @property
+    def warnings(self) -> list[str]:
+        return self.setpoints.warnings if self.setpoints else []
 
     def table(self) -> list[dict]:
         return [{"experiment": r.experiment, "case": r.case, "model": r.label, **r.metrics()} for r in self.runs]
+
+
+#: a setpoint whose stiffness the controller's quadratic model misses by more than this fraction is
+#: reported (the stiffness loop then settles on the model's stiffness, not the spring's)
+STIFFNESS_MODEL_TOLERANCE = 0.05
+
+
+@dataclass(frozen=True)
+class StiffnessSetpoints:
+    """The stiffness setpoints of the experiments against the joint (N*mm/rad, N*mm, rad).
+
+    Attributes:
+        setpoints_Nmm_per_rad: every stiffness the references ask for (initial and steps).
+        load_Nmm: the largest gravity torque the references' positions ask the joint to hold.
+        reachable_Nmm_per_rad: (lowest, highest) joint stiffness of the simulated curve that holds
+            every load from 0 to ``load_Nmm`` with both CTEs inside the curve's range.
+        model_stiffness_Nmm_per_rad: per setpoint, the stiffness the spring has at the preload the
+            controller's quadratic model picks for it, unloaded (k_d where the model is right);
+            None where that preload lies outside the curve's range.
+        fit_residual_rms_Nmm, fit_floor_active: the quadratic fit's RMS residual (N*mm) and whether
+            its stiffness floor holds it up (None, False: not given).
+    """
+
+    setpoints_Nmm_per_rad: tuple[float, ...]
+    load_Nmm: float
+    reachable_Nmm_per_rad: tuple[float, float] | None
+    model_stiffness_Nmm_per_rad: tuple[float | None, ...]
+    fit_residual_rms_Nmm: float | None = None
+    fit_floor_active: bool = False
+
+    @property
+    def unreachable(self) -> list[float]:
+        lo, hi = self.reachable_Nmm_per_rad or (math.inf, -math.inf)
+        return [k for k in self.setpoints_Nmm_per_rad if not lo <= k <= hi]
+
+    @property
+    def model_errors_Nmm_per_rad(self) -> list[float | None]:
+        """Per setpoint, the spring's stiffness where the model puts it minus the setpoint."""
+        return [None if k is None else k - d for k, d in zip(self.model_stiffness_Nmm_per_rad,
+                                                            self.setpoints_Nmm_per_rad)]
+
+    @property
+    def warnings(self) -> list[str]:
+        out = []
+        if self.unreachable:
+            reach = ("no stiffness" if self.reachable_Nmm_per_rad is None else
+                     "{:.0f}..{:.0f} N*mm/rad".format(*self.reachable_Nmm_per_rad))
+            load = (f"under the references' gravity load up to {self.load_Nmm:.0f} N*mm" if self.load_Nmm > 0
+                    else "unloaded")
+            out.append(f"stiffness setpoints {', '.join(f'{k:.0f}' for k in self.unreachable)} N*mm/rad lie outside "
+                       f"the joint's reachable range {reach} {load}")
+        missed = [(d, e) for d, e in zip(self.setpoints_Nmm_per_rad, self.model_errors_Nmm_per_rad)
+                  if e is None or abs(e) > STIFFNESS_MODEL_TOLERANCE * d]
+        if missed:
+            fit = ("" if self.fit_residual_rms_Nmm is None else
+                   f"; the quadratic fit misses the curve by {self.fit_residual_rms_Nmm:.0f} N*mm RMS"
+                   + (" and is held up by its stiffness floor" if self.fit_floor_active else ""))
+            out.append("the controller's quadratic model misplaces stiffness setpoints: at the preload it picks, the "
+                       "spring's stiffness is off by " + ", ".join(
+                           f"(beyond the curve) for {d:.0f}" if e is None else f"{e:+.0f} for {d:.0f}"
+                           for d, e in missed) + " N*mm/rad, about where the stiffness loop settles" + fit)
+        return out
+
+    def to_dict(self) -> dict:
+        return {"setpoints_Nmm_per_rad": list(self.setpoints_Nmm_per_rad), "load_Nmm": self.load_Nmm,
+                "reachable_Nmm_per_rad": list(self.reachable_Nmm_per_rad) if self.reachable_Nmm_per_rad else None,
+                "model_stiffness_error_Nmm_per_rad": self.model_errors_Nmm_per_rad,
+                "fit_residual_rms_Nmm": self.fit_residual_rms_Nmm, "fit_floor_active": self.fit_floor_active,
+                "warnings": self.warnings}
+
+
+def stiffness_setpoints(joint, model: ModelParameters, settings: ElbowControlSettings,
+                        experiments=EXPERIMENTS, fit=None) -> StiffnessSetpoints:
+    """The experiments' stiffness setpoints checked on ``joint`` (an
+    :class:`~.joint.AntagonisticJoint` on the simulated curve) and against the controller's model
+    (``fit``: the quadratic :class:`~ctedesign.mechanics.fitting.PolynomialFit` it came from)."""
+    import numpy as np
+
+    setpoints = (settings.stiffness_initial_Nmm_per_rad, *(k for _, k in settings.stiffness_steps_Nmm_per_rad))
+    angles = [abs(settings.sine_amplitude_rad)] if "sine" in experiments else []
+    if "step" in experiments:
+        angles += [abs(a) for _, a in settings.position_steps_rad]
+    load = model.gravity_torque_Nmm * max(math.sin(min(a, math.pi / 2)) for a in angles or [0.0])
+    preloads = np.linspace(*joint.preload_range_rad(), 401)
+    lows, highs = [], []
+    for torque in np.linspace(0.0, load, 5) if load > 0 else [0.0]:
+        table = joint.loaded_table(preloads, torque)
+        held = np.array([s.stiffness_Nmm_per_rad for s in table.states() if s is not None])
+        if not len(held):
+            lows, highs = [math.inf], [-math.inf]
+            break
+        lows.append(held.min())
+        highs.append(held.max())
+    reach = (float(max(lows)), float(min(highs)))
+    a1, a2 = model.a1_Nmm_per_rad, model.a2_Nmm_per_rad2
+    lo, hi = joint.preload_range_rad()
+    at_model_preload = []
+    for k in setpoints:
+        preload = (k / 2.0 - a1) / (2.0 * a2)  # the model's unloaded k = 2 (a1 + 2 a2 sigma)
+        at_model_preload.append(float(joint.unloaded_stiffness_Nmm_per_rad(preload)) if lo <= preload <= hi else None)
+    return StiffnessSetpoints(tuple(float(k) for k in setpoints), float(load),
+                              reach if reach[0] <= reach[1] else None, tuple(at_model_preload),
+                              None if fit is None else float(fit.residual_rms_Nmm),
+                              bool(fit is not None and fit.floor_active))
 
 
 def nominal_model(device: ElbowDevice, a1_Nmm_per_rad: float, a2_Nmm_per_rad2: float,

@@ -1,6 +1,6 @@
 """Viscoelastic CTE dynamics: the torque-rotation hysteresis loop and its viscous coefficient b1.
 
-The beam model of :mod:`.cte_statics` (same mesh, sections, clamps) gets Kelvin-Voigt material damping
+The beam model of :mod:`.cte_statics` (same mesh, sections, root model) gets Kelvin-Voigt material damping
 (bending tau_d EI, axial tau_d EA, shear tau_d kGA, see :class:`~ctedesign.materials.Material`) and mass,
 and its hub is driven like the paper's rig (seed 000 Sect. 4.1): theta(t) = A w(t) sin(2 pi f t), the
 envelope w rising smoothly from 0 to 1 over the first ``ramp_cycles`` cycles (a quintic smoothstep, so
@@ -22,11 +22,10 @@ from dataclasses import dataclass
 import numpy as np
 
 import exudyn as exu
-from exudyn.itemInterface import SensorObject
+from exudyn.itemInterface import SensorNode, SensorObject
 
 from ..errors import DesignError, SolverError
 from .fitting import stiffening_direction
-from ..geometry.centerline import rotation_matrix
 from ..geometry.cte import CTEDesign
 from ..materials import Material
 from .cte_statics import MAX_ELEMENTS, AnalysisSettings, BeamModel, BeamSection, hub_torque_Nmm
@@ -151,11 +150,15 @@ def _cycle_integral(torque, angle) -> float:
 
 
 def simulate_hysteresis(design: CTEDesign, material: Material, settings: HysteresisSettings | None = None,
-                        direction: int | None = None) -> HysteresisLoop:
+                        direction: int | None = None, root_model: str = "rigid", root_zones=None,
+                        root_fillet_mm: float = 0.0, stress_model: str = "curved_beam") -> HysteresisLoop:
     """Drive the damped CTE sinusoidally in Exudyn and record the hub torque of the whole spring.
 
     ``direction`` is the working direction for :func:`identify_damping` (default: the stiffening one,
-    from a quick static curve). Raises :class:`SolverError` when the time integration fails.
+    from a quick static curve). ``root_model``, ``root_zones`` (the continuum models' zones),
+    ``root_fillet_mm`` and ``stress_model`` hold the beam's ends as the statics does, so the loop's
+    elastic part is the static curve's spring; the root material damps as the beam's does (its
+    stiffness times the retardation time). Raises :class:`SolverError` when the time integration fails.
     """
     settings = settings or HysteresisSettings()
     if direction is None:
@@ -166,8 +169,8 @@ def simulate_hysteresis(design: CTEDesign, material: Material, settings: Hystere
             bend_refinement_mm=settings.bend_refinement_mm, root_model="rigid"))
         direction = stiffening_direction(probe)
     section = BeamSection.of(design, material)
-    # rigid clamps: the hub drive is a prescribed offset of the three hub constraints
-    model = BeamModel(design, section, settings.elements, settings.bend_refinement_mm, root_model="rigid")
+    model = BeamModel(design, section, settings.elements, settings.bend_refinement_mm, stress_model,
+                      root_fillet_mm, root_model, root_zones)
     mbs = model.mbs
     hub = model.reference_mm[0]
 
@@ -178,8 +181,9 @@ def simulate_hysteresis(design: CTEDesign, material: Material, settings: Hystere
         velocity = ((-s * hub[0] - c * hub[1]) * rate, (c * hub[0] - s * hub[1]) * rate, rate)
         return position, velocity
 
+    drives = _root_drives(model, section.retardation_time_s, settings)
     sensors = []
-    for coordinate, constraint in enumerate(model.hub_constraints):
+    for coordinate, constraint in enumerate(drives):
         mbs.SetObjectParameter(constraint, "offsetUserFunction",
                                lambda mbs_, t, item, offset, i=coordinate: offsets(t)[0][i])
         mbs.SetObjectParameter(constraint, "offsetUserFunction_t",
@@ -187,6 +191,10 @@ def simulate_hysteresis(design: CTEDesign, material: Material, settings: Hystere
         sensors.append(mbs.AddSensor(SensorObject(objectNumber=constraint, storeInternal=True,
                                                   writeToFile=False,
                                                   outputVariableType=exu.OutputVariableType.Force)))
+    # the torque's lever arm, as in statics: where the beam's hub end is (the hub's place but for
+    # a continuum hub zone's deformation)
+    hub_end = mbs.AddSensor(SensorNode(nodeNumber=model.hub_end_node, storeInternal=True, writeToFile=False,
+                                       outputVariableType=exu.OutputVariableType.Displacement))
     mbs.Assemble()
 
     steps = settings.steps_per_cycle * (settings.ramp_cycles + settings.cycles)
@@ -210,7 +218,7 @@ def simulate_hysteresis(design: CTEDesign, material: Material, settings: Hystere
         raise SolverError(f"hysteresis time integration stopped at t = {time[-1] if len(time) else 0:.4g} s")
     drive = np.array([settings.drive(t) for t in time])
     angle, rate = drive[:, 0], drive[:, 1]
-    hubs = np.array([rotation_matrix(a) @ hub for a in angle])
+    hubs = hub + mbs.GetSensorStoredData(hub_end)[:, 1:3]
     torque = DYNAMIC_MULTIPLIER_SIGN * design.beams * hub_torque_Nmm(hubs.T, fx[:, 1], fy[:, 1], moment[:, 1])
     loop_start = int(np.searchsorted(time, settings.duration_s - 1.0 / settings.frequency_Hz - 1e-9))
     # the loop's samples cover one period exactly once: drop the end point that repeats the start
@@ -218,6 +226,46 @@ def simulate_hysteresis(design: CTEDesign, material: Material, settings: Hystere
     return HysteresisLoop(time_s=time, angle_rad=angle, rate_rad_per_s=rate, torque_Nmm=torque, loop=loop,
                           settings=settings, retardation_time_s=section.retardation_time_s,
                           direction=direction, material=material.name)
+
+
+def _root_drives(model: BeamModel, retardation_time_s: float, settings: HysteresisSettings) -> list[int]:
+    """The three constraints (hub x, y, phi) that turn the hub, after giving the model's elastic
+    root supports their Kelvin-Voigt damping (tau_d times their stiffness).
+
+    Rigid clamps and continuum zones: the hub constraints themselves (the hub zone's stiffness turns
+    with the hub before each step). Elastic roots: the hub's root spring is re-attached between the
+    beam end and a driven coordinate, so that it and its damper act on the end's rotation relative
+    to the hub's; that coordinate's constraint is the third drive."""
+    mbs = model.mbs
+    supports = model.root_supports
+    if supports is None:
+        return list(model.hub_constraints)
+    hub_support, outer_support = supports
+    if model.root_zones is not None:
+        outer = model.root_zones[1].stiffness
+        mbs.SetObjectParameter(outer_support, "dampingMatrix", retardation_time_s * outer)
+        step = 1.0 / (settings.frequency_Hz * settings.steps_per_cycle)
+
+        def turn_hub_zone(mbs_, t):
+            stiffness = model.hub_zone_stiffness(settings.drive(t + step)[0])  # the step's end: where it solves
+            mbs_.SetObjectParameter(hub_support, "stiffnessMatrix", stiffness)
+            mbs_.SetObjectParameter(hub_support, "dampingMatrix", retardation_time_s * stiffness)
+            return True
+
+        turn_hub_zone(mbs, -step)
+        mbs.SetPreStepUserFunction(turn_hub_zone)
+        return list(model.hub_constraints)
+    stiffness = model.root_stiffness_Nmm_per_rad
+    for spring in supports:
+        mbs.SetObjectParameter(spring, "damping", retardation_time_s * stiffness)
+    ground, beam_end = mbs.GetObject(hub_support)["markerNumbers"]
+    driven = mbs.AddNode({"nodeType": "GenericODE2", "numberOfODE2Coordinates": 1, "referenceCoordinates": [0.0],
+                          "initialCoordinates": [0.0], "initialCoordinates_t": [0.0]})
+    driven_marker = mbs.AddMarker({"markerType": "NodeCoordinate", "nodeNumber": driven, "coordinate": 0})
+    mbs.SetObjectParameter(hub_support, "markerNumbers", [driven_marker, beam_end])
+    mbs.SetObjectParameter(hub_support, "offset", 0.0)
+    drive = mbs.AddObject({"objectType": "ConnectorCoordinate", "markerNumbers": [ground, driven_marker]})
+    return [*model.hub_constraints[:2], drive]
 
 
 @dataclass(frozen=True)

@@ -484,9 +484,9 @@ class BeamModel:
         self._hub_zone = mbs.AddObject({"objectType": "GenericODE2", "nodeNumbers": [self._hub_node, nodes[0]],
                                         "massMatrix": none6, "dampingMatrix": none6,
                                         "stiffnessMatrix": self._hub_zone_stiffness(0.0), "forceVector": [0.0] * 6})
-        mbs.AddObject({"objectType": "GenericODE2", "nodeNumbers": [nodes[-1]], "massMatrix": none3,
-                       "dampingMatrix": none3, "stiffnessMatrix": self.root_zones[1].stiffness,
-                       "forceVector": [0.0] * 3})
+        self._outer_zone = mbs.AddObject({"objectType": "GenericODE2", "nodeNumbers": [nodes[-1]],
+                                          "massMatrix": none3, "dampingMatrix": none3,
+                                          "stiffnessMatrix": self.root_zones[1].stiffness, "forceVector": [0.0] * 3})
 
     def _hub_zone_stiffness(self, angle_rad: float) -> np.ndarray:
         """6 x 6 stiffness on (hub node, first beam node) of the hub zone turned with the hub."""
@@ -687,6 +687,27 @@ class BeamModel:
     def hub_constraints(self) -> list[int]:
         """Object numbers of the hub's x, y and phi coordinate constraints."""
         return self._constraints[:3]
+
+    @property
+    def hub_end_node(self) -> int:
+        """Node number of the beam's first node, at the hub (the torque's lever arm is its place)."""
+        return self._nodes[0]
+
+    @property
+    def root_supports(self) -> tuple[int, int] | None:
+        """Object numbers of the elastic supports of the beam's ends, (hub end, outer end): the
+        rotational root springs (``"elastic"``), the zones' GenericODE2 (continuum root models);
+        None for rigid clamps. The hub end's spring is the third of :attr:`hub_constraints`."""
+        if self.root_zones is not None:
+            return self._hub_zone, self._outer_zone
+        if self.root_stiffness_Nmm_per_rad is not None:
+            return self._constraints[2], self._constraints[5]
+        return None
+
+    def hub_zone_stiffness(self, angle_rad: float) -> np.ndarray:
+        """The hub zone's 6 x 6 stiffness (on hub node, first beam node) with the hub at
+        ``angle_rad`` (continuum root models only)."""
+        return self._hub_zone_stiffness(angle_rad)
 
     def element_section_forces(self) -> np.ndarray:
         """Exudyn's own Gauss-point results per element: columns axial N (N), shear V (N),

@@ -225,8 +225,6 @@ def cte_report(study, quick: bool = False, verify: bool = False, progress=None, 
                           "plane-stress continuum)",
              "continuum_3d": "continuum 3D (the rings with their root zones, condensed from the printed "
                              "part's 3D continuum through the width)"}[curve.root_model]
-    if curve.root_model != "rigid" and material.retardation_time_s:
-        roots += "; the hysteresis run below holds the beam ends in rigid clamps"
     caveats.append(f"- roots: {roots}")
     caveats.append("- printable as exported: " + ("yes" if printability.printable else
                                                    "NO, export refuses it: " + "; ".join(printability.problems)))

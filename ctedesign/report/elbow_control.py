@@ -20,6 +20,7 @@ def elbow_control_text(result, identified) -> str:
         f"controller {'continuous' if result.settings.sample_rate_Hz is None else f'at {result.settings.sample_rate_Hz:g} Hz'}, "
         f"poles -{result.settings.position_pole_rad_per_s:g} (position{_order_four_poles(result.settings)}), "
         f"-{result.settings.stiffness_pole_rad_per_s:g} (stiffness) rad/s",
+        *_setpoint_lines(result.setpoints),
         f"{'experiment':<10} {'case':<4} {'model':<22} {'RMS q err':>10} {'peak q err':>10} {'RMS k err':>10} "
         f"{'peak k err':>10} {'peak tau':>9} {'sat':>5}",
         f"{'':<10} {'':<4} {'':<22} {'deg':>10} {'deg':>10} {'N*mm/rad':>10} {'N*mm/rad':>10} {'N*mm':>9} {'%':>5}",
@@ -36,6 +37,18 @@ def elbow_control_text(result, identified) -> str:
 
 #: time series in the JSON are thinned to at most this rate (Hz)
 JSON_SERIES_RATE_HZ = 100.0
+
+
+def _setpoint_lines(setpoints) -> list[str]:
+    """The stiffness setpoints against the joint's reach and the spring where the model puts them."""
+    if setpoints is None:
+        return []
+    reach = ("none" if setpoints.reachable_Nmm_per_rad is None
+             else "{:.0f}..{:.0f} N*mm/rad".format(*setpoints.reachable_Nmm_per_rad))
+    errors = ", ".join("beyond the curve" if e is None else f"{e:+.0f}" for e in setpoints.model_errors_Nmm_per_rad)
+    return [f"stiffness setpoints {', '.join(f'{k:.0f}' for k in setpoints.setpoints_Nmm_per_rad)} N*mm/rad; "
+            f"reachable {reach} holding up to {setpoints.load_Nmm:.0f} N*mm; the spring at the model's preloads: "
+            f"{errors} N*mm/rad off"]
 
 
 def _order_four_poles(settings) -> str:
@@ -75,6 +88,7 @@ def elbow_control_json(result, identified, study: Study) -> str:
         "pole_placement": result.settings.pole_placement,
         "position_pole_by_case_rad_per_s": {case: -result.settings.position_pole_rad_per_s_of(case) for case in CASES},
         "stiffness_pole_rad_per_s": -result.settings.stiffness_pole_rad_per_s,
+        "stiffness_setpoints": result.setpoints.to_dict() if result.setpoints else None,
         "runs": runs,
     }
     return json.dumps(document, indent=2, allow_nan=False) + "\n"

@@ -193,10 +193,11 @@ def synthetic_measurement(study, values: dict, noise_fraction: float = 0.01, see
     over the analysis range; dynamic: the last cycle of the [hysteresis] run (time from its start)."""
     truth = _with(study, values)
     if dynamic:
-        from ..mechanics.cte_dynamics import HysteresisSettings, simulate_hysteresis
+        from ..mechanics.cte_dynamics import HysteresisSettings
+        from .pipeline import study_hysteresis
 
         settings = truth.hysteresis or HysteresisSettings(elements=truth.analysis.elements)
-        loop = simulate_hysteresis(truth.cte, truth.material, settings, direction=1)
+        loop = study_hysteresis(truth, settings, direction=1)
         angle, torque, time = loop.angle_rad[loop.loop], loop.torque_Nmm[loop.loop], loop.time_s[loop.loop]
     else:
         angle = np.linspace(truth.analysis.min_angle_rad, truth.analysis.max_angle_rad, points)
@@ -267,14 +268,15 @@ def static_model(study) -> CubicSpline:
 
 def loop_model(study, drive: SineDrive) -> CubicSpline:
     """Periodic spline of the damped model's last-cycle torque (N*mm) against drive phase (rad)."""
-    from ..mechanics.cte_dynamics import HysteresisSettings, simulate_hysteresis
+    from ..mechanics.cte_dynamics import HysteresisSettings
+    from .pipeline import study_hysteresis
 
     settings = dataclasses.replace(study.hysteresis or HysteresisSettings(elements=study.analysis.elements),
                                    amplitude_rad=drive.amplitude_rad, frequency_Hz=drive.frequency_Hz)
     material = study.material
     if material.retardation_time_s is None:
         material = dataclasses.replace(material, retardation_time_s=0.0)
-    loop = simulate_hysteresis(study.cte, material, settings, direction=1)
+    loop = study_hysteresis(study, settings, direction=1, material=material)
     cycle = loop.loop
     phase = np.mod(2 * math.pi * settings.frequency_Hz * loop.time_s[cycle], 2 * math.pi)
     order = np.argsort(phase)
