@@ -181,6 +181,23 @@ def test_root_fillets_add_material_only_at_the_roots(abs_study):
     check_is_the_simulated_solid(abs_study.replace_export(root_fillet_mm=1.0), samples_per_beam=80)
 
 
+def test_the_default_root_fillets_change_smoothly_with_the_thickness():
+    """The printable TPU spring's Sobol start (H = 3.252 mm): in a scan of 301 thicknesses from 2 to
+    3.5 mm, these 12 lost every fillet (area 0 against 10.45 mm^2) before the opening was done piece
+    by piece, a jump of the part and of its continuum root zones (8 % in torque)."""
+    study = load_study(STUDIES / "optimize_printable_tpu.toml")
+    points = ((10.0, 1.27), (15.587, 1.494), (18.386, 1.654), (27.84, 1.78), (31.078, 1.75), (41.0, 1.73))
+    thicknesses = np.array([2.045, 2.095, 2.315, 2.515, 2.88, 2.9, 2.985, 3.065, 3.135, 3.185, 3.24, 3.251,
+                            3.252, 3.415])
+    areas = np.array([cte_outline(study.replace_cte(thickness_mm=float(H), control_points=points).cte,
+                                  study.export).fillet_area_mm2 for H in thicknesses])
+    assert areas[list(thicknesses).index(3.252)] == pytest.approx(10.454, abs=1e-3)
+    # the default radius is H/2: the area goes about as H^2 (within 7 % from 2 to 3.5 mm)
+    scaled = areas / thicknesses**2
+    assert scaled.min() > 0.9 * scaled.max()
+    assert abs(areas[-3] - areas[-2]) < 0.01  # H = 3.251 and 3.252 mm
+
+
 def test_bolt_holes_keyway_and_protrusions(abs_study):
     base = export_study(abs_study)
     design = abs_study.cte

@@ -306,9 +306,12 @@ def _root_fillets(body, paths, half_width_mm: float, radius_mm: float, tolerance
     added = (closed - body) ^ manifold3d.CrossSection.batch_boolean(zones, manifold3d.OpType.Add)
     # the closing reproduces the straight boundary only to round-off: an opening by SLIVER_MM drops
     # the slivers that leaves, so only the wedge fillets remain (opened after the cut to the root
-    # zones: with the radius equal to H/2 the uncut slivers are degenerate and the opening loses all)
+    # zones: with the radius equal to H/2 the uncut slivers are degenerate and the opening loses all),
+    # piece by piece: opened whole, a degenerate sliver among the pieces made the clipper drop every
+    # fillet for about 4 % of the thicknesses of a design (a jump of the part, its root zones and torque)
     miter = manifold3d.JoinType.Miter
-    return added.offset(-SLIVER_MM, miter).offset(SLIVER_MM, miter)
+    opened = [piece.offset(-SLIVER_MM, miter).offset(SLIVER_MM, miter) for piece in added.decompose()]
+    return manifold3d.CrossSection.batch_boolean(opened, manifold3d.OpType.Add) if opened else added
 
 
 def _protrusions(design: CTEDesign, options: OutlineOptions) -> manifold3d.CrossSection:
