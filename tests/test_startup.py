@@ -40,3 +40,18 @@ def test_a_curve_imports_exudyn_but_not_scipy():
     imported = imported_packages("curve", str(STUDIES / "elbow_abs.toml"), "--step", "5deg")
     assert "exudyn" in imported
     assert "scipy" not in imported
+
+
+def test_validate_of_a_study_without_requirements_imports_no_scipy():
+    """The wrist loaders' SciPy (interpolation, root finding) is imported where it is used: a CTE
+    study's validate reaches its one-line error without it."""
+    imported = imported_packages("validate", str(STUDIES / "elbow_abs.toml"))
+    assert "click" in imported and "scipy" not in imported
+
+
+def test_export_imports_no_mesh_library(tmp_path):
+    """The solid's checks and the STL are numpy's: no trimesh, hence no networkx (scipy.spatial is
+    printability's own neighbour search)."""
+    imported = imported_packages("export", str(STUDIES / "elbow_tpu_printable.toml"), "--stl", str(tmp_path / "x.stl"))
+    assert (tmp_path / "x.stl").stat().st_size > 84
+    assert not imported & {"trimesh", "networkx"}

@@ -6,7 +6,6 @@ import math
 import zipfile
 
 import numpy as np
-import trimesh
 
 #: 3MF core namespace; the model XML declares it once, on <model>, and nothing else
 THREEMF_CORE_NS = "http://schemas.microsoft.com/3dmanufacturing/core/2015/02"
@@ -26,12 +25,21 @@ _THREEMF_RELS = (
 )
 
 
-def stl_bytes(mesh: trimesh.Trimesh) -> bytes:
-    """Binary STL of ``mesh``."""
-    return trimesh.exchange.stl.export_stl(mesh)
+#: the 80-byte header of a binary STL (must not begin with "solid", the ASCII format's keyword)
+STL_HEADER = b"ctedesign binary STL, mm".ljust(80, b" ")
 
 
-def threemf_bytes(mesh: trimesh.Trimesh) -> bytes:
+def stl_bytes(mesh) -> bytes:
+    """Binary STL of ``mesh`` (a :class:`ctedesign.geometry.solid.TriangleMesh`): header, count,
+    then per triangle its unit normal, three vertices (float32) and a zero attribute."""
+    record = np.dtype([("normal", "<f4", 3), ("vertices", "<f4", (3, 3)), ("attribute", "<u2")])
+    data = np.zeros(len(mesh.faces), dtype=record)
+    data["normal"] = mesh.face_normals
+    data["vertices"] = mesh.vertices[mesh.faces]
+    return STL_HEADER + np.uint32(len(mesh.faces)).tobytes() + data.tobytes()
+
+
+def threemf_bytes(mesh) -> bytes:
     """3MF package of ``mesh``: one mesh object and one build item, unit millimetre, core
     specification only (accepted by lib3mf's strict reader). Coordinates with 9 significant
     digits, so the file keeps the mesh to about 1e-7 mm."""

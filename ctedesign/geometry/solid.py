@@ -10,7 +10,6 @@ from dataclasses import dataclass
 
 import manifold3d
 import numpy as np
-import trimesh
 
 from ..errors import DesignError
 from .outline import CTEOutline
@@ -22,12 +21,82 @@ VOLUME_RELATIVE_TOLERANCE = 1e-6
 
 
 @dataclass(frozen=True, eq=False)
+class TriangleMesh:
+    """Vertices (n, 3) mm and triangles (m, 3) vertex indices, with the measures the solid's checks
+    read (numpy only: export needs no mesh library)."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
+
+    @property
+    def bounds(self) -> np.ndarray:
+        """[[x, y, z] low, [x, y, z] high] (mm)."""
+        return np.array([self.vertices.min(axis=0), self.vertices.max(axis=0)])
+
+    @property
+    def volume(self) -> float:
+        """Enclosed volume (mm^3) by the divergence theorem (positive for outward normals)."""
+        a, b, c = (self.vertices[self.faces[:, k]] for k in range(3))
+        return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
+
+    @property
+    def face_normals(self) -> np.ndarray:
+        a, b, c = (self.vertices[self.faces[:, k]] for k in range(3))
+        normal = np.cross(b - a, c - a)
+        length = np.linalg.norm(normal, axis=1, keepdims=True)
+        return np.divide(normal, length, out=np.zeros_like(normal), where=length > 0)
+
+    def _directed_edges(self) -> np.ndarray:
+        f = self.faces
+        return np.vstack((f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]))
+
+    @property
+    def euler_number(self) -> int:
+        """V - E + F over the vertices the triangles use."""
+        edges = np.unique(np.sort(self._directed_edges(), axis=1), axis=0)
+        return int(len(np.unique(self.faces)) - len(edges) + len(self.faces))
+
+    @property
+    def is_watertight(self) -> bool:
+        """Every edge shared by exactly two triangles."""
+        _, counts = np.unique(np.sort(self._directed_edges(), axis=1), axis=0, return_counts=True)
+        return bool(np.all(counts == 2))
+
+    @property
+    def is_winding_consistent(self) -> bool:
+        """Each directed edge once, its reverse in the neighbouring triangle."""
+        directed = self._directed_edges()
+        unique = np.unique(directed, axis=0)
+        if len(unique) != len(directed):
+            return False
+        reverse = {tuple(e) for e in unique[:, ::-1]}
+        return all(tuple(e) in reverse for e in unique)
+
+    @property
+    def body_count(self) -> int:
+        """Connected pieces of triangles sharing vertices (union-find)."""
+        parent = np.arange(self.vertices.shape[0])
+
+        def root(i):
+            while parent[i] != i:
+                parent[i] = parent[parent[i]]
+                i = parent[i]
+            return i
+
+        for a, b in self._directed_edges()[: 2 * len(self.faces)]:
+            ra, rb = root(a), root(b)
+            if ra != rb:
+                parent[ra] = rb
+        return len({root(v) for v in np.unique(self.faces)})
+
+
+@dataclass(frozen=True, eq=False)
 class CTESolid:
-    """Outline, its extrusion as a manifold3d Manifold and the same triangles as a trimesh."""
+    """Outline, its extrusion as a manifold3d Manifold and the same triangles as a TriangleMesh."""
 
     outline: CTEOutline
     manifold: manifold3d.Manifold
-    mesh: trimesh.Trimesh
+    mesh: TriangleMesh
 
     @property
     def volume_mm3(self) -> float:
@@ -52,8 +121,7 @@ def extrude_outline(outline: CTEOutline) -> CTESolid:
     if status != manifold3d.Error.NoError:
         raise DesignError(f"invalid solid: manifold3d reports {status.name}")
     raw = solid.to_mesh()
-    mesh = trimesh.Trimesh(np.asarray(raw.vert_properties, dtype=float)[:, :3],
-                           np.asarray(raw.tri_verts, dtype=np.int64), process=False)
+    mesh = TriangleMesh(np.asarray(raw.vert_properties, dtype=float)[:, :3], np.asarray(raw.tri_verts, dtype=np.int64))
     result = CTESolid(outline, solid, mesh)
     problems = solid_problems(mesh, outline.expected_holes, outline.area_mm2 * design.width_mm)
     if problems:
@@ -61,7 +129,7 @@ def extrude_outline(outline: CTEOutline) -> CTESolid:
     return result
 
 
-def solid_problems(mesh: trimesh.Trimesh, expected_genus: int, expected_volume_mm3: float) -> list[str]:
+def solid_problems(mesh: TriangleMesh, expected_genus: int, expected_volume_mm3: float) -> list[str]:
     """What makes ``mesh`` not the expected solid (empty list: it is valid)."""
     if len(mesh.faces) == 0:
         return ["the mesh is empty"]

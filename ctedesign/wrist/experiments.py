@@ -41,7 +41,6 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline, PPoly
 
 from ..errors import CtedesignError, SolverError, StudyError
 from .control import motor_references, proportional_command
@@ -182,6 +181,8 @@ class TabulatedTransmission:
         travel = design.deflection_range_rad
         self.deflection_range_rad = travel
         self.motor_torque_limit_Nmm = design.motor_torque_limit_Nmm
+        from scipy.interpolate import CubicHermiteSpline, PPoly  # not on the import path of the loaders
+
         slack = design.slack_deflection_rad
         edges = [-travel] + [k for k in (-slack, slack) if abs(k) < travel] + [travel]
         breaks, coefficients = [edges[0]], []

@@ -27,7 +27,6 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ..errors import CtedesignError, DesignError, SolverError
 from .control import motor_references
@@ -483,4 +482,6 @@ def saturation_preload(transmission: TransmissionDesign) -> float:
     excess = lambda d: abs(transmission.torque_Nmm(d)) - limit
     if excess(high) < 0:
         return high
+    from scipy.optimize import brentq  # not on the import path of the loaders
+
     return brentq(excess, 0.0, high, xtol=1e-12)

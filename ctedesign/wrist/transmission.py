@@ -42,7 +42,6 @@ from dataclasses import dataclass, fields
 from functools import cached_property
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ..errors import DesignError
 
@@ -249,6 +248,8 @@ class TransmissionDesign:
             raise TransmissionLimitError(f"deflection {delta:.4g} rad is past the lever's end stop (largest "
                                          f"{high:.4f} rad with transmission.lever_travel = "
                                          f"{math.degrees(self.lever_travel_rad):g} deg)", "lever_end_stop")
+        from scipy.optimize import brentq  # not on the import path of the loaders
+
         return brentq(lambda g: self.deflection_of_lever(g) - delta, 0.0, self.lever_travel_rad,
                       xtol=GAMMA_TOLERANCE_RAD, rtol=4 * np.finfo(float).eps)
 

@@ -23,7 +23,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ..errors import StudyError
 from ..checks import Check, ValidationResult
@@ -111,6 +110,8 @@ def validate_wrist(study) -> ValidationResult:
             return 0.0
         if stiffness(posture, saturation) < target:
             return None
+        from scipy.optimize import brentq  # not on the import path of the loaders
+
         return brentq(lambda p: stiffness(posture, p) - target, 0.0, saturation, xtol=PRELOAD_TOLERANCE_RAD)
 
     neutral_low, neutral_high = stiffness(np.zeros(2), 0.0), stiffness(np.zeros(2), saturation)
