@@ -21,6 +21,7 @@ part adds over plane stress. The result is cached per design, outline options, m
 (built under a lock: gmsh is one process-wide state).
 """
 
+import contextlib
 import math
 import threading
 from functools import lru_cache
@@ -64,8 +65,30 @@ def root_zones(design: CTEDesign, options: OutlineOptions, E_MPa: float, nu: flo
                solid: bool = False) -> tuple[RootZone, RootZone]:
     """The hub's and the outer ring's root zones of ``design`` printed with ``options`` in a
     material of Young's modulus ``E_MPa`` and Poisson's ratio ``nu``: plane stress, or with
-    ``solid`` the 3D continuum over the width."""
+    ``solid`` the 3D continuum over the width; from a reduced model in use
+    (:func:`using_reduced_zones`) whose context covers the design."""
+    for model in _REDUCED_IN_USE:
+        if model.covers(design, options, nu, solid):
+            return model.zones(design, options, float(E_MPa))
     return _cached_root_zones(design, options, float(E_MPa), float(nu), bool(solid))
+
+
+#: reduced zone models (ctedesign.continuum.reduced_zones) that root_zones answers from
+_REDUCED_IN_USE: list = []
+
+
+@contextlib.contextmanager
+def using_reduced_zones(model):
+    """Within the block, :func:`root_zones` takes the zones of designs that ``model`` covers from it
+    (``None``: no change)."""
+    if model is None:
+        yield
+        return
+    _REDUCED_IN_USE.insert(0, model)
+    try:
+        yield
+    finally:
+        _REDUCED_IN_USE.remove(model)
 
 
 #: gmsh keeps one state per process: zones are built one at a time (sweep threads, dask workers)
@@ -115,9 +138,16 @@ def _section_width_mm(part: manifold3d.CrossSection, point, tangent, reach_mm: f
 
 
 def _root_zone(design, options, outline, side, E_MPa, nu, solid) -> RootZone:
+    return root_zone_at(design, options, outline, side, clean_section_arc_mm(design, options, side, outline),
+                        E_MPa, nu, solid)
+
+
+def root_zone_at(design: CTEDesign, options: OutlineOptions, outline, side: str, arc: float, E_MPa: float,
+                 nu: float, solid: bool) -> RootZone:
+    """The ``side`` ring's zone of ``design`` (printed ``outline``) cut at arc length ``arc`` (mm
+    from the centre line's start; beyond the clean section), as :func:`root_zones` condenses it."""
     line = design.centerline
     H = design.thickness_mm
-    arc = clean_section_arc_mm(design, options, side, outline)
     u_cut = line.parameter_at_arc(arc)
     point, tangent = line.point(u_cut), line.tangent(u_cut)
     turns = [rotation_matrix(design.beam_angle(i)) for i in range(design.beams)]

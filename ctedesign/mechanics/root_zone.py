@@ -21,6 +21,10 @@ import numpy as np
 #: the ``[analysis] root_model`` values whose roots are zones of the printed part's continuum:
 #: plane stress, or 3D through the width
 CONTINUUM_ROOT_MODELS = ("continuum", "continuum_3d")
+#: how a sweep or an optimisation evaluates continuum root zones: each design's own FE ("direct"),
+#: or a smooth reduced model fitted to the FE of seeded sample designs over its box ("reduced",
+#: ctedesign.continuum.reduced_zones)
+ROOT_ZONE_EVALUATIONS = ("direct", "reduced")
 #: sides of a beam: the hub (inner ring, turned by the drive) and the outer ring (held)
 ROOT_SIDES = ("hub", "outer")
 
@@ -54,16 +58,19 @@ class RootZone:
         """Largest von Mises stress (MPa) in the zone for cut motions ``motion`` (..., 3) in the
         zone's frame (mm, mm, rad)."""
         sigma = np.tensordot(np.asarray(motion, dtype=float), self.stress_modes_MPa, axes=(-1, 0))
-        if sigma.shape[-2] == 3:
-            sxx, syy, sxy = sigma[..., 0, :], sigma[..., 1, :], sigma[..., 2, :]
-            von_mises = np.sqrt(sxx**2 - sxx * syy + syy**2 + 3.0 * sxy**2)
-        else:
-            sxx, syy, szz, sxy, syz, szx = (sigma[..., c, :] for c in range(6))
-            von_mises = np.sqrt(0.5 * ((sxx - syy) ** 2 + (syy - szz) ** 2 + (szz - sxx) ** 2)
-                                + 3.0 * (sxy**2 + syz**2 + szx**2))
-        return von_mises.max(axis=-1, initial=0.0)
+        return von_mises_MPa(sigma).max(axis=-1, initial=0.0)
 
     def energy_Nmm(self, motion: np.ndarray) -> np.ndarray:
         """Strain energy (N*mm) stored in the zone for cut motions ``motion`` (..., 3)."""
         motion = np.asarray(motion, dtype=float)
         return 0.5 * np.einsum("...i,ij,...j->...", motion, self.stiffness, motion)
+
+
+def von_mises_MPa(sigma: np.ndarray) -> np.ndarray:
+    """Von Mises stress (MPa) of stress components (..., C, P) in :class:`RootZone`'s order: plane
+    stress (C = 3) or 3D (C = 6); shape (..., P)."""
+    if sigma.shape[-2] == 3:
+        sxx, syy, sxy = sigma[..., 0, :], sigma[..., 1, :], sigma[..., 2, :]
+        return np.sqrt(sxx**2 - sxx * syy + syy**2 + 3.0 * sxy**2)
+    sxx, syy, szz, sxy, syz, szx = (sigma[..., c, :] for c in range(6))
+    return np.sqrt(0.5 * ((sxx - syy) ** 2 + (syy - szz) ** 2 + (szz - sxx) ** 2) + 3.0 * (sxy**2 + syz**2 + szx**2))
