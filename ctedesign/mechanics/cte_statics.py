@@ -399,11 +399,15 @@ class BeamModel:
         } for bending, axial in zip(scale["bending"].tolist(), scale["axial"].tolist())]
 
     def update(self, design: CTEDesign, section: BeamSection, stress_model: str = "curved_beam",
-               root_fillet_mm: float = 0.0):
+               root_fillet_mm: float = 0.0, root_zones: tuple[RootZone, RootZone] | None = None):
         """Turn this model into the one of another design and section with the same mesh and root
-        model: node positions, element lengths, changed section parameters and root springs are set
-        in the built system (about half the cost of a build; the same numbers as a new model, see
-        the tests). The state returns to the unloaded reference, not solved."""
+        model (continuum roots: and its ``root_zones``): node positions, element lengths, changed
+        section parameters, root springs and zone stiffnesses are set in the built system (about
+        half the cost of a build; the same numbers as a new model, see the tests). The state
+        returns to the unloaded reference, not solved."""
+        if (root_zones is not None) != (self.root_zones is not None):
+            raise DesignError("a model with continuum roots updates to new zones only (and only it takes them)")
+        self.root_zones = root_zones
         self._place_nodes(design, section, stress_model, root_fillet_mm)
         mbs, parameters = self._mbs, self._element_parameters()
         previous, self._beam_values = self._beam_values, []  # until every element has them
@@ -419,6 +423,10 @@ class BeamModel:
         if self.root_stiffness_Nmm_per_rad is not None:
             for spring in (self._constraints[2], self._constraints[5]):
                 mbs.SetObjectParameter(spring, "stiffness", self.root_stiffness_Nmm_per_rad)
+        if root_zones is not None:  # the hub zone's stiffness is set with the hub angle (restart)
+            x, y = self.reference_mm[0].tolist()
+            mbs.SetNodeParameter(self._hub_node, "referenceCoordinates", [x, y, 0.0])
+            mbs.SetObjectParameter(self._outer_zone, "stiffnessMatrix", root_zones[1].stiffness)
         mbs.Assemble()
         self._settings.staticSolver.newton.absoluteTolerance = (NEWTON_ABSOLUTE_TOLERANCE_PER_EA
                                                                 * section.axial_stiffness_N)
@@ -484,9 +492,9 @@ class BeamModel:
         self._hub_zone = mbs.AddObject({"objectType": "GenericODE2", "nodeNumbers": [self._hub_node, nodes[0]],
                                         "massMatrix": none6, "dampingMatrix": none6,
                                         "stiffnessMatrix": self._hub_zone_stiffness(0.0), "forceVector": [0.0] * 6})
-        mbs.AddObject({"objectType": "GenericODE2", "nodeNumbers": [nodes[-1]], "massMatrix": none3,
-                       "dampingMatrix": none3, "stiffnessMatrix": self.root_zones[1].stiffness,
-                       "forceVector": [0.0] * 3})
+        self._outer_zone = mbs.AddObject({"objectType": "GenericODE2", "nodeNumbers": [nodes[-1]], "massMatrix": none3,
+                                          "dampingMatrix": none3, "stiffnessMatrix": self.root_zones[1].stiffness,
+                                          "forceVector": [0.0] * 3})
 
     def _hub_zone_stiffness(self, angle_rad: float) -> np.ndarray:
         """6 x 6 stiffness on (hub node, first beam node) of the hub zone turned with the hub."""
@@ -754,18 +762,14 @@ def _reusable_model(design: CTEDesign, section: BeamSection, settings: AnalysisS
     root model."""
     model = getattr(_last_model, "model", None)
     mesh = (settings.elements, settings.bend_refinement_mm, settings.root_model)
-    if root_zones is not None:  # the zones' supports are built with the model
-        _last_model.model = None
-        return BeamModel(design, section, settings.elements, settings.bend_refinement_mm,
-                         settings.stress_model, root_fillet_mm, settings.root_model, root_zones)
     if model is not None and (model.elements, model.bend_refinement_mm, model.root_model) == mesh:
         try:
-            model.update(design, section, settings.stress_model, root_fillet_mm)
+            model.update(design, section, settings.stress_model, root_fillet_mm, root_zones)
             return model
         except (exu.ExudynError, RuntimeError):  # not expected; a new model is always right
             pass
     _last_model.model = model = BeamModel(design, section, settings.elements, settings.bend_refinement_mm,
-                                          settings.stress_model, root_fillet_mm, settings.root_model)
+                                          settings.stress_model, root_fillet_mm, settings.root_model, root_zones)
     return model
 
 
