@@ -24,6 +24,7 @@ from ..geometry.printability import check_printability
 from ..mechanics.cte_statics import TorqueCurve
 from ..mechanics.validity import bend_margin
 from ..study.cte import Study
+from ..study.optimize_settings import REDUCED_ZONE_BOX
 from ..elbow.validation import Requirements, validate_joint
 from .core import CONSTRAINT_MARGIN, DesignProblem, Evaluation
 
@@ -37,6 +38,7 @@ class CTEProblem(DesignProblem):
         if self.settings.objective == "stiffness_range" and self.requirements.stiffness_range_Nmm_per_rad is None:
             raise StudyError("optimize: objective stiffness_range needs requirements.stiffness_range_Nmm_per_rad")
         self.allowed_stress_MPa = study.material.stress_limit_MPa / self.requirements.stress_safety_factor
+        self.zones = study.reduced_root_zones(self.reduced_zone_box()) if self.settings.root_zones == "reduced" else None
         initial = self.curve(study)
         self.direction = stiffening_direction(initial)
         deflection = self.settings.design_deflection_rad
@@ -45,8 +47,23 @@ class CTEProblem(DesignProblem):
         self.design_deflection_rad = deflection
         self.torque_scale_Nmm = abs(initial.torque_Nmm[initial.at(deflection)]) or 1.0
 
+    def reduced_zone_box(self) -> dict:
+        """Design path -> (low, high): the bounds narrowed to the start plus or minus REDUCED_ZONE_BOX
+        of their span, where root_zones = "reduced" fits its zones."""
+        box = {}
+        for path, start, low, high in zip(self.paths, self.lower + self.start * (self.upper - self.lower),
+                                          self.lower, self.upper):
+            reach = REDUCED_ZONE_BOX * (high - low)
+            box[path] = (float(max(low, start - reach)), float(min(high, start + reach)))
+        return box
+
     def curve(self, study: Study) -> TorqueCurve:
-        return study.torque_curve()
+        if self.zones is None:
+            return study.torque_curve()
+        from ..continuum.root_zones import using_reduced_zones  # FE libraries only for continuum roots
+
+        with using_reduced_zones(self.zones):
+            return study.torque_curve()
 
     def score(self, values, candidate: Study) -> Evaluation:
         curve = self.curve(candidate)

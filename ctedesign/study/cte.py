@@ -16,7 +16,9 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import CtedesignError, StudyError
+import numpy as np
+
+from ..errors import CtedesignError, DesignError, StudyError
 from ..units import check_magnitude
 from ..elbow.control import ElbowDevice
 from ..elbow.experiments import ElbowControlSettings
@@ -47,7 +49,7 @@ _REQUIREMENT_KEYS = ("stiffness_range_Nmm_per_rad", "external_torque_Nmm", "moto
 _OPTIMIZE_KEYS = ("objective", "method", "variables", "design_deflection_deg", "design_deflection_rad",
                   "target_a1_Nmm_per_rad", "target_a2_Nmm_per_rad2", "target_a2_over_a1_per_rad",
                   "target_torque_Nmm", "seed", "max_iterations", "workers", "population", "design_checks",
-                  "min_bend_radius_per_thickness")
+                  "min_bend_radius_per_thickness", "root_zones")
 _HYSTERESIS_KEYS = ("amplitude_deg", "amplitude_rad", "frequency_Hz", "ramp_cycles", "cycles", "steps_per_cycle",
                     "elements")
 #: [elbow] key -> (ElbowDevice field, factor to internal units, unit)
@@ -70,7 +72,10 @@ _ELBOW_CONTROL_NUMBERS = {
 _ELBOW_CONTROL_KEYS = tuple(_ELBOW_CONTROL_NUMBERS) + (
     "sample_rate_Hz", "sine_amplitude_deg", "sine_amplitude_rad", "position_steps_deg", "position_steps_rad",
     "stiffness_steps_Nmm_per_rad", "position_noise_deg", "position_noise_rad", "seed")
-_SWEEP_KEYS = ("method", "samples", "seed", "parameters")
+#: sample designs (besides the study's own) of a reduced root zone model, and their Sobol seed
+REDUCED_ZONE_SAMPLES = 16
+REDUCED_ZONE_SEED = 0
+_SWEEP_KEYS = ("method", "samples", "seed", "parameters", "root_zones")
 _SWEEP_PARAMETER_KEYS = ("values", "range", "count", "bounds")
 #: what a command's progress says while a continuum root model's zones are built (FE, seconds)
 ROOT_ZONE_PROGRESS = {"continuum": "root zones: plane-stress FE of the hub and the outer ring",
@@ -132,6 +137,31 @@ class Study:
 
         solid = (root_model or self.analysis.root_model) == "continuum_3d"
         return root_zones(self.cte, self.export, self.material.E_MPa, self.material.nu, solid=solid)
+
+    def reduced_root_zones(self, bounds: dict, progress=None):
+        """A smooth reduced model (:mod:`ctedesign.continuum.reduced_zones`) of this study's
+        continuum root zones over the box ``bounds`` (design path -> (low, high)), fitted to the
+        zones of this design and REDUCED_ZONE_SAMPLES seeded Sobol designs of the box (the ones that
+        can be built); None when the root model is not a continuum or a path changes more than H
+        and the centre line. ``progress(done, total)`` after each sample's FE."""
+        if self.analysis.root_model not in CONTINUUM_ROOT_MODELS or not all(
+                parse_path(path, self)[:2] in (("cte", "thickness_mm"), ("cte", "control_points")) for path in bounds):
+            return None
+        from scipy.stats import qmc
+
+        from ..continuum.reduced_zones import build_reduced_root_zones  # gmsh and scikit-fem only when asked for
+
+        paths = list(bounds)
+        low, high = np.array([bounds[p] for p in paths], dtype=float).T
+        unit = qmc.Sobol(len(paths), scramble=True, rng=REDUCED_ZONE_SEED).random(REDUCED_ZONE_SAMPLES)
+        designs = [self.cte]
+        for row in qmc.scale(unit, low, high) if np.all(high > low) else ():
+            try:
+                designs.append(self.with_values(dict(zip(paths, row.tolist()))).cte)
+            except (DesignError, StudyError):
+                continue
+        return build_reduced_root_zones(designs, self.export, self.material.E_MPa, self.material.nu,
+                                        self.analysis.root_model == "continuum_3d", progress)
 
     def replace_cte(self, **changes) -> "Study":
         return dataclasses.replace(self, cte=dataclasses.replace(self.cte, **changes))
@@ -330,6 +360,8 @@ def _optimize(table: dict, study: Study) -> OptimizeSettings:
         values["design_checks"] = tuple(checks)
     if "min_bend_radius_per_thickness" in table:
         values["min_bend_radius_per_thickness"] = _number(table, "min_bend_radius_per_thickness", "optimize.", "")
+    if "root_zones" in table:
+        values["root_zones"] = table["root_zones"]
     low, high = study.analysis.min_angle_rad, study.analysis.max_angle_rad
     angles = [values.get("design_deflection_rad")] + [a for a, _ in values.get("target_torque_Nmm", ())]
     outside = [a for a in angles if a is not None and not low - 1e-12 <= a <= high + 1e-12]
@@ -379,7 +411,8 @@ def _sweep(table: dict, study: Study) -> SweepSettings:
             raise StudyError(f"sweep.{key} must be a whole number, got {table[key]!r}")
     return SweepSettings(parameters=tuple(_sweep_parameter(path.strip(), spec, study)
                                           for path, spec in parameters.items()),
-                         method=method, samples=table.get("samples"), seed=table.get("seed", 0))
+                         method=method, samples=table.get("samples"), seed=table.get("seed", 0),
+                         root_zones=table.get("root_zones", "direct"))
 
 
 def _sweep_parameter(path: str, spec, study: Study) -> SweepParameter:

@@ -7,6 +7,7 @@ import math
 from dataclasses import dataclass, field
 
 from ..errors import StudyError
+from ..mechanics.root_zone import ROOT_ZONE_EVALUATIONS
 
 #: objective name -> what it means
 OBJECTIVES = {
@@ -32,6 +33,9 @@ DESIGN_CHECKS = {
 }
 #: default smallest bend radius over H: R/(H/2) = 1.5, the validity domain's bound
 DEFAULT_MIN_BEND_RADIUS_PER_THICKNESS = 0.75
+#: root_zones = "reduced": the reduced zones are fitted over the variables' bounds narrowed to the
+#: start plus or minus this fraction of each bound's span (the optimiser's neighbourhood)
+REDUCED_ZONE_BOX = 0.1
 #: most worker processes of one optimisation or sweep on this machine
 MAX_WORKERS = 256
 
@@ -53,6 +57,8 @@ class OptimizeSettings:
         design_checks: CTE only: the keys of DESIGN_CHECKS enforced as constraints (default all);
             those left out are still reported on the result as caveats.
         min_bend_radius_per_thickness: CTE only: the bend_radius check's bound, R_min / H.
+        root_zones: CTE only: how continuum root zones are evaluated (ROOT_ZONE_EVALUATIONS): "direct"
+            or "reduced" (fitted over the variables' box, REDUCED_ZONE_BOX of their bounds about the start).
     """
 
     objective: str
@@ -71,8 +77,12 @@ class OptimizeSettings:
     deflection_margin_rad: float | None = None
     design_checks: tuple[str, ...] = tuple(DESIGN_CHECKS)
     min_bend_radius_per_thickness: float = DEFAULT_MIN_BEND_RADIUS_PER_THICKNESS
+    root_zones: str = "direct"
 
     def __post_init__(self):
+        if self.root_zones not in ROOT_ZONE_EVALUATIONS:
+            raise StudyError(f"optimize.root_zones must be one of {', '.join(map(repr, ROOT_ZONE_EVALUATIONS))}, "
+                             f"got {self.root_zones!r}")
         if self.problem not in PROBLEM_OBJECTIVES:
             raise StudyError(f"optimize: unknown problem {self.problem!r} (known: {', '.join(PROBLEM_OBJECTIVES)})")
         objectives = PROBLEM_OBJECTIVES[self.problem]

@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 
 from ..errors import StudyError
+from ..mechanics.root_zone import ROOT_ZONE_EVALUATIONS
 
 METHODS = ("grid", "latin_hypercube", "sobol")
 SAMPLING_METHODS = ("latin_hypercube", "sobol")
@@ -47,14 +48,20 @@ class SweepSettings:
         method: "grid", "latin_hypercube" or "sobol".
         samples: points drawn for the sampling methods (a power of 2 for sobol); None for grid.
         seed: seed of the sampler.
+        root_zones: how continuum root zones are evaluated (ROOT_ZONE_EVALUATIONS): "direct" or
+            "reduced" over the swept box.
     """
 
     parameters: tuple[SweepParameter, ...]
     method: str = "grid"
     samples: int | None = None
     seed: int = 0
+    root_zones: str = "direct"
 
     def __post_init__(self):
+        if self.root_zones not in ROOT_ZONE_EVALUATIONS:
+            raise StudyError(f"sweep.root_zones must be one of {', '.join(map(repr, ROOT_ZONE_EVALUATIONS))}, "
+                             f"got {self.root_zones!r}")
         if self.method not in METHODS:
             raise StudyError(f"sweep.method must be one of {', '.join(METHODS)}, got {self.method!r}")
         if not self.parameters:

@@ -220,23 +220,43 @@ def _plain(value):
     return value
 
 
-class _StudyEvaluator:
-    """Picklable ``(point_id, values) -> row`` for one study. It pickles as the study's text (about
-    2 kB instead of the design's cached geometry), parsed once per worker process."""
+def swept_reduced_zones(study: Study):
+    """With ``[sweep] root_zones = "reduced"``: the reduced root zones of the study over the box of
+    its swept values (:meth:`Study.reduced_root_zones`), else None."""
+    if study.sweep.root_zones != "reduced":
+        return None
+    bounds = {p.path: p.bounds if p.sampled else (min(p.values), max(p.values)) for p in study.sweep.parameters}
+    return study.reduced_root_zones(bounds)
 
-    def __init__(self, study: Study):
+
+class _StudyEvaluator:
+    """Picklable ``(point_id, values) -> row`` for one study, its continuum root zones from the
+    reduced model ``zones`` when given. It pickles as the study's text (about 2 kB instead of the
+    design's cached geometry), parsed once per worker process, and the reduced model."""
+
+    def __init__(self, study: Study, zones=None):
         self.study = study
+        self.zones = zones
 
     def __call__(self, point_id: int, values: dict) -> dict:
-        return evaluate_point(self.study, point_id, values)
+        if self.zones is None:
+            return evaluate_point(self.study, point_id, values)
+        from ..continuum.root_zones import using_reduced_zones  # FE libraries only for continuum roots
+
+        with using_reduced_zones(self.zones):
+            return evaluate_point(self.study, point_id, values)
 
     def __reduce__(self):
-        return _evaluator_from_text, (self.study.source_text, self.study.name)
+        return _evaluator_from_text, (self.study.source_text, self.study.name, self.zones)
+
+
+def _evaluator_from_text(text: str, name: str, zones=None) -> _StudyEvaluator:
+    return _StudyEvaluator(_parsed_study(text, name), zones)
 
 
 @functools.lru_cache(maxsize=4)
-def _evaluator_from_text(text: str, name: str) -> _StudyEvaluator:
-    return _StudyEvaluator(_study_from_text(text, name))
+def _parsed_study(text: str, name: str) -> Study:
+    return _study_from_text(text, name)
 
 
 def _study_from_text(text: str, name: str) -> Study:
@@ -481,7 +501,8 @@ def run_sweep(study: Study, directory: str | Path, jobs: int | None = None, sche
             if progress:
                 progress(skipped, total)
             done = skipped
-            evaluator = _StudyEvaluator(study)
+            zones = swept_reduced_zones(study) if skipped < total else None
+            evaluator = _StudyEvaluator(study, zones)
             if scheduler is None and (jobs or default_jobs()) == 1:
                 backend, rows = "this process", (evaluator(i, v) for i, v in pending)
             elif scheduler is None:
