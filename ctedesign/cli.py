@@ -622,7 +622,8 @@ def _joint_range_check(study, joint_range, json_path):
     from .report.calibration import table1_text
 
     try:
-        target = tuple(parse_quantity(v, "stiffness", field="--joint-range") for v in joint_range.split(","))
+        target = tuple(parse_quantity(v, "stiffness", field="--joint-range", check_range=False)
+                       for v in joint_range.split(","))
     except CtedesignError:
         target = ()
     if len(target) != 2 or not (math.isfinite(target[0]) and 0 < target[0] < target[1] < math.inf):

@@ -38,9 +38,10 @@ QUANTITY_UNITS = {
 _QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([^\s\d.+-][^\s]*)?\s*$")
 
 
-def parse_quantity(text: str, kind: str, *, field: str) -> float:
+def parse_quantity(text: str, kind: str, *, field: str, check_range: bool = True) -> float:
     """Parse a ``kind`` quantity (a key of QUANTITY_UNITS) such as ``3.5mm`` or ``3.5`` (the
-    library's unit) into the library's unit (mm, N*mm, N*mm/rad)."""
+    library's unit) into the library's unit (mm, N*mm, N*mm/rad); ``check_range`` False leaves the
+    magnitude rule (:func:`check_magnitude`) to the caller."""
     units = QUANTITY_UNITS[kind]
     unit_names = ", ".join(units)
     match = _QUANTITY.match(str(text))
@@ -50,7 +51,7 @@ def parse_quantity(text: str, kind: str, *, field: str) -> float:
     unit = match.group(2) or next(iter(units))
     if unit not in units:
         raise StudyError(f"{field}: unknown {kind} unit {unit!r} in {text!r} (use {unit_names})")
-    magnitude_error = check_magnitude(value)
+    magnitude_error = check_magnitude(value) if check_range else None
     if magnitude_error:
         raise StudyError(f"{field} {magnitude_error}")
     return value * units[unit]
