@@ -18,7 +18,10 @@ EXIT_BAD_INPUT = 2  # the user's input is wrong
 
 
 def _field(param) -> str:
-    return f"--{param.name.replace('_', '-')}" if param else "value"
+    """The option as the user wrote it (``--calibrated-at``, not its parameter name ``preload``)."""
+    if param is None:
+        return "value"
+    return next((name for name in param.opts if name.startswith("--")), f"--{param.name.replace('_', '-')}")
 
 
 class AngleType(click.ParamType):
