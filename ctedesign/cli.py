@@ -18,7 +18,8 @@ EXIT_BAD_INPUT = 2  # the user's input is wrong
 
 
 def _field(param) -> str:
-    return f"--{param.name.replace('_', '-')}" if param else "value"
+    """The option as the user typed it (``--calibrated-at``, not its parameter name ``preload``)."""
+    return param.opts[0] if param and param.opts else "value"
 
 
 class AngleType(click.ParamType):
@@ -614,16 +615,11 @@ def _joint_range_check(study, joint_range, json_path):
     from .spring.calibration import table1_check
     from .report.calibration import table1_text
 
-    try:
-        target = tuple(parse_quantity(v, "stiffness", field="--joint-range") for v in joint_range.split(","))
-    except CtedesignError:
-        target = ()
+    parts = joint_range.split(",")
+    # each end under the magnitude rule, named by the option (parse_quantity's error)
+    target = tuple(parse_quantity(v, "stiffness", field="--joint-range") for v in parts) if len(parts) == 2 else ()
     if len(target) != 2 or not (math.isfinite(target[0]) and 0 < target[0] < target[1] < math.inf):
         raise click.UsageError(f"--joint-range: write LO,HI in N*mm/rad with 0 < LO < HI, got {joint_range[:80]!r}")
-    for value in target:
-        problem = check_magnitude(value)
-        if problem:
-            raise click.UsageError(f"--joint-range: {problem} (N*mm/rad)")
     loaded = _load(study)
     with Progress("calibrate", "joint curves") as progress:
         check = table1_check(loaded, target, progress)

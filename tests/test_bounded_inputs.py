@@ -145,7 +145,7 @@ def test_a_curve_step_of_a_thousandth_degree_is_refused(capsys):
 @pytest.mark.parametrize("value, match", [("1e300,1e308", "lies outside the magnitudes ctedesign accepts"),
                                           ("1e-300,1", "lies outside the magnitudes ctedesign accepts")])
 def test_a_joint_range_obeys_the_magnitude_rule(capsys, value, match):
-    refused(capsys, "calibrate", TPU, "--joint-range", value, match=f"--joint-range: {match}")
+    refused(capsys, "calibrate", TPU, "--joint-range", value, match=f"--joint-range {match}")
 
 
 def test_the_preload_of_fk_is_named_by_its_own_option(capsys):

@@ -188,7 +188,7 @@ MULTI_FILE = {
     "hysteresis": (("hysteresis", TPU, "--elements", "12", "--json", "{d}/h.json", "--plot", "{d}/h.png"), 2),
     "wrist stiffness": (("wrist", "stiffness", WRIST, "--preload", "0.2rad", "--json", "{d}/k.json",
                          "--plot", "{d}/k.png"), 2),
-    "wrist workspace": (("wrist", "workspace", WRIST, "--step", "45deg", "--preload", "0rad", "--json", "{d}/w.json",
+    "wrist workspace": (("wrist", "workspace", WRIST, "--step", "60deg", "--preload", "0rad", "--json", "{d}/w.json",
                          "--plot", "{d}/w.png"), 2),
 }
 
