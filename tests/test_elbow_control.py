@@ -315,3 +315,46 @@ def test_stiffness_setpoints_against_the_joint_and_the_model():
     assert loaded.load_Nmm == pytest.approx(300.0)  # G sin 30 deg, the sine's amplitude
     low, high = loaded.reachable_Nmm_per_rad
     assert low > free.reachable_Nmm_per_rad[0] + 100 and high < free.reachable_Nmm_per_rad[1] - 100
+
+
+def test_continuous_feedback_refuses_a_compensator_too_fast_for_its_step():
+    """Continuous feedback integrates case c's state by RK4 with the plant: at b1 = 0.05 it relaxes
+    at about k / b_theta = 1.2e5 1/s, beyond RK4's reach at a 0.5 ms step: an error, not a blow-up."""
+    model = dataclasses.replace(MODEL, b1_Nmms_per_rad=0.05)
+    with pytest.raises(StudyError, match="too fast for continuous feedback"):
+        simulate(quadratic_plant(model), ElbowController("c", model, -40.0, -40.0), SINE, STIFFNESS_STEP, CONTINUOUS)
+
+
+def test_equal_bandwidth_poles_give_the_same_minus_3_db_frequency():
+    """(w / (s + w))^n at -3 dB: case b's three poles at -60 rad/s and the order-4 chain at the
+    equal-bandwidth pole (70.32 rad/s) cross 1/sqrt(2) at the same frequency (a bisection on the
+    magnitude, not the closed form)."""
+    from scipy.optimize import brentq
+
+    from ctedesign.elbow.linear import equal_bandwidth_pole
+
+    def bandwidth(pole, order):
+        return brentq(lambda w: abs((pole / (1j * w + pole)) ** order) - 2 ** -0.5, 1e-3, 10 * pole)
+
+    four = equal_bandwidth_pole(60.0, 4, 3)
+    assert four == pytest.approx(70.324, abs=1e-3)
+    assert bandwidth(four, 4) == pytest.approx(bandwidth(60.0, 3), rel=1e-9)
+    settings = dataclasses.replace(ElbowControlSettings(), pole_placement="equal_bandwidth")
+    assert [settings.position_pole_rad_per_s_of(c) for c in "abc"] == [four, 60.0, four]
+    with pytest.raises(StudyError, match="pole_placement"):
+        dataclasses.replace(settings, pole_placement="fastest")
+
+
+def test_study_reads_the_pole_placement(tmp_path):
+    from ctedesign.study.cte import load_study
+    from tests.conftest import STUDIES
+
+    text = (STUDIES / "elbow_tpu.toml").read_text()
+    for value, expected in (('"equal_bandwidth"', None), ("3", "must be a string"), ('"wide"', "must be one of")):
+        path = tmp_path / "s.toml"
+        path.write_text(text.replace("[elbow_control]\n", f"[elbow_control]\npole_placement = {value}\n"))
+        if expected is None:
+            assert load_study(path).elbow_control.pole_placement == "equal_bandwidth"
+        else:
+            with pytest.raises(StudyError, match=f"elbow_control.pole_placement {expected}"):
+                load_study(path)

@@ -295,10 +295,11 @@ class ElbowController:
         """The inputs of one sample: tau_k held, tau as case c's compensator moves it while x is held.
 
         Case c (eq 54 with v_q's own dependence on u_q through z4 = L_f^3 h_q + q1 u_q) reads
-        q1 du/dt = c - (r1 + K3 q1) u: with x held, u relaxes exponentially to the target
-        u* = c / (r1 + K3 q1) at the rate lambda = r1 / q1 + K3. Neither u* nor exp(-lambda t) needs
-        a division by b_theta that can blow up: as b_theta -> 0, q1 -> 0, u* becomes the undamped
-        static law of case a and the relaxation is immediate (eq 50's limit)."""
+        q1 du/dt = w - (r1 + K3 q1) u (w: v_q without that term, less L_f^4 h_q and the tau_k term):
+        with x held, u relaxes exponentially to the target u* = w / (r1 + K3 q1) at the rate
+        lambda = r1 / q1 + K3. Neither u* nor exp(-lambda t) needs a division by b_theta that can
+        blow up: as b_theta -> 0, q1 -> 0, u* becomes the undamped static law of case a and the
+        relaxation is immediate (eq 50's limit)."""
         t = self._terms(self.model_state(X), self._p)
         n = self.position_order
         k0 = 2.0 * self.model.a1_Nmm_per_rad

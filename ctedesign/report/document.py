@@ -52,6 +52,8 @@ KEY_LABELS = {
     "neutral_stiffness_range_Nmm_per_rad": ("coupler stiffness range, neutral posture", "N*mm/rad", 1.0),
     "largest_stiffness_error": ("largest error of the eq 28 stiffness against the model (Frobenius)", "%", 100.0),
     "rms_load_deflection_deg": ("RMS payload deflection of each loaded run", "deg", 1.0),
+    "elbow_stiffness_setpoints_held": ("stiffness setpoints reachable, and placed by the controller's model "
+                                       "within 5 %", "", None),
 }
 #: unit suffixes of keys without an entry in KEY_LABELS (longest first)
 KEY_UNIT_SUFFIXES = (("_Nmm_per_rad2", "N*mm/rad^2"), ("_Nmm_per_rad", "N*mm/rad"), ("_Nmms_per_rad", "N*mm*s/rad"),
@@ -293,6 +295,9 @@ def cte_report(study, quick: bool = False, verify: bool = False, progress=None, 
         rows = result.table()
         key["elbow_rms_position_error_deg"] = {f"{r['experiment']} {r['case']} {r['model']}": r["rms_position_error_deg"]
                                                for r in rows}
+        key["elbow_stiffness_setpoints_held"] = not result.warnings
+        if result.warnings:
+            out.text("\n".join(f"- warning: {w}" for w in result.warnings))
         for experiment in dict.fromkeys(r["experiment"] for r in rows):
             out.figure(f"control_{experiment}.png", elbow_control_plot_png(result, experiment,
                                                                            f"{study.name}: {experiment} experiment"),
@@ -330,19 +335,23 @@ def _default_hysteresis(study):
 def _elbow_control(study, identified, quick: bool):
     from ..elbow.control import CASES, TabulatedCTE
     from ..elbow.experiments import (DEFAULT_UNCERTAINTIES, EXPERIMENTS, ElbowControlSettings,
-                                            device_plant, nominal_model, run_elbow_experiments)
-    from ..elbow.joint import CTECharacteristic
+                                            device_plant, nominal_model, run_elbow_experiments,
+                                            stiffness_setpoints)
+    from ..elbow.joint import AntagonisticJoint, CTECharacteristic
 
     fit, b1 = identified.fit, identified.damping.b1_Nmms_per_rad
-    cte = TabulatedCTE.from_characteristic(CTECharacteristic.from_curve(identified.curve, fit.direction))
+    simulated = CTECharacteristic.from_curve(identified.curve, fit.direction)
+    cte = TabulatedCTE.from_characteristic(simulated)
     settings = study.elbow_control or ElbowControlSettings()
     experiments, uncertainties = EXPERIMENTS, DEFAULT_UNCERTAINTIES
     if quick:
         settings = dataclasses.replace(settings, duration_s=min(settings.duration_s, QUICK_ELBOW_DURATION_S))
         experiments, uncertainties = ("sine",), DEFAULT_UNCERTAINTIES[:2]
-    return run_elbow_experiments(device_plant(study.elbow, cte, b1),
-                                 nominal_model(study.elbow, fit.a1_Nmm_per_rad, fit.a2_Nmm_per_rad2, b1),
-                                 settings, CASES, uncertainties, experiments)
+    model = nominal_model(study.elbow, fit.a1_Nmm_per_rad, fit.a2_Nmm_per_rad2, b1)
+    result = run_elbow_experiments(device_plant(study.elbow, cte, b1), model, settings, CASES, uncertainties,
+                                   experiments)
+    result.setpoints = stiffness_setpoints(AntagonisticJoint(simulated), model, settings, experiments, fit)
+    return result
 
 
 # ----------------------------------------------------------------------------------- wrist
