@@ -186,26 +186,35 @@ class StiffnessSetpoints:
                                                             self.setpoints_Nmm_per_rad)]
 
     @property
-    def warnings(self) -> list[str]:
-        out = []
-        if self.unreachable:
-            reach = ("no stiffness" if self.reachable_Nmm_per_rad is None else
-                     "{:.0f}..{:.0f} N*mm/rad".format(*self.reachable_Nmm_per_rad))
-            load = (f"under the references' gravity load up to {self.load_Nmm:.0f} N*mm" if self.load_Nmm > 0
-                    else "unloaded")
-            out.append(f"stiffness setpoints {', '.join(f'{k:.0f}' for k in self.unreachable)} N*mm/rad lie outside "
-                       f"the joint's reachable range {reach} {load}")
+    def reach_warning(self) -> str | None:
+        """What the check says of setpoints outside the reachable range (None: all inside)."""
+        if not self.unreachable:
+            return None
+        reach = ("no stiffness" if self.reachable_Nmm_per_rad is None else
+                 "{:.0f}..{:.0f} N*mm/rad".format(*self.reachable_Nmm_per_rad))
+        load = (f"under the references' gravity load up to {self.load_Nmm:.0f} N*mm" if self.load_Nmm > 0
+                else "unloaded")
+        return (f"stiffness setpoints {', '.join(f'{k:.0f}' for k in self.unreachable)} N*mm/rad lie outside "
+                f"the joint's reachable range {reach} {load}")
+
+    @property
+    def model_warning(self) -> str | None:
+        """What the check says of setpoints the quadratic model misplaces by over 5 % (None: none)."""
         missed = [(d, e) for d, e in zip(self.setpoints_Nmm_per_rad, self.model_errors_Nmm_per_rad)
                   if e is None or abs(e) > STIFFNESS_MODEL_TOLERANCE * d]
-        if missed:
-            fit = ("" if self.fit_residual_rms_Nmm is None else
-                   f"; the quadratic fit misses the curve by {self.fit_residual_rms_Nmm:.0f} N*mm RMS"
-                   + (" and is held up by its stiffness floor" if self.fit_floor_active else ""))
-            out.append("the controller's quadratic model misplaces stiffness setpoints: at the preload it picks, the "
-                       "spring's stiffness is off by " + ", ".join(
-                           f"(beyond the curve) for {d:.0f}" if e is None else f"{e:+.0f} for {d:.0f}"
-                           for d, e in missed) + " N*mm/rad, about where the stiffness loop settles" + fit)
-        return out
+        if not missed:
+            return None
+        fit = ("" if self.fit_residual_rms_Nmm is None else
+               f"; the quadratic fit misses the curve by {self.fit_residual_rms_Nmm:.0f} N*mm RMS"
+               + (" and is held up by its stiffness floor" if self.fit_floor_active else ""))
+        return ("the controller's quadratic model misplaces stiffness setpoints: at the preload it picks, the "
+                "spring's stiffness is off by " + ", ".join(
+                    f"(beyond the curve) for {d:.0f}" if e is None else f"{e:+.0f} for {d:.0f}" for d, e in missed)
+                + " N*mm/rad, about where the stiffness loop settles" + fit)
+
+    @property
+    def warnings(self) -> list[str]:
+        return [w for w in (self.reach_warning, self.model_warning) if w]
 
     def to_dict(self) -> dict:
         return {"setpoints_Nmm_per_rad": list(self.setpoints_Nmm_per_rad), "load_Nmm": self.load_Nmm,

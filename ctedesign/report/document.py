@@ -356,8 +356,8 @@ def cte_report(study, quick: bool = False, verify: bool = False, progress=None, 
         key["elbow_rms_position_error_deg"] = {f"{r['experiment']} {r['case']} {r['model']}": r["rms_position_error_deg"]
                                                for r in rows}
         key["elbow_stiffness_setpoints_held"] = not result.warnings
-        if result.warnings:
-            out.text("\n".join(f"- warning: {w}" for w in result.warnings))
+        if result.setpoints.reach_warning:  # (a model misplacing them is the findings' cause above)
+            out.text(f"- warning: {result.setpoints.reach_warning}")
         for experiment in dict.fromkeys(r["experiment"] for r in rows):
             out.figure(f"control_{experiment}.png", elbow_control_plot_png(result, experiment,
                                                                            f"{study.name}: {experiment} experiment"),
