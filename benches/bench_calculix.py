@@ -11,7 +11,9 @@ the geometry the issue-11 CalculiX figures were computed on.
 With --3d the same for the half-width solid (P2 tetrahedra -> C3D10, symmetry plane u_z = 0, bore
 and outer rim with u_z = 0 too), torques doubled.
 
-Run: python benches/bench_calculix.py [--study studies/elbow_tpu.toml] [--mesh-size 1.09] [--angles=-15,15] [--3d]
+With --fillets the study's root fillets are kept (the geometry `export` writes).
+
+Run: python benches/bench_calculix.py [--study studies/elbow_tpu.toml] [--mesh-size 1.09] [--angles=-15,15] [--3d] [--fillets]
 """
 
 import argparse
@@ -36,7 +38,7 @@ ROOT = Path(__file__).resolve().parent.parent
 SECTION_MM = 0.1
 
 
-def deck(model, study, angle_rad: float, law: str) -> str:
+def deck(model, study, angle_rad: float, law: str, increment: float = 0.05) -> str:
     """CalculiX input of the plane-stress model at one hub angle."""
     mesh = model.mesh
     scalar = Basis(mesh, ElementTriP2())
@@ -68,7 +70,7 @@ def deck(model, study, angle_rad: float, law: str) -> str:
     else:
         lines += ["*ELASTIC", f"{material.E_MPa:.10g}, {material.nu:.10g}"]
     lines += ["*SOLID SECTION, ELSET=EALL, MATERIAL=M", f"{SECTION_MM:.10g}",
-              "*STEP, NLGEOM, INC=1000", "*STATIC", "0.05, 1.0, 1e-6, 0.05", "*BOUNDARY", "CLAMP, 1, 2, 0"]
+              "*STEP, NLGEOM, INC=1000", "*STATIC", f"{increment:g}, 1.0, 1e-6, {increment:g}", "*BOUNDARY", "CLAMP, 1, 2, 0"]
     c, s = math.cos(angle_rad), math.sin(angle_rad)
     for i in hub:
         px, py = nodes[i]
@@ -77,7 +79,7 @@ def deck(model, study, angle_rad: float, law: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def solid_deck(model, study, angle_rad: float, law: str) -> str:
+def solid_deck(model, study, angle_rad: float, law: str, increment: float = 0.05) -> str:
     """CalculiX input (C3D10) of the half-width 3D model: symmetry plane z = 0 (u_z = 0), bore rim
     rotated rigidly (u_z = 0), outer rim clamped."""
     from skfem import ElementTetP2
@@ -116,7 +118,7 @@ def solid_deck(model, study, angle_rad: float, law: str) -> str:
     else:
         lines += ["*ELASTIC", f"{material.E_MPa:.10g}, {material.nu:.10g}"]
     lines += ["*SOLID SECTION, ELSET=EALL, MATERIAL=M", "*STEP, NLGEOM, INC=1000", "*STATIC",
-              "0.05, 1.0, 1e-6, 0.05", "*BOUNDARY", "CLAMP, 1, 3, 0", "SYM, 3, 3, 0", "HUB, 3, 3, 0"]
+              f"{increment:g}, 1.0, 1e-6, {increment:g}", "*BOUNDARY", "CLAMP, 1, 3, 0", "SYM, 3, 3, 0", "HUB, 3, 3, 0"]
     c, s = math.cos(angle_rad), math.sin(angle_rad)
     for i in hub:
         px, py, _ = nodes[i]
@@ -152,11 +154,15 @@ def main():
     parser.add_argument("--law", choices=["neo-hookean", "svk"])
     parser.add_argument("--3d", dest="solid", action="store_true", help="half-width P2 tetrahedra (C3D10)")
     parser.add_argument("--layers", type=int, default=2, help="with --3d: layers over the half width")
+    parser.add_argument("--increment", type=float, default=0.05,
+                        help="CalculiX's largest load increment (fraction of the step)")
+    parser.add_argument("--fillets", action="store_true", help="keep the study's root fillets (default: sharp roots)")
     args = parser.parse_args()
     if shutil.which("ccx") is None:
         raise SystemExit("error: ccx not found (apt-get install calculix-ccx)")
     study = load_study(args.study)
-    study = dataclasses.replace(study, export=dataclasses.replace(study.export, root_fillet_mm=0.0))
+    if not args.fillets:
+        study = dataclasses.replace(study, export=dataclasses.replace(study.export, root_fillet_mm=0.0))
     law = args.law or study.material.continuum_law
     if args.solid:
         from skfem import ElementTetP2
@@ -171,11 +177,12 @@ def main():
     start = time.perf_counter()
     ours = model.nonlinear([math.radians(a) for a in angles], math.radians(5.0))
     ours_s = time.perf_counter() - start
-    print(f"{study.name}, {law}, {kind}, fine size {args.mesh_size:g} mm, {model.dofs} dofs, sharp roots")
+    roots = f"root fillets {study.root_fillet_mm:g} mm" if args.fillets else "sharp roots"
+    print(f"{study.name}, {law}, {kind}, fine size {args.mesh_size:g} mm, {model.dofs} dofs, {roots}")
     print(f"{'angle deg':>9} {'ctedesign N*mm':>15} {'CalculiX N*mm':>14} {'diff %':>7} {'ccx s':>6}")
     for angle, state in zip(angles, ours):
         with tempfile.TemporaryDirectory() as folder:
-            (Path(folder) / "job.inp").write_text(write(model, study, math.radians(angle), law))
+            (Path(folder) / "job.inp").write_text(write(model, study, math.radians(angle), law, args.increment))
             start = time.perf_counter()
             subprocess.run(["ccx", "job"], cwd=folder, check=True, capture_output=True,
                            env={"OMP_NUM_THREADS": "1", "PATH": "/usr/bin:/bin"})

@@ -23,7 +23,10 @@ def radial_bars(thickness_mm):
 
 
 def hub_stiffness(design, root_model):
-    settings = AnalysisSettings(max_angle_rad=PROBE, step_rad=PROBE, elements=40, root_model=root_model)
+    """The beam model's small-strain hub stiffness with the plane-stress section (its referee here is
+    the plane-stress continuum)."""
+    settings = AnalysisSettings(max_angle_rad=PROBE, step_rad=PROBE, elements=40, root_model=root_model,
+                                section_model="plane_stress")
     return torque_curve(design, builtin_material("ABS"), settings).torque_Nmm[-1] / PROBE
 
 
@@ -64,12 +67,15 @@ def test_elastic_roots_soften_the_thick_tpu_spring_about_as_the_continuum_found(
     sharp = tpu_study.replace_export(root_fillet_mm=0.0)  # the outline CalculiX was run on
     rigid = sharp.torque_curve()
     assert tpu_study.analysis.root_model == "rigid"
-    elastic = sharp.torque_curve(dataclasses.replace(tpu_study.analysis, root_model="elastic"))
+    # the root compliance alone: the plane-stress section throughout
+    elastic = sharp.torque_curve(dataclasses.replace(tpu_study.analysis, root_model="elastic",
+                                                     section_model="plane_stress"))
     i = rigid.at(-math.radians(15))
     # CalculiX (issue 11): elastic rings make this spring 14-17 % softer than rigid ones
     assert 0.80 < elastic.torque_Nmm[i] / rigid.torque_Nmm[i] < 0.88
     # the default fillets (1.75 mm) stiffen the printed roots again
-    filleted = tpu_study.torque_curve(dataclasses.replace(tpu_study.analysis, root_model="elastic"))
+    filleted = tpu_study.torque_curve(dataclasses.replace(tpu_study.analysis, root_model="elastic",
+                                                          section_model="plane_stress"))
     assert elastic.torque_Nmm[i] / rigid.torque_Nmm[i] < filleted.torque_Nmm[i] / rigid.torque_Nmm[i] < 1.0
 
 

@@ -50,6 +50,7 @@ from ..materials import Material
 from .root_zone import CONTINUUM_ROOT_MODELS, RootZone
 from .section_stress import peak_fibre_stress_MPa, root_stress_concentration, root_tension_concentration
 from .validity import BeamValidity, beam_validity
+from .wide_section import SECTION_MODELS, wide_strip_scale
 
 exu.config.printToConsole = False
 
@@ -131,6 +132,11 @@ class BeamSection:
         return self.width_mm * self.thickness_mm
 
     @property
+    def poisson_ratio(self) -> float:
+        """nu = E / (2 G) - 1 (-)."""
+        return self.E_MPa / (2.0 * self.G_MPa) - 1.0
+
+    @property
     def second_moment_mm4(self) -> float:
         return self.width_mm * self.thickness_mm**3 / 12.0
 
@@ -180,6 +186,10 @@ class AnalysisSettings:
             so tight bends get more elements (mm per rad; 0 for uniform arc length).
         stress_model: ``"curved_beam"`` or ``"straight_beam"`` (module docstring).
         root_model: ``"rigid"`` clamps or ``"elastic"`` roots (ROOT_MODELS).
+        section_model: ``"wide_strip"`` (the part's width and thick bends, :mod:`.wide_section`) or
+            ``"plane_stress"``; None (default): plane stress with rigid clamps (the paper's beam
+            between ideal clamps), the wide strip with every printed root model
+            (:attr:`effective_section_model`).
     """
 
     max_angle_rad: float = math.radians(15.0)
@@ -189,6 +199,7 @@ class AnalysisSettings:
     bend_refinement_mm: float = 6.0
     stress_model: str = "curved_beam"
     root_model: str = "elastic"
+    section_model: str | None = None
 
     def __post_init__(self):
         if self.min_angle_rad is None:
@@ -217,6 +228,16 @@ class AnalysisSettings:
         if self.stress_model not in STRESS_MODELS:
             raise DesignError(f"analysis.stress_model must be one of {', '.join(STRESS_MODELS)}, "
                               f"got {self.stress_model!r}")
+        if self.section_model is not None and self.section_model not in SECTION_MODELS:
+            raise DesignError(f"analysis.section_model must be one of {', '.join(SECTION_MODELS)}, "
+                              f"got {self.section_model!r}")
+
+    @property
+    def effective_section_model(self) -> str:
+        """The section model the curve uses: the one set, or the root model's default."""
+        if self.section_model is not None:
+            return self.section_model
+        return "plane_stress" if self.root_model == "rigid" else "wide_strip"
 
     def branch(self, limit_rad: float) -> np.ndarray:
         """Angles 0, step, 2 step, ... up to ``limit_rad`` (either sign), ending on it exactly."""
@@ -264,6 +285,7 @@ class TorqueCurve:
     max_stress_feature: list[str | None] = field(default_factory=list)
     stress_model: str = "curved_beam"
     root_model: str = "elastic"
+    section_model: str = "wide_strip"
     #: fillet radius (mm) of the roots the stress concentration was taken for (0: none given)
     root_fillet_mm: float = 0.0
     #: whether the design lies in the beam model's validity domain, with the numbers
@@ -326,6 +348,7 @@ class TorqueCurve:
             "stress_limit_MPa": self.stress_limit_MPa,
             "stress_model": self.stress_model,
             "root_model": self.root_model,
+            "section_model": self.section_model,
             "root_fillet_mm": self.root_fillet_mm,
             "validity": None if self.validity is None else self.validity.to_dict(),
             "max_axial_strain": None if self.max_axial_strain is None else clean(self.max_axial_strain),
@@ -346,7 +369,7 @@ class BeamModel:
     def __init__(self, design: CTEDesign, section: BeamSection, elements: int,
                  bend_refinement_mm: float = 6.0, stress_model: str = "curved_beam",
                  root_fillet_mm: float = 0.0, root_model: str = "elastic",
-                 root_zones: tuple[RootZone, RootZone] | None = None):
+                 root_zones: tuple[RootZone, RootZone] | None = None, section_model: str = "plane_stress"):
         self.elements = elements
         self.bend_refinement_mm = bend_refinement_mm
         self.root_model = root_model
@@ -354,11 +377,14 @@ class BeamModel:
             raise DesignError(f'analysis.root_model = "{root_model}": the continuum root models need the root '
                               "zones of the printed part (and only they take them)")
         self.root_zones = root_zones
-        self._place_nodes(design, section, stress_model, root_fillet_mm)
+        self._place_nodes(design, section, stress_model, root_fillet_mm, section_model)
         self._build()
         self.angle_rad = 0.0
 
-    def _place_nodes(self, design: CTEDesign, section: BeamSection, stress_model: str, root_fillet_mm: float):
+    def _place_nodes(self, design: CTEDesign, section: BeamSection, stress_model: str, root_fillet_mm: float,
+                     section_model: str):
+        if section_model not in SECTION_MODELS:
+            raise DesignError(f"section_model must be one of {', '.join(SECTION_MODELS)}, got {section_model!r}")
         self.design = design
         self.section = section
         line = design.centerline
@@ -378,33 +404,46 @@ class BeamModel:
         # printed roots: the fillets thicken the beam near the rings (elastic roots only; rigid
         # clamps are the paper's uniform beam between ideal clamps)
         fillet = root_fillet_mm if self.root_model == "elastic" else 0.0  # "continuum": in the zones
-        self._stiffness_scale = filleted_stiffness_scale(self.node_arc_mm, section.thickness_mm, fillet)
+        self._geometry_scale = filleted_stiffness_scale(self.node_arc_mm, section.thickness_mm, fillet)
+        scale = dict(self._geometry_scale, shear=self._geometry_scale["axial"])
+        self.section_model = section_model
+        root_factor = 1.0
+        if section_model == "wide_strip":  # the part's width and its thick bends (.wide_section)
+            nu = section.poisson_ratio
+            wide = wide_strip_scale(self.node_arc_mm, self.node_curvature_1_per_mm, line.length_mm,
+                                    section.width_mm, section.thickness_mm, nu)
+            scale.update(bending=scale["bending"] * wide["bending"], axial=scale["axial"] * wide["axial"])
+            root_factor = 1.0 / (1.0 - nu**2)  # the ring around a root: plane strain through the width
+        self._stiffness_scale = scale
         self.root_stiffness_Nmm_per_rad = (
-            root_rotational_stiffness_Nmm_per_rad(section, section.thickness_mm + 2.0 * fillet)
+            root_factor * root_rotational_stiffness_Nmm_per_rad(section, section.thickness_mm + 2.0 * fillet)
             if self.root_model == "elastic" else None)
 
     def _element_parameters(self) -> list[dict]:
         """Per element, its ObjectBeamGeometricallyExact2D section parameters (mm, N, t, s): the
-        section's, scaled by the fillets near the roots (:attr:`element_stiffness_scale`)."""
-        section, scale = self.section, self.element_stiffness_scale
+        section's, scaled by the fillets near the roots and the section model
+        (:attr:`element_stiffness_scale`; the mass by the fillets alone)."""
+        section, scale, geometry = self.section, self.element_stiffness_scale, self._geometry_scale
         return [{
-            "massPerLength": section.density_t_per_mm3 * section.area_mm2 * axial,
-            "crossSectionInertia": section.density_t_per_mm3 * section.second_moment_mm4 * bending,
+            "massPerLength": section.density_t_per_mm3 * section.area_mm2 * area,
+            "crossSectionInertia": section.density_t_per_mm3 * section.second_moment_mm4 * inertia,
             "bendingStiffness": section.bending_stiffness_Nmm2 * bending,
             "axialStiffness": section.axial_stiffness_N * axial,
-            "shearStiffness": section.shear_stiffness_N * axial,
+            "shearStiffness": section.shear_stiffness_N * shear,
             "bendingDamping": section.bending_damping_Nmm2s * bending,
             "axialDamping": section.axial_damping_Ns * axial,
-            "shearDamping": section.shear_damping_Ns * axial,
-        } for bending, axial in zip(scale["bending"].tolist(), scale["axial"].tolist())]
+            "shearDamping": section.shear_damping_Ns * shear,
+        } for bending, axial, shear, inertia, area in zip(
+            scale["bending"].tolist(), scale["axial"].tolist(), scale["shear"].tolist(),
+            geometry["bending"].tolist(), geometry["axial"].tolist())]
 
     def update(self, design: CTEDesign, section: BeamSection, stress_model: str = "curved_beam",
-               root_fillet_mm: float = 0.0):
+               root_fillet_mm: float = 0.0, section_model: str = "plane_stress"):
         """Turn this model into the one of another design and section with the same mesh and root
         model: node positions, element lengths, changed section parameters and root springs are set
         in the built system (about half the cost of a build; the same numbers as a new model, see
         the tests). The state returns to the unloaded reference, not solved."""
-        self._place_nodes(design, section, stress_model, root_fillet_mm)
+        self._place_nodes(design, section, stress_model, root_fillet_mm, section_model)
         mbs, parameters = self._mbs, self._element_parameters()
         previous, self._beam_values = self._beam_values, []  # until every element has them
         for node, (x, y) in zip(self._nodes, self.reference_mm.tolist()):
@@ -623,7 +662,7 @@ class BeamModel:
         scale = self.element_stiffness_scale
         density = (element_moment**2 / (section.bending_stiffness_Nmm2 * scale["bending"])
                    + axial**2 / (section.axial_stiffness_N * scale["axial"])
-                   + shear**2 / (section.shear_stiffness_N * scale["axial"]))
+                   + shear**2 / (section.shear_stiffness_N * scale["shear"]))
         energy = 0.5 * np.sum(density * self.element_length_mm, axis=1)
         if self.root_stiffness_Nmm_per_rad is not None:  # the two root springs store M^2 / (2 k)
             energy = energy + 0.5 * (node_moment[:, 0] ** 2 + node_moment[:, -1] ** 2) / self.root_stiffness_Nmm_per_rad
@@ -654,8 +693,9 @@ class BeamModel:
 
     @property
     def element_stiffness_scale(self) -> dict[str, np.ndarray]:
-        """Per element, its bending and its axial/shear stiffness over the uniform beam's: the series
-        (harmonic) mean of H(s)^3 and H(s) over the element (1 away from the fillets)."""
+        """Per element, its bending, axial and shear stiffness over the uniform plane-stress beam's:
+        the fillets' series (harmonic) mean of H(s)^3 and H(s) over the element (1 away from them),
+        times the wide-strip factors with ``section_model = "wide_strip"`` (:mod:`.wide_section`)."""
         return self._stiffness_scale
 
     def node_stress_MPa(self, axial_N: np.ndarray, moment_Nmm: np.ndarray) -> np.ndarray:
@@ -757,15 +797,17 @@ def _reusable_model(design: CTEDesign, section: BeamSection, settings: AnalysisS
     if root_zones is not None:  # the zones' supports are built with the model
         _last_model.model = None
         return BeamModel(design, section, settings.elements, settings.bend_refinement_mm,
-                         settings.stress_model, root_fillet_mm, settings.root_model, root_zones)
+                         settings.stress_model, root_fillet_mm, settings.root_model, root_zones,
+                         settings.effective_section_model)
     if model is not None and (model.elements, model.bend_refinement_mm, model.root_model) == mesh:
         try:
-            model.update(design, section, settings.stress_model, root_fillet_mm)
+            model.update(design, section, settings.stress_model, root_fillet_mm, settings.effective_section_model)
             return model
         except (exu.ExudynError, RuntimeError):  # not expected; a new model is always right
             pass
     _last_model.model = model = BeamModel(design, section, settings.elements, settings.bend_refinement_mm,
-                                          settings.stress_model, root_fillet_mm, settings.root_model)
+                                          settings.stress_model, root_fillet_mm, settings.root_model,
+                                          section_model=settings.effective_section_model)
     return model
 
 
@@ -842,6 +884,7 @@ def torque_curve(design: CTEDesign, material: Material, settings: AnalysisSettin
         max_stress_feature=feature,
         stress_model=settings.stress_model,
         root_model=settings.root_model,
+        section_model=settings.effective_section_model,
         root_fillet_mm=root_fillet_mm,
         validity=beam_validity(design, settings.root_model,
                                float(np.nanmax(axial_strain)) if snapshots else None),

@@ -42,6 +42,7 @@ def curve_summary(curve: TorqueCurve) -> dict:
         "peak_stress_feature": None if where is None else curve.max_stress_feature[where],
         "stress_model": curve.stress_model,
         "root_model": curve.root_model,
+        "section_model": curve.section_model,
         "root_fillet_mm": curve.root_fillet_mm,
         "in_validity_domain": None if curve.validity is None else curve.validity.inside,
         "validity": None if curve.validity is None else curve.validity.summary(),
@@ -91,7 +92,7 @@ def summary_text(summary: dict) -> str:
     )
     fillet = f", root fillet {summary['root_fillet_mm']:g} mm" if summary["stress_model"] == "curved_beam" else ""
     lines.append(f"{'stress model':>20}: {summary['stress_model'].replace('_', ' ')}{fillet}; "
-                 f"{summary['root_model']} roots")
+                 f"{summary['root_model']} roots; {summary['section_model'].replace('_', '-')} section")
     if summary["validity"]:
         lines.append(f"{'beam model':>20}: {summary['validity']}")
     if summary["failed_points"]:

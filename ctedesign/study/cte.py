@@ -26,6 +26,7 @@ from ..materials import Material, builtin_material
 from ..mechanics.cte_dynamics import HysteresisSettings
 from ..mechanics.cte_statics import ROOT_MODELS, STRESS_MODELS, AnalysisSettings, TorqueCurve, torque_curve
 from ..mechanics.root_zone import CONTINUUM_ROOT_MODELS
+from ..mechanics.wide_section import SECTION_MODELS
 from .optimize_settings import DESIGN_CHECKS, OBJECTIVES, OptimizeSettings
 from .sweep_settings import SweepParameter, SweepSettings
 from ..elbow.validation import Requirements
@@ -39,7 +40,7 @@ _MATERIAL_KEYS = ("name", "E_MPa", "nu", "stress_limit_MPa", "density_t_per_mm3"
                   "retardation_time_s")
 _ANALYSIS_ANGLES = ("max_angle", "min_angle", "step")
 _ANALYSIS_KEYS = tuple(f"{a}_{u}" for a in _ANALYSIS_ANGLES for u in ("deg", "rad")) + (
-    "elements", "bend_refinement_mm", "stress_model", "root_model")
+    "elements", "bend_refinement_mm", "stress_model", "root_model", "section_model")
 _PRINT_KEYS = ("nozzle_mm", "min_wall_mm", "min_gap_mm")
 _REQUIREMENT_KEYS = ("stiffness_range_Nmm_per_rad", "external_torque_Nmm", "motor_torque_limit_Nmm",
                      "stress_safety_factor", "range_of_motion_deg", "range_of_motion_rad",
@@ -471,7 +472,8 @@ def _analysis(table: dict) -> AnalysisSettings:
         values["elements"] = _whole(table, "elements", "analysis.")
     if "bend_refinement_mm" in table:
         values["bend_refinement_mm"] = _number(table, "bend_refinement_mm", "analysis.", "mm")
-    for key, allowed in (("stress_model", STRESS_MODELS), ("root_model", ROOT_MODELS)):
+    for key, allowed in (("stress_model", STRESS_MODELS), ("root_model", ROOT_MODELS),
+                         ("section_model", SECTION_MODELS)):
         if key in table:
             if table[key] not in allowed:
                 raise StudyError(f"analysis.{key} must be one of {', '.join(repr(m) for m in allowed)}, "
