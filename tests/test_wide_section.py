@@ -112,21 +112,22 @@ def rim_radii(design: CTEDesign) -> tuple[float, float]:
     return design.inner_ring_radius_mm + inset, design.outer_ring_inner_radius_mm - inset
 
 
-def continuum_ratio(design: CTEDesign, per_thickness: float, layers: int) -> tuple[float, float]:
+def continuum_ratio(design: CTEDesign, per_thickness: float, layers: int,
+                    material: Material = ABS_LIKE) -> tuple[float, float]:
     """Small-strain hub stiffness of the beams between rigid rims: plane stress and 3D (N*mm/rad)."""
     points, triangles = beams_between_rims(design, design.thickness_mm / per_thickness)
     inner, outer = rim_radii(design)
     rims = dict(hub_radius_mm=inner, clamp_radius_mm=outer, rim_tolerance_mm=1e-3)
-    plane = PlaneStressModel(points, triangles, ABS_LIKE.E_MPa, ABS_LIKE.nu, design.width_mm, order=2, law="svk",
+    plane = PlaneStressModel(points, triangles, material.E_MPa, material.nu, design.width_mm, order=2, law="svk",
                              **rims)
-    solid = SolidModel(points, triangles, design.width_mm / 2, layers, ABS_LIKE.E_MPa, ABS_LIKE.nu, law="svk", **rims)
+    solid = SolidModel(points, triangles, design.width_mm / 2, layers, material.E_MPa, material.nu, law="svk", **rims)
     return plane.linear(PROBE).torque_Nmm / PROBE, solid.linear(PROBE).torque_Nmm / PROBE
 
 
-def beam_stiffness(design: CTEDesign, section_model: str) -> float:
+def beam_stiffness(design: CTEDesign, section_model: str, material: Material = ABS_LIKE) -> float:
     settings = AnalysisSettings(max_angle_rad=PROBE, step_rad=PROBE, elements=80, root_model="rigid",
                                 section_model=section_model)
-    return torque_curve(design, ABS_LIKE, settings).torque_Nmm[-1] / PROBE
+    return torque_curve(design, material, settings).torque_Nmm[-1] / PROBE
 
 
 def strip(thickness_mm, width_mm, length_mm):
@@ -146,9 +147,9 @@ def bent_strip(thickness_mm, width_mm, bend_angle_rad):
                      outer_ring_radius_mm=46.0)
 
 
-def check_ratio(design, per_thickness, layers, tolerance):
-    plane, solid = continuum_ratio(design, per_thickness, layers)
-    wide, flat = beam_stiffness(design, "wide_strip"), beam_stiffness(design, "plane_stress")
+def check_ratio(design, per_thickness, layers, tolerance, material=ABS_LIKE):
+    plane, solid = continuum_ratio(design, per_thickness, layers, material)
+    wide, flat = beam_stiffness(design, "wide_strip", material), beam_stiffness(design, "plane_stress", material)
     assert flat == pytest.approx(plane, rel=0.02)  # the plane-stress beam and continuum agree
     assert solid / plane > 1.0
     assert wide / flat == pytest.approx(solid / plane, abs=tolerance)
@@ -168,6 +169,15 @@ def test_wide_strips_over_b_over_h_and_l_over_b(width_mm, length_mm):
     10: 1.0975, -0.0011; 1.0634, +0.0002; 1.0363, -0.0001; B/H 5 and 3 at L = 31 mm: 1.0309, +0.0015;
     1.0163, +0.0009 (plane stress would be 6-10 % off; the plane-strain bound is 1.14)."""
     check_ratio(strip(1.0, width_mm, length_mm), 3, 4, 0.003)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("thickness_mm, length_mm", [(3.5, 33.7), (1.0, 31.0)])
+def test_wide_strips_of_an_elastomer(thickness_mm, length_mm):
+    """nu = 0.45, B = 10 mm; H = 3.5 mm, L = 33.7 mm: the printable TPU spring's B/H 2.86. Measured
+    3D/plane stress 1.0779 (the wide strip 1.0743) and, at B/H 10, 1.1112 (1.1123)."""
+    check_ratio(strip(thickness_mm, 10.0, length_mm), 3, 4, 0.005,
+                Material(name="E26", E_MPa=26.0, nu=0.45, stress_limit_MPa=8.0))
 
 
 @pytest.mark.slow

@@ -1,0 +1,64 @@
+"""The wide-strip section against the 3D part: the beam model's torque with the plane-stress section
+(before) and the wide strip (after) beside CalculiX's 3D torque and, with --verify-3d, the product's
+own 3D continuum (`ctedesign verify --3d`, as it is: one coarse mesh).
+
+CalculiX: C3D10, NLGEOM, neo-Hookean (TPU) or St Venant-Kirchhoff (ABS), half the width with a
+symmetry plane, converged meshes, run on the exported parts with their fillets; the figures are the
+measured ratios of the plane-stress-section beam model to CalculiX (issue 27's table), turned into
+torques with the plane-stress curve computed here (the same model, unchanged since).
+
+Run: python benches/bench_wide_section.py [--verify-3d]
+"""
+
+import argparse
+import dataclasses
+import math
+from pathlib import Path
+
+from ctedesign.spring.verify import verify_study
+from ctedesign.study.cte import load_study
+
+STUDIES = Path(__file__).resolve().parent.parent / "studies"
+#: plane-stress-section beam model / CalculiX 3D - 1, by study and hub angle (deg)
+CALCULIX_3D = {
+    "elbow_tpu_printable": {-15.0: -0.021, -7.5: -0.039, 7.5: -0.061, 15.0: -0.023},
+    "elbow_tpu_printable_5beams": {-15.0: -0.022, -7.5: -0.039, 7.5: -0.061, 15.0: -0.022},
+    "elbow_abs_wide": {-10.0: -0.077, -5.0: -0.070, 5.0: -0.061, 10.0: -0.060},
+}
+ANGLES_DEG = (-15.0, -7.5, 7.5, 15.0)
+
+
+def curve(study, section_model):
+    analysis = dataclasses.replace(study.analysis, step_rad=math.radians(0.5), section_model=section_model)
+    return study.torque_curve(analysis)
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--verify-3d", action="store_true", help="also run `verify --3d` (minutes to an hour each)")
+    args = parser.parse_args()
+    print(f"{'design':>27} {'deg':>6} {'plane N*mm':>11} {'wide N*mm':>10} {'CalculiX':>9} {'plane %':>8} "
+          f"{'wide %':>7} {'verify3d':>9} {'wide %':>7} {'stress plane/wide MPa':>22}")
+    for name, reference in CALCULIX_3D.items():
+        study = load_study(STUDIES / f"{name}.toml")
+        before, after = curve(study, "plane_stress"), curve(study, "wide_strip")
+        angles = sorted(set(ANGLES_DEG) | set(reference))
+        continuum = {}
+        if args.verify_3d:
+            result = verify_study(study, [math.radians(a) for a in ANGLES_DEG], solid=True)
+            continuum = {round(math.degrees(c.angle_rad), 3): c.continuum_torque_Nmm for c in result.angles}
+        for angle in angles:
+            i = before.at(math.radians(angle))
+            plane, wide = before.torque_Nmm[i], after.torque_Nmm[i]
+            ccx = plane / (1 + reference[angle]) if angle in reference else math.nan
+            solid = continuum.get(angle) or math.nan
+            print(f"{name:>27} {angle:6.1f} {plane:11.2f} {wide:10.2f} {ccx:9.2f} {100 * (plane / ccx - 1):8.2f} "
+                  f"{100 * (wide / ccx - 1):7.2f} {solid:9.2f} {100 * (wide / solid - 1):7.2f} "
+                  f"{before.max_stress_MPa[i]:10.3f} / {after.max_stress_MPa[i]:.3f}")
+        k0 = before.at(0.0)
+        print(f"{name:>27} small-strain stiffness: plane {before.stiffness_Nmm_per_rad[k0]:.1f}, "
+              f"wide {after.stiffness_Nmm_per_rad[k0]:.1f} N*mm/rad")
+
+
+if __name__ == "__main__":
+    main()
