@@ -156,13 +156,15 @@ def _cycle_integral(torque, angle) -> float:
 
 def simulate_hysteresis(design: CTEDesign, material: Material, settings: HysteresisSettings | None = None,
                         direction: int | None = None, root_model: str = "rigid", root_zones=None,
-                        root_fillet_mm: float = 0.0, stress_model: str = "curved_beam") -> HysteresisLoop:
+                        root_fillet_mm: float = 0.0, stress_model: str = "curved_beam",
+                        section_model: str = "plane_stress") -> HysteresisLoop:
     """Drive the damped CTE sinusoidally in Exudyn and record the hub torque of the whole spring.
 
     ``direction`` is the working direction for :func:`identify_damping` (default: the stiffening one,
     from a quick static curve). ``root_model``, ``root_zones`` (the continuum models' zones),
-    ``root_fillet_mm`` and ``stress_model`` hold the beam's ends as the statics does, so the loop's
-    elastic part is the static curve's spring; the root material damps as the beam's does (its
+    ``root_fillet_mm``, ``stress_model`` and ``section_model`` (see
+    :attr:`AnalysisSettings.effective_section_model`) hold the beam's ends and give its sections as
+    the statics does, so the loop's elastic part is the static curve's spring; the root material damps as the beam's does (its
     stiffness times the retardation time). Raises :class:`SolverError` when the time integration fails.
     """
     settings = settings or HysteresisSettings()
@@ -175,7 +177,7 @@ def simulate_hysteresis(design: CTEDesign, material: Material, settings: Hystere
         direction = stiffening_direction(probe)
     section = BeamSection.of(design, material)
     model = BeamModel(design, section, settings.elements, settings.bend_refinement_mm, stress_model,
-                      root_fillet_mm, root_model, root_zones)
+                      root_fillet_mm, root_model, root_zones, section_model)
     mbs = model.mbs
     hub = model.reference_mm[0]
 

@@ -39,7 +39,7 @@ def study_hysteresis(study: Study, settings: HysteresisSettings, direction: int 
     zones = study.root_zones() if analysis.root_model in CONTINUUM_ROOT_MODELS else None
     return simulate_hysteresis(study.cte, material or study.material, settings, direction=direction,
                                root_model=analysis.root_model, root_zones=zones, root_fillet_mm=study.root_fillet_mm,
-                               stress_model=analysis.stress_model)
+                               stress_model=analysis.stress_model, section_model=analysis.effective_section_model)
 
 
 def identify_cte(study: Study, curve: TorqueCurve | None = None, progress=None) -> CTEIdentification:
