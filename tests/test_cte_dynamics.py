@@ -94,7 +94,8 @@ def _hysteresis_of(study, material=None):
     zones = study.root_zones() if analysis.root_model in CONTINUUM_ROOT_MODELS else None
     return simulate_hysteresis(study.cte, material or study.material, COARSE, direction=-1,
                                root_model=analysis.root_model, root_zones=zones,
-                               root_fillet_mm=study.root_fillet_mm, stress_model=analysis.stress_model)
+                               root_fillet_mm=study.root_fillet_mm, stress_model=analysis.stress_model,
+                               section_model=analysis.effective_section_model)
 
 
 @pytest.mark.parametrize("root_model", ["elastic", "continuum"])
