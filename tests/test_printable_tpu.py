@@ -2,6 +2,7 @@
 validity domain, within the stress limit with curved-bar and fillet stress, printable as exported,
 passing `validate` with the elbow's requirements; against the Table 2 spring."""
 
+import dataclasses
 import math
 
 import pytest
@@ -24,6 +25,12 @@ def printable():
 @pytest.fixture(scope="module")
 def printable_curve(printable):
     return printable.torque_curve()
+
+
+@pytest.fixture(scope="module")
+def plane_section_curve(printable):
+    """The curve with the plane-stress section, the model the shipped optimisation ran on."""
+    return printable.torque_curve(dataclasses.replace(printable.analysis, section_model="plane_stress"))
 
 
 def stiffening(curve):
@@ -50,10 +57,11 @@ def test_the_printable_spring_is_inside_the_domain_and_exports(printable, printa
 
 
 @pytest.mark.xfail(strict=True, reason="with the root zones' converged stress (the fillet meshed as an arc, "
-                   "sampled on its surface) the shipped spring's root stress at -15 deg is 9.09 MPa, above "
-                   "its 8 MPa limit (it read 7.92 MPa): the spring is to be re-optimised under that stress")
-def test_the_printable_spring_is_within_its_stress_limit(printable_curve):
-    assert printable_curve.peak_stress_MPa() <= 8.0
+                   "sampled on its surface) the shipped spring's root stress at -15 deg is 9.09 MPa with the "
+                   "plane-stress section it was optimised with, above its 8 MPa limit (it read 7.92 MPa): the "
+                   "spring is to be re-optimised under that stress")
+def test_the_printable_spring_is_within_its_stress_limit(plane_section_curve):
+    assert plane_section_curve.peak_stress_MPa() <= 8.0
 
 
 def test_the_printable_spring_passes_validate_with_the_elbow_requirements(printable, printable_curve, tpu_study):

@@ -17,6 +17,8 @@ processes) on a penalised objective, polished by SLSQP from its best feasible po
 
 import math
 import multiprocessing
+import os
+import signal
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -24,6 +26,7 @@ import numpy as np
 from scipy.optimize import differential_evolution, minimize
 
 from ..errors import CtedesignError, StudyError
+from ..processes import bind_to_parent, stop_resource_tracker
 from ..units import finite_or_none
 
 #: constraint value below which a constraint counts as active at the solution
@@ -116,6 +119,12 @@ class DesignProblem:
         (``curve``: the design's :meth:`curve`)."""
         return []
 
+    def mesh_check(self, study, best: Evaluation) -> dict | None:
+        """The ``best`` design (``study``) scored again on a refined mesh: ``elements``,
+        ``refined_elements``, ``constraints`` (name -> margin there) and ``changed`` (constraints
+        the refined mesh turns from held to violated or back); None for a problem without a mesh."""
+        return None
+
 
 #: ``optimize.problem`` -> its DesignProblem class; filled by :func:`register_problem` (the package
 #: :mod:`ctedesign.optimize` registers the CTE and the wrist problem on import)
@@ -154,6 +163,13 @@ class OptimizationResult:
     evaluations: int = field(default=0)
     #: what the best design breaks beyond the enforced constraints (validity, printability)
     caveats: list[str] = field(default_factory=list)
+    #: the best design scored on a refined mesh (:meth:`DesignProblem.mesh_check`), None without one
+    mesh: dict | None = None
+
+    @property
+    def mesh_changed(self) -> list[str]:
+        """Constraints whose verdict the refined mesh changes (empty when it changes none)."""
+        return list(self.mesh["changed"]) if self.mesh else []
 
     @property
     def verdict(self) -> str:
@@ -170,6 +186,9 @@ class OptimizationResult:
                         f"tolerance {100 * TARGET_TOLERANCE:g} %)")
         if self.status != "converged":
             verdict += f"; the solver stopped ({self.message}): the best design seen, not an optimum"
+        if self.mesh_changed:
+            verdict += (f"; NOT CONVERGED IN THE MESH: on {self.mesh['refined_elements']} beam elements "
+                        f"{', '.join(self.mesh_changed)} turns between held and violated")
         return verdict
 
     @property
@@ -185,6 +204,7 @@ class OptimizationResult:
             "method": self.method, "objective": self.study.optimize.objective, "status": self.status,
             "message": self.message, "feasible": self.feasible, "target_met": self.target_met,
             "caveats": list(self.caveats), "verdict": self.verdict, "evaluations": self.evaluations,
+            "mesh": self.mesh,
             "active_constraints": self.active_constraints, "blocking_constraint": self.blocking_constraint,
             "initial": self.initial.to_dict(), "best": self.best.to_dict(),
             "history": [e.to_dict() for e in self.history],
@@ -235,7 +255,8 @@ def optimize_study(study, progress: ProgressCallback | None = None) -> Optimizat
         study=best_study, initial=initial, best=best, history=history, method=settings.method,
         status=status, message=message, feasible=feasible, active_constraints=active,
         blocking_constraint=blocking, initial_curve=problem.curve(study), best_curve=best_curve,
-        evaluations=len(history), caveats=[] if best_curve is None else problem.caveats(best_study, best_curve))
+        evaluations=len(history), caveats=[] if best_curve is None else problem.caveats(best_study, best_curve),
+        mesh=None if best.error is not None else problem.mesh_check(best_study, best))
 
 
 def _best(history: list[Evaluation]) -> Evaluation:
@@ -281,9 +302,18 @@ class _Penalised:
         return evaluation.objective + PENALTY_WEIGHT * violation
 
 
+def _start_worker(parent: int):
+    """A pool worker leaves Ctrl-C and a closed terminal to the optimisation's process (which stops the
+    pool) and ends with it (:func:`ctedesign.processes.bind_to_parent`)."""
+    for signum in (signal.SIGINT, signal.SIGHUP):
+        signal.signal(signum, signal.SIG_IGN)
+    bind_to_parent(parent)
+
+
 def _differential_evolution(problem: DesignProblem, evaluate, record, settings) -> tuple[str, str]:
     workers = multiprocessing.cpu_count() if settings.workers == -1 else settings.workers
-    pool = multiprocessing.get_context("spawn").Pool(workers) if workers > 1 else None
+    pool = multiprocessing.get_context("spawn").Pool(workers, initializer=_start_worker,
+                                                     initargs=(os.getpid(),)) if workers > 1 else None
 
     def mapper(_, population):
         population = list(population)
@@ -295,8 +325,14 @@ def _differential_evolution(problem: DesignProblem, evaluate, record, settings) 
             lambda z: _Penalised.value(evaluate(z)), bounds=[(0.0, 1.0)] * len(problem.paths),
             x0=problem.start, seed=settings.seed, maxiter=settings.max_iterations,
             popsize=settings.population, polish=False, updating="deferred", workers=mapper, tol=1e-6)
-    finally:
+    except BaseException:  # Ctrl-C, SIGTERM, an error: the workers stop now, mid-population
         if pool:
-            pool.close()
-            pool.join()
+            pool.terminate()  # the resource tracker stays: the traceback still holds the pool's semaphores,
+            pool.join()       # and the tracker ends with this process
+        raise
+    if pool:
+        pool.close()
+        pool.join()
+        pool = None  # its semaphores are collected before the tracker stops (see stop_resource_tracker)
+        stop_resource_tracker()
     return ("converged" if result.success else "stopped"), f"differential evolution: {result.message}"

@@ -8,15 +8,18 @@ may be given in ``_deg`` or ``_rad``. Unknown tables or keys are rejected so tha
 silently. Wrist studies have their own loader, :mod:`ctedesign.study.wrist`.
 """
 
+import codecs
 import dataclasses
 import math
 import re
-import stat
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import CtedesignError, StudyError
+import numpy as np
+
+from ..errors import CtedesignError, DesignError, StudyError
+from ..fileio import read_regular_file
 from ..units import check_magnitude
 from ..elbow.control import ElbowDevice
 from ..elbow.experiments import ElbowControlSettings
@@ -26,8 +29,9 @@ from ..materials import Material, builtin_material
 from ..mechanics.cte_dynamics import HysteresisSettings
 from ..mechanics.cte_statics import ROOT_MODELS, STRESS_MODELS, AnalysisSettings, TorqueCurve, torque_curve
 from ..mechanics.root_zone import CONTINUUM_ROOT_MODELS
+from ..mechanics.wide_section import SECTION_MODELS
 from .optimize_settings import DESIGN_CHECKS, OBJECTIVES, OptimizeSettings
-from .sweep_settings import SweepParameter, SweepSettings
+from .sweep_settings import MAX_SWEEP_POINTS, SweepParameter, SweepSettings
 from ..elbow.validation import Requirements
 
 KNOWN_TABLES = ("study", "cte", "material", "analysis", "print", "export", "requirements", "optimize",
@@ -39,7 +43,7 @@ _MATERIAL_KEYS = ("name", "E_MPa", "nu", "stress_limit_MPa", "density_t_per_mm3"
                   "retardation_time_s")
 _ANALYSIS_ANGLES = ("max_angle", "min_angle", "step")
 _ANALYSIS_KEYS = tuple(f"{a}_{u}" for a in _ANALYSIS_ANGLES for u in ("deg", "rad")) + (
-    "elements", "bend_refinement_mm", "stress_model", "root_model")
+    "elements", "bend_refinement_mm", "stress_model", "root_model", "section_model")
 _PRINT_KEYS = ("nozzle_mm", "min_wall_mm", "min_gap_mm")
 _REQUIREMENT_KEYS = ("stiffness_range_Nmm_per_rad", "external_torque_Nmm", "motor_torque_limit_Nmm",
                      "stress_safety_factor", "range_of_motion_deg", "range_of_motion_rad",
@@ -47,7 +51,7 @@ _REQUIREMENT_KEYS = ("stiffness_range_Nmm_per_rad", "external_torque_Nmm", "moto
 _OPTIMIZE_KEYS = ("objective", "method", "variables", "design_deflection_deg", "design_deflection_rad",
                   "target_a1_Nmm_per_rad", "target_a2_Nmm_per_rad2", "target_a2_over_a1_per_rad",
                   "target_torque_Nmm", "seed", "max_iterations", "workers", "population", "design_checks",
-                  "min_bend_radius_per_thickness")
+                  "min_bend_radius_per_thickness", "root_zones")
 _HYSTERESIS_KEYS = ("amplitude_deg", "amplitude_rad", "frequency_Hz", "ramp_cycles", "cycles", "steps_per_cycle",
                     "elements")
 #: [elbow] key -> (ElbowDevice field, factor to internal units, unit)
@@ -69,8 +73,11 @@ _ELBOW_CONTROL_NUMBERS = {
     "transition_s": "s", "velocity_noise_rad_per_s": "rad/s"}
 _ELBOW_CONTROL_KEYS = tuple(_ELBOW_CONTROL_NUMBERS) + (
     "sample_rate_Hz", "sine_amplitude_deg", "sine_amplitude_rad", "position_steps_deg", "position_steps_rad",
-    "stiffness_steps_Nmm_per_rad", "position_noise_deg", "position_noise_rad", "seed")
-_SWEEP_KEYS = ("method", "samples", "seed", "parameters")
+    "stiffness_steps_Nmm_per_rad", "position_noise_deg", "position_noise_rad", "seed", "pole_placement")
+#: sample designs (besides the study's own) of a reduced root zone model, and their Sobol seed
+REDUCED_ZONE_SAMPLES = 16
+REDUCED_ZONE_SEED = 0
+_SWEEP_KEYS = ("method", "samples", "seed", "parameters", "root_zones")
 _SWEEP_PARAMETER_KEYS = ("values", "range", "count", "bounds")
 #: what a command's progress says while a continuum root model's zones are built (FE, seconds)
 ROOT_ZONE_PROGRESS = {"continuum": "root zones: plane-stress FE of the hub and the outer ring",
@@ -132,6 +139,31 @@ class Study:
 
         solid = (root_model or self.analysis.root_model) == "continuum_3d"
         return root_zones(self.cte, self.export, self.material.E_MPa, self.material.nu, solid=solid)
+
+    def reduced_root_zones(self, bounds: dict, progress=None):
+        """A smooth reduced model (:mod:`ctedesign.continuum.reduced_zones`) of this study's
+        continuum root zones over the box ``bounds`` (design path -> (low, high)), fitted to the
+        zones of this design and REDUCED_ZONE_SAMPLES seeded Sobol designs of the box (the ones that
+        can be built); None when the root model is not a continuum or a path changes more than H
+        and the centre line. ``progress(done, total)`` after each sample's FE."""
+        if self.analysis.root_model not in CONTINUUM_ROOT_MODELS or not all(
+                parse_path(path, self)[:2] in (("cte", "thickness_mm"), ("cte", "control_points")) for path in bounds):
+            return None
+        from scipy.stats import qmc
+
+        from ..continuum.reduced_zones import build_reduced_root_zones  # gmsh and scikit-fem only when asked for
+
+        paths = list(bounds)
+        low, high = np.array([bounds[p] for p in paths], dtype=float).T
+        unit = qmc.Sobol(len(paths), scramble=True, rng=REDUCED_ZONE_SEED).random(REDUCED_ZONE_SAMPLES)
+        designs = [self.cte]
+        for row in qmc.scale(unit, low, high) if np.all(high > low) else ():
+            try:
+                designs.append(self.with_values(dict(zip(paths, row.tolist()))).cte)
+            except (DesignError, StudyError):
+                continue
+        return build_reduced_root_zones(designs, self.export, self.material.E_MPa, self.material.nu,
+                                        self.analysis.root_model == "continuum_3d", progress)
 
     def replace_cte(self, **changes) -> "Study":
         return dataclasses.replace(self, cte=dataclasses.replace(self.cte, **changes))
@@ -330,6 +362,8 @@ def _optimize(table: dict, study: Study) -> OptimizeSettings:
         values["design_checks"] = tuple(checks)
     if "min_bend_radius_per_thickness" in table:
         values["min_bend_radius_per_thickness"] = _number(table, "min_bend_radius_per_thickness", "optimize.", "")
+    if "root_zones" in table:
+        values["root_zones"] = table["root_zones"]
     low, high = study.analysis.min_angle_rad, study.analysis.max_angle_rad
     angles = [values.get("design_deflection_rad")] + [a for a, _ in values.get("target_torque_Nmm", ())]
     outside = [a for a in angles if a is not None and not low - 1e-12 <= a <= high + 1e-12]
@@ -379,7 +413,8 @@ def _sweep(table: dict, study: Study) -> SweepSettings:
             raise StudyError(f"sweep.{key} must be a whole number, got {table[key]!r}")
     return SweepSettings(parameters=tuple(_sweep_parameter(path.strip(), spec, study)
                                           for path, spec in parameters.items()),
-                         method=method, samples=table.get("samples"), seed=table.get("seed", 0))
+                         method=method, samples=table.get("samples"), seed=table.get("seed", 0),
+                         root_zones=table.get("root_zones", "direct"))
 
 
 def _sweep_parameter(path: str, spec, study: Study) -> SweepParameter:
@@ -407,6 +442,8 @@ def _sweep_parameter(path: str, spec, study: Study) -> SweepParameter:
         count = spec.get("count")
         if isinstance(count, bool) or not isinstance(count, int) or count < 2:
             raise StudyError(f"{prefix}.count must be a whole number >= 2 with range, got {count!r}")
+        if count > MAX_SWEEP_POINTS:
+            raise StudyError(f"{prefix}.count is {count}, more than a sweep may have ({MAX_SWEEP_POINTS} points)")
         if not low < high:
             raise StudyError(f"{prefix}: empty range [{low}, {high}] (low must be below high)")
         step = (high - low) / (count - 1)
@@ -471,7 +508,8 @@ def _analysis(table: dict) -> AnalysisSettings:
         values["elements"] = _whole(table, "elements", "analysis.")
     if "bend_refinement_mm" in table:
         values["bend_refinement_mm"] = _number(table, "bend_refinement_mm", "analysis.", "mm")
-    for key, allowed in (("stress_model", STRESS_MODELS), ("root_model", ROOT_MODELS)):
+    for key, allowed in (("stress_model", STRESS_MODELS), ("root_model", ROOT_MODELS),
+                         ("section_model", SECTION_MODELS)):
         if key in table:
             if table[key] not in allowed:
                 raise StudyError(f"analysis.{key} must be one of {', '.join(repr(m) for m in allowed)}, "
@@ -577,6 +615,10 @@ def _elbow_control(table: dict) -> ElbowControlSettings:
         values["stiffness_steps_Nmm_per_rad"] = _pairs(table, "stiffness_steps_Nmm_per_rad", "[time_s, N*mm/rad]")
     if "seed" in table:
         values["seed"] = _whole(table, "seed", "elbow_control.")
+    if "pole_placement" in table:
+        if not isinstance(table["pole_placement"], str):
+            raise StudyError("elbow_control.pole_placement must be a string (equal_poles or equal_bandwidth)")
+        values["pole_placement"] = table["pole_placement"]
     return ElbowControlSettings(**values)
 
 
@@ -651,20 +693,11 @@ _INT64 = 2**63
 
 def _read_toml(path: Path) -> tuple[str, dict]:
     """The file's text and its parsed tables, every number in it checked by :func:`check_numbers`;
-    errors name the file. Only a regular file of at most MAX_STUDY_BYTES is read."""
-    try:
-        info = path.stat()
-        if not stat.S_ISREG(info.st_mode):
-            raise StudyError(f"{path}: not a regular file (a study is a TOML text file)")
-        if info.st_size > MAX_STUDY_BYTES:
-            raise StudyError(f"{path}: {info.st_size} bytes, larger than a study may be "
-                             f"({MAX_STUDY_BYTES} bytes)")
-        with open(path, "rb") as handle:
-            raw = handle.read(MAX_STUDY_BYTES + 1)
-    except OSError as error:
-        raise StudyError(f"{path}: cannot read study file ({error.strerror or error})") from None
-    if len(raw) > MAX_STUDY_BYTES:
-        raise StudyError(f"{path}: larger than a study may be ({MAX_STUDY_BYTES} bytes)")
+    errors name the file. Only a regular file of at most MAX_STUDY_BYTES is read; a UTF-8 byte-order
+    mark (a Windows editor's) is skipped."""
+    raw = read_regular_file(path, MAX_STUDY_BYTES, "a study", "a study is a TOML text file")
+    if raw.startswith(codecs.BOM_UTF8):
+        raw = raw[len(codecs.BOM_UTF8):]
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:

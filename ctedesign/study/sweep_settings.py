@@ -11,8 +11,12 @@ import math
 from dataclasses import dataclass
 
 from ..errors import StudyError
+from ..mechanics.root_zone import ROOT_ZONE_EVALUATIONS
 
 METHODS = ("grid", "latin_hypercube", "sobol")
+#: most points of a sweep, in total over its axes and samples (at a few points per second a million
+#: is days of work; the bound keeps a typo such as count = 100000000 from allocating gigabytes)
+MAX_SWEEP_POINTS = 1_000_000
 SAMPLING_METHODS = ("latin_hypercube", "sobol")
 
 
@@ -47,14 +51,20 @@ class SweepSettings:
         method: "grid", "latin_hypercube" or "sobol".
         samples: points drawn for the sampling methods (a power of 2 for sobol); None for grid.
         seed: seed of the sampler.
+        root_zones: how continuum root zones are evaluated (ROOT_ZONE_EVALUATIONS): "direct" or
+            "reduced" over the swept box.
     """
 
     parameters: tuple[SweepParameter, ...]
     method: str = "grid"
     samples: int | None = None
     seed: int = 0
+    root_zones: str = "direct"
 
     def __post_init__(self):
+        if self.root_zones not in ROOT_ZONE_EVALUATIONS:
+            raise StudyError(f"sweep.root_zones must be one of {', '.join(map(repr, ROOT_ZONE_EVALUATIONS))}, "
+                             f"got {self.root_zones!r}")
         if self.method not in METHODS:
             raise StudyError(f"sweep.method must be one of {', '.join(METHODS)}, got {self.method!r}")
         if not self.parameters:
@@ -66,6 +76,12 @@ class SweepSettings:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise StudyError(f"sweep.seed must be a whole number >= 0, got {self.seed!r}")
         sampled = [p.path for p in self.parameters if p.sampled]
+        if isinstance(self.samples, int) and self.samples > MAX_SWEEP_POINTS:
+            raise StudyError(f"sweep.samples is {self.samples}, more than a sweep may have ({MAX_SWEEP_POINTS} points)")
+        combinations = math.prod(len(p.values) for p in self.parameters if not p.sampled)
+        if combinations * (self.samples if isinstance(self.samples, int) and self.samples > 0 else 1) > MAX_SWEEP_POINTS:
+            raise StudyError(f"sweep: {combinations} grid combinations{f' x {self.samples} samples' if self.samples else ''}"
+                             f" is more points than a sweep may have ({MAX_SWEEP_POINTS})")
         if self.method == "grid":
             if sampled:
                 raise StudyError(f"sweep.parameters.{sampled[0]}: bounds are for sampling "
