@@ -90,11 +90,12 @@ def _study_options(command):
     return click.argument("study", type=click.Path(dir_okay=False))(command)
 
 
-def _load(study, thickness=None, material=None, max_angle=None, step=None, elements=None):
-    """Load a study and apply the command-line overrides (re-validated); warn on stderr."""
+def _load(study, thickness=None, material=None, max_angle=None, step=None, elements=None, requirement=False):
+    """Load a study and apply the command-line overrides (re-validated); warn on stderr. With
+    ``requirement`` a study without a design is taken (optimize designs one)."""
     from .study.cte import load_study
 
-    loaded = load_study(study)
+    loaded = load_study(study, requirement=requirement)
     if thickness is not None:
         loaded = loaded.replace_cte(thickness_mm=thickness)
     if material is not None:
@@ -108,7 +109,7 @@ def _load(study, thickness=None, material=None, max_angle=None, step=None, eleme
         analysis_changes["elements"] = elements
     if analysis_changes:
         loaded = loaded.replace_analysis(**analysis_changes)
-    for warning in loaded.cte.warnings():
+    for warning in loaded.cte.warnings() if loaded.cte is not None else ():
         click.echo(f"warning: {warning}", err=True)
     return loaded
 
@@ -403,15 +404,21 @@ def _validate_wrist(ctx, study, json_path):
 @click.option("--workers", type=WHOLE, help="Processes for the global method (-1: all cores).")
 @click.option("--seed", type=WHOLE, help="Override optimize.seed.")
 @click.option("--max-iterations", type=WholeType(min=1), help="Override optimize.max_iterations.")
+@click.option("--resume", is_flag=True, help="Continue an interrupted run from its evaluation history (OUT.history.jsonl).")
 @quiet_option
-def optimize(study, out_path, report_path, plot_path, method, workers, seed, max_iterations, quiet):
-    """Optimise the design (CTE, or a wrist study's transmission) over the study's [optimize] variables."""
+def optimize(study, out_path, report_path, plot_path, method, workers, seed, max_iterations, resume, quiet):
+    """Optimise the design (CTE, or a wrist study's transmission) over the study's [optimize]
+    variables; without [optimize.variables] design a CTE from its requirement. An interrupted run
+    leaves the best design so far in OUT and its evaluation history in OUT.history.jsonl, which
+    --resume continues from."""
     _check_writable(out_path, report_path, plot_path)
     from pathlib import Path
 
     from .report import optimize as report
     from .errors import StudyError
     from .optimize.core import optimize_study
+    from .optimize.journal import EvaluationJournal, journal_path, study_fingerprint
+    from .optimize.requirement import RequirementError, unmet_requirement
     from .study.cte import study_to_toml
     from .report import wrist as wrist_report
     from .study.wrist import is_wrist_study, load_wrist_study, wrist_study_to_toml
@@ -419,16 +426,37 @@ def optimize(study, out_path, report_path, plot_path, method, workers, seed, max
     if is_wrist_study(study):
         loaded, to_toml, plot_png = load_wrist_study(study), wrist_study_to_toml, wrist_report.optimization_plot_png
     else:
-        loaded, to_toml, plot_png = _load(study), study_to_toml, report.optimization_plot_png
+        loaded, to_toml, plot_png = _load(study, requirement=True), study_to_toml, report.optimization_plot_png
     if loaded.optimize is None:
         raise StudyError(f"{study}: no [optimize] table")
     changes = {k: v for k, v in (("method", method), ("workers", workers), ("seed", seed),
                                  ("max_iterations", max_iterations)) if v is not None}
     if changes:
         loaded = dataclasses.replace(loaded, optimize=dataclasses.replace(loaded.optimize, **changes))
-    with Progress("optimize", "evaluations", quiet) as progress:
-        result = optimize_study(loaded, progress)
     out_path = out_path or f"{Path(study).stem}_optimized.toml"
+    journal = EvaluationJournal(journal_path(out_path), study_fingerprint(loaded), resume)
+
+    def keep_best(best_study, evaluation, evaluations):
+        _write(out_path, to_toml(best_study, f"interrupted ctedesign optimize from {Path(study).name}: the best "
+                                             f"design of {evaluations} evaluations "
+                                             f"({'feasible' if evaluation.feasible else 'infeasible'}); "
+                                             f"continue with --resume"))
+        click.echo(f"optimize: interrupted; the best design so far is written to {out_path}, the evaluation "
+                   f"history kept in {journal.path} (continue with --resume)", err=True)
+
+    try:
+        with Progress("optimize", "evaluations", quiet) as progress:
+            result = optimize_study(loaded, progress, replay=journal.replay, journal=journal, interrupted=keep_best)
+    except RequirementError as error:
+        journal.close(remove=True)
+        if error.closest is None:
+            raise
+        _write(out_path, to_toml(error.closest, f"closest design to the requirement of {Path(study).name} "
+                                                f"found by ctedesign optimize: {error}"))
+        raise SolverError(f"{error} to {out_path}") from None
+    finally:
+        journal.close()
+    journal.close(remove=True)
     header = (f"optimised by ctedesign optimize from {Path(study).name}: objective "
               f"{loaded.optimize.objective}, {result.method}, {result.status}; "
               f"{result.verdict if result.feasible else 'INFEASIBLE (closest design found)'}")
@@ -439,6 +467,9 @@ def optimize(study, out_path, report_path, plot_path, method, workers, seed, max
     if report_path != "-":
         click.echo(report.optimization_text(result))
         click.echo(f"optimised study written to {out_path}")
+    unmet = unmet_requirement(result) if loaded.optimize.from_requirement else None
+    if unmet:
+        raise SolverError(f"{unmet}; it is written to {out_path}")
     if not result.feasible:
         blocking = result.blocking_constraint
         detail = result.best.error or f"{blocking} = {result.best.constraints[blocking]:.3g}, needs >= 0"

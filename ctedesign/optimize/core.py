@@ -117,13 +117,14 @@ class DesignProblem:
         return []
 
 
-#: ``optimize.problem`` -> its DesignProblem class; filled by :func:`register_problem` (the package
-#: :mod:`ctedesign.optimize` registers the CTE and the wrist problem on import)
-PROBLEMS: dict[str, type] = {}
+#: ``optimize.problem`` -> what makes its DesignProblem of a study (a class or a function); filled by
+#: :func:`register_problem` (the package :mod:`ctedesign.optimize` registers the CTE and the wrist
+#: problem on import)
+PROBLEMS: dict[str, Callable] = {}
 
 
-def register_problem(name: str, problem: type) -> None:
-    """Make ``problem`` the DesignProblem of studies whose ``optimize.problem`` is ``name``."""
+def register_problem(name: str, problem: Callable) -> None:
+    """Make ``problem(study)`` the DesignProblem of studies whose ``optimize.problem`` is ``name``."""
     PROBLEMS[name] = problem
 
 
@@ -154,6 +155,8 @@ class OptimizationResult:
     evaluations: int = field(default=0)
     #: what the best design breaks beyond the enforced constraints (validity, printability)
     caveats: list[str] = field(default_factory=list)
+    #: what further checks of the best design found, one line each (a designed CTE's continuum check)
+    checks: list[str] = field(default_factory=list)
 
     @property
     def verdict(self) -> str:
@@ -184,7 +187,7 @@ class OptimizationResult:
             "problem": self.study.optimize.problem,
             "method": self.method, "objective": self.study.optimize.objective, "status": self.status,
             "message": self.message, "feasible": self.feasible, "target_met": self.target_met,
-            "caveats": list(self.caveats), "verdict": self.verdict, "evaluations": self.evaluations,
+            "caveats": list(self.caveats), "checks": list(self.checks), "verdict": self.verdict, "evaluations": self.evaluations,
             "active_constraints": self.active_constraints, "blocking_constraint": self.blocking_constraint,
             "initial": self.initial.to_dict(), "best": self.best.to_dict(),
             "history": [e.to_dict() for e in self.history],
@@ -194,36 +197,71 @@ class OptimizationResult:
 ProgressCallback = Callable[[int], None]
 
 
-def optimize_study(study, progress: ProgressCallback | None = None) -> OptimizationResult:
+def optimize_study(study, progress: ProgressCallback | None = None, replay: dict | None = None,
+                   journal: Callable | None = None, interrupted: Callable | None = None) -> OptimizationResult:
     """Run the ``[optimize]`` problem of a CTE or wrist study; ``progress(evaluations)`` is called as
-    it goes."""
+    it goes.
+
+    ``journal(z, evaluation)`` hears every new evaluation (scaled point and result); ``replay``
+    (:func:`replay_key` of a scaled point -> Evaluation, from an earlier run's journal) answers the
+    points it holds without evaluating them, so a resumed run takes the path of an uninterrupted one.
+    When the run ends by an exception (an interrupt, a crash), ``interrupted(study, evaluation,
+    evaluations)`` hears the best design so far (a study), its evaluation and how many were made
+    before the exception goes on."""
     problem = problem_for(study)
     history: list[Evaluation] = []
     cache: dict[tuple, Evaluation] = {}
+    replay = replay or {}
 
-    def record(z, evaluation):
-        cache[tuple(np.round(z, 12))] = evaluation
+    def record(z, evaluation, new=True):
+        cache[replay_key(z)] = evaluation
         history.append(evaluation)
+        if new and journal:
+            journal(np.asarray(z, dtype=float), evaluation)
         if progress:
             progress(len(history))
         return evaluation
 
     def evaluate(z):
-        key = tuple(np.round(z, 12))
-        return cache[key] if key in cache else record(z, problem.evaluate(z))
+        key = replay_key(z)
+        if key in cache:
+            return cache[key]
+        if key in replay:
+            return record(z, replay[key], new=False)
+        return record(z, problem.evaluate(z))
 
+    try:
+        return _search(problem, study.optimize, history, evaluate, record, replay)
+    except BaseException:
+        if interrupted is not None and history:
+            best = _best(history)
+            if best.error is None:
+                interrupted(problem.study.with_values(best.values), best, len(history))
+        raise
+
+
+def replay_key(z) -> tuple:
+    """The key of a scaled point in the evaluation cache and a journal's replay."""
+    return tuple(np.round(np.asarray(z, dtype=float), 12))
+
+
+def _search(problem: "DesignProblem", settings, history, evaluate, record, replay) -> OptimizationResult:
+    study = problem.study
+    step = settings.gradient_step or GRADIENT_STEP
+    starts = getattr(problem, "starts", None)  # a design from a requirement: its screened designs
     initial = evaluate(problem.start)
-    if initial.error is not None:
+    if initial.error is not None and starts is None:
         raise StudyError(f"the study's own design cannot be evaluated: {initial.error}")
-    settings = study.optimize
-    if settings.method == "local":
-        status, message = _slsqp(problem, evaluate, problem.start, settings.max_iterations)
+    if starts is not None:
+        status, message = _multi_start(problem, history, evaluate, record, replay, starts, settings, step)
+    elif settings.method == "local":
+        status, message = _slsqp(problem, evaluate, problem.start, settings.max_iterations, step)
     else:
-        status, message = _differential_evolution(problem, evaluate, record, settings)
+        status, message = _differential_evolution(problem, evaluate, record, replay, settings)
         best_so_far = _best(history)
         if best_so_far.feasible:
             _, polish_message = _slsqp(problem, evaluate, problem.scaled(best_so_far.values),
-                                       settings.max_iterations)
+                                       settings.max_iterations, step)
             message += f"; SLSQP polish: {polish_message}"
     best = _best(history)
     feasible = best.feasible
@@ -231,11 +269,47 @@ def optimize_study(study, progress: ProgressCallback | None = None) -> Optimizat
     blocking = None if feasible else min(best.constraints, key=best.constraints.get)
     best_study = study.with_values(best.values) if best.error is None else study
     best_curve = problem.curve(best_study) if best.error is None else None
+    caveats = [] if best_curve is None else problem.caveats(best_study, best_curve)
     return OptimizationResult(
         study=best_study, initial=initial, best=best, history=history, method=settings.method,
         status=status, message=message, feasible=feasible, active_constraints=active,
         blocking_constraint=blocking, initial_curve=problem.curve(study), best_curve=best_curve,
-        evaluations=len(history), caveats=[] if best_curve is None else problem.caveats(best_study, best_curve))
+        evaluations=len(history), caveats=caveats, checks=list(getattr(problem, "check_lines", [])))
+
+
+def _multi_start(problem, history, evaluate, record, replay, starts, settings, step) -> tuple[str, str]:
+    """A design from a requirement: the curves of its screened starting designs (or, with the
+    global method, differential evolution from them as its first population), then SLSQP from the
+    ``polishes`` best valid designs evaluated so far."""
+    if settings.method == "global":
+        _, search = _differential_evolution(problem, evaluate, record, replay, settings, np.array(starts))
+    else:
+        sized = [problem.stress_sized(z, evaluate(z)) for z in starts]
+        for z in sized:
+            if z is not None:
+                evaluate(z)
+        search = (f"{len(starts)} screened starting designs ({sum(z is not None for z in sized)} re-sized to "
+                  "the stress limit)")
+    seen = {}
+    for evaluation in history:
+        if evaluation.error is None:
+            z = problem.scaled(evaluation.values)
+            seen.setdefault(replay_key(z), (z, evaluation))
+    if not seen:
+        return "stopped", f"{search}: no starting design could be evaluated"
+    ranked = sorted(seen.values(), key=lambda item: _rank(item[1]))
+    outcomes = [_slsqp(problem, evaluate, z, settings.max_iterations, step) for z, _ in ranked[:settings.polishes]]
+    polished = sum(status == "converged" for status, _ in outcomes)
+    # the status is that of the polish from the best start
+    return outcomes[0][0], (f"{search}; SLSQP from the best {len(outcomes)} of them, {polished} converged "
+                            f"(from the best: {outcomes[0][1]})")
+
+
+def _rank(evaluation: Evaluation) -> tuple:
+    """Order of starting designs: feasible by objective, then the least infeasible, invalid last."""
+    if evaluation.error is not None:
+        return (2, math.inf, math.inf)
+    return (0, evaluation.objective, 0.0) if evaluation.feasible else (1, evaluation.violation, evaluation.objective)
 
 
 def _best(history: list[Evaluation]) -> Evaluation:
@@ -246,7 +320,7 @@ def _best(history: list[Evaluation]) -> Evaluation:
     return min(valid, key=lambda e: (e.violation, e.objective))
 
 
-def _slsqp(problem: DesignProblem, evaluate, start, max_iterations: int) -> tuple[str, str]:
+def _slsqp(problem: DesignProblem, evaluate, start, max_iterations: int, step: float = GRADIENT_STEP) -> tuple[str, str]:
     names = None
 
     def objective(z):
@@ -266,7 +340,7 @@ def _slsqp(problem: DesignProblem, evaluate, start, max_iterations: int) -> tupl
     constraints(start)
     result = minimize(objective, start, method="SLSQP", bounds=[(0.0, 1.0)] * len(start),
                       constraints=[{"type": "ineq", "fun": constraints}],
-                      options={"maxiter": max_iterations, "ftol": 1e-7, "eps": GRADIENT_STEP})
+                      options={"maxiter": max_iterations, "ftol": 1e-7, "eps": step})
     return ("converged" if result.success else "stopped"), f"SLSQP: {result.message}"
 
 
@@ -281,20 +355,26 @@ class _Penalised:
         return evaluation.objective + PENALTY_WEIGHT * violation
 
 
-def _differential_evolution(problem: DesignProblem, evaluate, record, settings) -> tuple[str, str]:
+def _differential_evolution(problem: DesignProblem, evaluate, record, replay, settings,
+                            population=None) -> tuple[str, str]:
+    """Differential evolution from ``x0`` = the start (or from ``population``, scaled points, when
+    given); points of ``replay`` are not evaluated again."""
     workers = multiprocessing.cpu_count() if settings.workers == -1 else settings.workers
     pool = multiprocessing.get_context("spawn").Pool(workers) if workers > 1 else None
 
     def mapper(_, population):
         population = list(population)
-        evaluations = pool.map(problem.evaluate, population) if pool else [problem.evaluate(z) for z in population]
-        return [_Penalised.value(record(z, e)) for z, e in zip(population, evaluations)]
+        new = [z for z in population if replay_key(z) not in replay]
+        computed = iter(pool.map(problem.evaluate, new) if pool else [problem.evaluate(z) for z in new])
+        return [_Penalised.value(record(z, replay[replay_key(z)], new=False) if replay_key(z) in replay
+                                 else record(z, next(computed))) for z in population]
 
+    start = {"x0": problem.start} if population is None else {"init": population}
     try:
         result = differential_evolution(
             lambda z: _Penalised.value(evaluate(z)), bounds=[(0.0, 1.0)] * len(problem.paths),
-            x0=problem.start, seed=settings.seed, maxiter=settings.max_iterations,
-            popsize=settings.population, polish=False, updating="deferred", workers=mapper, tol=1e-6)
+            seed=settings.seed, maxiter=settings.max_iterations, popsize=settings.population,
+            polish=False, updating="deferred", workers=mapper, tol=1e-6, **start)
     finally:
         if pool:
             pool.close()

@@ -20,6 +20,7 @@ def optimization_text(result) -> str:
         lines.append(f"{'constraint ' + name + ' (>= 0)':<44} {result.initial.constraints.get(name, float('nan')):12.4g} {value:12.4g}")
     lines.append(f"objective (lower is better){'':<17} {result.initial.objective:12.6g} {result.best.objective:12.6g}")
     lines.append(f"active constraints: {', '.join(result.active_constraints) or 'none'}")
+    lines += [f"check: {line}" for line in result.checks]
     lines.append(f"result: {result.verdict}")
     return "\n".join(lines)
 

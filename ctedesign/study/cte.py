@@ -21,6 +21,7 @@ from ..units import check_magnitude
 from ..elbow.control import ElbowDevice
 from ..elbow.experiments import ElbowControlSettings
 from ..geometry.cte import SIZE_RANGE_MM, CTEDesign, PrintLimits
+from ..geometry.envelope import RING_RADII, DesignEnvelope
 from ..geometry.outline import BoltCircle, OutlineOptions, root_fillet_radius_mm
 from ..materials import Material, builtin_material
 from ..mechanics.cte_dynamics import HysteresisSettings
@@ -47,7 +48,8 @@ _REQUIREMENT_KEYS = ("stiffness_range_Nmm_per_rad", "external_torque_Nmm", "moto
 _OPTIMIZE_KEYS = ("objective", "method", "variables", "design_deflection_deg", "design_deflection_rad",
                   "target_a1_Nmm_per_rad", "target_a2_Nmm_per_rad2", "target_a2_over_a1_per_rad",
                   "target_torque_Nmm", "seed", "max_iterations", "workers", "population", "design_checks",
-                  "min_bend_radius_per_thickness")
+                  "min_bend_radius_per_thickness", "samples", "starts", "polishes", "gradient_step",
+                  "continuum_check", "continuum_mesh_mm")
 _HYSTERESIS_KEYS = ("amplitude_deg", "amplitude_rad", "frequency_Hz", "ramp_cycles", "cycles", "steps_per_cycle",
                     "elements")
 #: [elbow] key -> (ElbowDevice field, factor to internal units, unit)
@@ -88,10 +90,13 @@ _EXPORT_KEYS = (_EXPORT_LENGTHS + ("protrusions", "inner_bolts", "outer_bolts") 
 
 @dataclass(frozen=True)
 class Study:
-    """A validated study. Change one field with :meth:`replace_cte` and friends (re-validated)."""
+    """A validated study. Change one field with :meth:`replace_cte` and friends (re-validated).
+
+    ``cte`` is None in a requirement (a study without thickness and centre line, which only
+    ``optimize`` takes, see :func:`load_study`); ``requirement_envelope`` then holds its room."""
 
     name: str
-    cte: CTEDesign
+    cte: CTEDesign | None
     material: Material
     analysis: AnalysisSettings
     description: str = ""
@@ -103,6 +108,12 @@ class Study:
     sweep: SweepSettings | None = None
     source_text: str = field(default="", repr=False, compare=False)
     export: OutlineOptions = field(default_factory=OutlineOptions)
+    requirement_envelope: DesignEnvelope | None = None
+
+    @property
+    def envelope(self) -> DesignEnvelope:
+        """The rings, width, beam count and printer limits the design must fit."""
+        return self.requirement_envelope if self.cte is None else DesignEnvelope.of(self.cte)
 
     @property
     def root_fillet_mm(self) -> float:
@@ -195,9 +206,15 @@ def parse_path(path: str, study: "Study") -> tuple[str, str, int | None, int | N
     return table, key, None, None
 
 
-def load_study(path: str | Path) -> Study:
-    """Read and validate a study file; every error names the file and the offending key."""
-    return load_file(path, study_from_dict)
+def load_study(path: str | Path, requirement: bool = False) -> Study:
+    """Read and validate a study file; every error names the file and the offending key. A study
+    without a design (no cte.thickness_mm and cte.control_points) is refused unless ``requirement``
+    (the optimize command, which designs one)."""
+    study = load_file(path, study_from_dict)
+    if study.cte is None and not requirement:
+        raise StudyError(f"{path}: cte.thickness_mm and cte.control_points are missing: this study is a "
+                         f"requirement without a design; `ctedesign optimize {path}` designs one")
+    return study
 
 
 def load_file(path: str | Path, build):
@@ -222,10 +239,17 @@ def study_from_dict(data: dict, default_name: str = "study") -> Study:
     print_table = _table(data, "print", required=False)
     _reject_unknown(print_table, _PRINT_KEYS, "print.")
     limits = PrintLimits(**{k: _number(print_table, k, "print.", "mm") for k in print_table})
+    design = _cte(_table(data, "cte"), limits)
+    if isinstance(design, DesignEnvelope) and "optimize" not in data:
+        raise StudyError("missing key cte.thickness_mm (and cte.control_points): a [cte] without a design "
+                         "is a requirement, which needs an [optimize] table to design it")
+    if isinstance(design, DesignEnvelope) and "sweep" in data:
+        raise StudyError("[sweep] needs a design: give cte.thickness_mm and cte.control_points")
     study = Study(
         name=str(meta.get("name", default_name)),
         description=str(meta.get("description", "")),
-        cte=_cte(_table(data, "cte"), limits),
+        cte=design if isinstance(design, CTEDesign) else None,
+        requirement_envelope=design if isinstance(design, DesignEnvelope) else None,
         material=_material(_table(data, "material")),
         analysis=_analysis(_table(data, "analysis", required=False)),
         requirements=_requirements(data["requirements"]) if "requirements" in data else None,
@@ -302,9 +326,15 @@ def _optimize(table: dict, study: Study) -> OptimizeSettings:
         if key == "control_points" and not 0 < i < len(study.cte.control_points) - 1:
             raise StudyError(f"optimize.variables: {path!r} is an end point, fixed on its ring")
 
-    values = {"objective": objective, "bounds": optimize_bounds(table.get("variables"), check_path)}
+    if "variables" not in table:  # a design from the requirement: variables and bounds of the envelope
+        values = {"objective": objective}
+    elif study.cte is None:
+        raise StudyError("optimize.variables: a study without a design (no cte.thickness_mm and "
+                         "cte.control_points) has its variables chosen by optimize; leave them out")
+    else:
+        values = {"objective": objective, "bounds": optimize_bounds(table.get("variables"), check_path)}
     cte = study.cte
-    for path, (low, high) in values["bounds"].items():
+    for path, (low, high) in values.get("bounds", {}).items():
         _, key, _, j = parse_path(path, study)
         allowed = {("control_points", 0): (cte.inner_ring_radius_mm, cte.outer_ring_inner_radius_mm, "mm"),
                    ("control_points", 1): (-2 * math.pi, 2 * math.pi, "rad")}.get((key, j), SIZE_RANGE_MM + ("mm",))
@@ -330,6 +360,17 @@ def _optimize(table: dict, study: Study) -> OptimizeSettings:
         values["design_checks"] = tuple(checks)
     if "min_bend_radius_per_thickness" in table:
         values["min_bend_radius_per_thickness"] = _number(table, "min_bend_radius_per_thickness", "optimize.", "")
+    for key in ("samples", "starts", "polishes"):
+        if key in table:
+            values[key] = _whole(table, key, "optimize.")
+    if "gradient_step" in table:
+        values["gradient_step"] = _number(table, "gradient_step", "optimize.", "")
+    if "continuum_check" in table:
+        if not isinstance(table["continuum_check"], bool):
+            raise StudyError(f"optimize.continuum_check must be true or false, got {table['continuum_check']!r}")
+        values["continuum_check"] = table["continuum_check"]
+    if "continuum_mesh_mm" in table:
+        values["continuum_mesh_mm"] = _number(table, "continuum_mesh_mm", "optimize.", "mm")
     low, high = study.analysis.min_angle_rad, study.analysis.max_angle_rad
     angles = [values.get("design_deflection_rad")] + [a for a, _ in values.get("target_torque_Nmm", ())]
     outside = [a for a in angles if a is not None and not low - 1e-12 <= a <= high + 1e-12]
@@ -433,11 +474,21 @@ def _sweep_parameter(path: str, spec, study: Study) -> SweepParameter:
     return SweepParameter(path, values=tuple(float(v) for v in values))
 
 
-def _cte(table: dict, limits: PrintLimits) -> CTEDesign:
+def _cte(table: dict, limits: PrintLimits) -> CTEDesign | DesignEnvelope:
+    """The design, or without thickness_mm and control_points the envelope of a requirement."""
     _reject_unknown(table, _CTE_KEYS, "cte.")
+    design_keys = ("thickness_mm", "control_points")
+    if not any(key in table for key in design_keys):
+        for key in ("beams", "width_mm") + RING_RADII:
+            if key not in table:
+                raise StudyError(f"missing key cte.{key}")
+        return DesignEnvelope(beams=_whole(table, "beams", "cte."), print_limits=limits,
+                              **{k: _number(table, k, "cte.", "mm") for k in ("width_mm",) + RING_RADII})
     for key in _CTE_KEYS:
         if key not in table:
-            raise StudyError(f"missing key cte.{key}")
+            hint = (" (or leave out both thickness_mm and control_points: a requirement for optimize)"
+                    if key in design_keys else "")
+            raise StudyError(f"missing key cte.{key}{hint}")
     points = table["control_points"]
     if not isinstance(points, list) or not all(
         isinstance(p, list) and len(p) == 2 and all(_is_number(v) for v in p) for p in points

@@ -53,6 +53,17 @@ class OptimizeSettings:
         design_checks: CTE only: the keys of DESIGN_CHECKS enforced as constraints (default all);
             those left out are still reported on the result as caveats.
         min_bend_radius_per_thickness: CTE only: the bend_radius check's bound, R_min / H.
+        samples: CTE designs from a requirement (no ``bounds``): seeded Sobol samples of centre
+            lines screened for validity and printability (a power of 2).
+        starts: ... of those that pass, how many have their curve evaluated (in sample order).
+        polishes: ... and from how many of the best of them SLSQP polishes.
+        gradient_step: SLSQP's finite-difference step in the variables scaled to [0, 1]; None:
+            ctedesign.optimize.core.GRADIENT_STEP, or for a design from a requirement
+            REQUIREMENT_GRADIENT_STEP (wide enough to step over a root zone mesh's round-off).
+        continuum_check: a design from a requirement is FEASIBLE only when the plane-stress
+            continuum of its printed part (ctedesign.spring.verify) confirms its torque and peak
+            stress at the ends of the analysis range; continuum_mesh_mm: that check's fine element
+            size (mm; None: verify's default, H/2).
     """
 
     objective: str
@@ -71,6 +82,18 @@ class OptimizeSettings:
     deflection_margin_rad: float | None = None
     design_checks: tuple[str, ...] = tuple(DESIGN_CHECKS)
     min_bend_radius_per_thickness: float = DEFAULT_MIN_BEND_RADIUS_PER_THICKNESS
+    samples: int = 256
+    starts: int = 12
+    polishes: int = 3
+    gradient_step: float | None = None
+    continuum_check: bool = True
+    continuum_mesh_mm: float | None = None
+
+    @property
+    def from_requirement(self) -> bool:
+        """No [optimize.variables]: optimize chooses them and their bounds (a CTE design from its
+        requirement)."""
+        return not self.bounds
 
     def __post_init__(self):
         if self.problem not in PROBLEM_OBJECTIVES:
@@ -112,5 +135,15 @@ class OptimizeSettings:
         if not (math.isfinite(self.min_bend_radius_per_thickness) and self.min_bend_radius_per_thickness > 0):
             raise StudyError("optimize.min_bend_radius_per_thickness must be a positive ratio R/H, got "
                              f"{self.min_bend_radius_per_thickness}")
+        if self.samples < 2 or self.samples & (self.samples - 1):
+            raise StudyError(f"optimize.samples must be a power of 2 (a balanced Sobol sequence), got {self.samples}")
+        for name in ("starts", "polishes"):
+            if getattr(self, name) < 1:
+                raise StudyError(f"optimize.{name} must be >= 1, got {getattr(self, name)}")
+        if self.gradient_step is not None and not (math.isfinite(self.gradient_step) and 0 < self.gradient_step <= 0.1):
+            raise StudyError(f"optimize.gradient_step must lie in (0, 0.1] (a share of each variable's bounds), "
+                             f"got {self.gradient_step}")
+        if self.continuum_mesh_mm is not None and not (math.isfinite(self.continuum_mesh_mm) and self.continuum_mesh_mm > 0):
+            raise StudyError(f"optimize.continuum_mesh_mm must be a positive size in mm, got {self.continuum_mesh_mm}")
         if self.design_deflection_rad is not None and not math.isfinite(self.design_deflection_rad):
             raise StudyError("optimize.design_deflection_deg must be a finite angle")
