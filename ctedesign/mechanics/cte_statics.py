@@ -62,8 +62,9 @@ NEWTON_RELATIVE_TOLERANCE = 1e-8
 NEWTON_ABSOLUTE_TOLERANCE_PER_EA = 1e-10
 #: a peak stress below this fraction of the limit counts as unstressed (no location reported)
 UNSTRESSED_FRACTION = 1e-9
-#: most output angles a curve may have (a guard against a step typed in the wrong unit)
-MAX_CURVE_POINTS = 100_000
+#: most output angles a curve may have (a guard against a step typed in the wrong unit; a curve holds
+#: about 50 kB per angle while it is solved, so 5000 angles take about 300 MB)
+MAX_CURVE_POINTS = 5000
 #: most beam elements along a centre line (mesh convergence needs about 40 to 160)
 MAX_ELEMENTS = 2000
 #: most elements x output angles of one curve (about a minute on one core)
@@ -93,6 +94,10 @@ SHARP_CONTINUUM_ROOTS = ("continuum roots with sharp corners ([export] root_fill
                          "stress sits in a re-entrant corner and depends on their mesh; give the roots a fillet")
 #: samples per element of the fillet's thickness profile
 FILLET_SAMPLES = 16
+#: half step (rad) of the central difference that gives the tangent stiffness at each output angle:
+#: its truncation error (d^2/6 times the torque's third derivative, about 1e-6 of k) and the Newton
+#: tolerance's share (a residual of about 1e-10 EA over d) are far below what any output shows
+TANGENT_STEP_RAD = 1e-4
 
 
 @dataclass(frozen=True)
@@ -247,6 +252,8 @@ class TorqueCurve:
     """Torque, stiffness and stress of a CTE against hub rotation; arrays ascending in angle.
 
     Failed points (no convergence) are kept with ``converged`` False and NaN values.
+    ``tangent_stiffness_per_beam_Nmm_per_rad``: dT/dtheta of one beam at each output angle from the
+    model itself (:meth:`BeamModel.tangent_snapshots`), NaN where it could not be solved.
     """
 
     angle_rad: np.ndarray
@@ -270,6 +277,10 @@ class TorqueCurve:
     validity: BeamValidity | None = None
     #: largest axial (membrane) strain |N| / EA along the beam at each angle (NaN: failed)
     max_axial_strain: np.ndarray | None = None
+    tangent_stiffness_per_beam_Nmm_per_rad: np.ndarray | None = None
+    #: clearance (mm) between a deformed beam's faces and its neighbour's at each angle (negative:
+    #: they overlap; NaN: failed; inf: one beam), see :func:`neighbour_gap_mm`
+    neighbour_gap_mm: np.ndarray | None = None
 
     @property
     def torque_Nmm(self) -> np.ndarray:
@@ -283,8 +294,10 @@ class TorqueCurve:
 
     @property
     def stiffness_Nmm_per_rad(self) -> np.ndarray:
-        """Tangent stiffness dT/dtheta of the spring (N*mm/rad), second-order finite differences
-        over the converged points (NaN where a neighbour failed)."""
+        """Tangent stiffness dT/dtheta of the spring (N*mm/rad) at each output angle: the model's own
+        (a central difference of half step :data:`TANGENT_STEP_RAD` about the solved state, the same
+        for any output step); where that is missing, second-order finite differences over the
+        converged output points (NaN where a neighbour failed)."""
         stiffness = np.full_like(self.torque_per_beam_Nmm, np.nan)
         ok = np.flatnonzero(self.converged)
         if len(ok) >= 3:
@@ -292,6 +305,9 @@ class TorqueCurve:
             for run in np.split(ok, np.flatnonzero(np.diff(ok) > 1) + 1):
                 if len(run) >= 3:
                     stiffness[run] = np.gradient(self.torque_Nmm[run], self.angle_rad[run], edge_order=2)
+        if self.tangent_stiffness_per_beam_Nmm_per_rad is not None:
+            tangent = self.beams * self.tangent_stiffness_per_beam_Nmm_per_rad
+            stiffness = np.where(np.isfinite(tangent), tangent, stiffness)
         return stiffness
 
     @property
@@ -301,6 +317,17 @@ class TorqueCurve:
     def at(self, angle_rad: float) -> int:
         """Index of the output angle closest to ``angle_rad``."""
         return int(np.argmin(np.abs(self.angle_rad - angle_rad)))
+
+    def touching_angles_rad(self) -> tuple[float | None, float | None]:
+        """The hub angles (rad), clockwise and counterclockwise, nearest 0 at which the deformed
+        beams touch their neighbours (None: not within the range). The model has no contact: past
+        them the curve is not physical."""
+        if self.neighbour_gap_mm is None:
+            return None, None
+        touching = np.flatnonzero(self.neighbour_gap_mm <= 0)
+        below, above = touching[self.angle_rad[touching] < 0], touching[self.angle_rad[touching] >= 0]
+        return (float(self.angle_rad[below.max()]) if len(below) else None,
+                float(self.angle_rad[above.min()]) if len(above) else None)
 
     def peak_stress_MPa(self) -> float:
         """Largest peak stress over the converged range (MPa)."""
@@ -329,6 +356,7 @@ class TorqueCurve:
             "root_fillet_mm": self.root_fillet_mm,
             "validity": None if self.validity is None else self.validity.to_dict(),
             "max_axial_strain": None if self.max_axial_strain is None else clean(self.max_axial_strain),
+            "neighbour_gap_mm": None if self.neighbour_gap_mm is None else clean(self.neighbour_gap_mm),
             "beams": self.beams,
             "elements": self.elements,
             "failures": list(self.failures),
@@ -399,11 +427,15 @@ class BeamModel:
         } for bending, axial in zip(scale["bending"].tolist(), scale["axial"].tolist())]
 
     def update(self, design: CTEDesign, section: BeamSection, stress_model: str = "curved_beam",
-               root_fillet_mm: float = 0.0):
+               root_fillet_mm: float = 0.0, root_zones: tuple[RootZone, RootZone] | None = None):
         """Turn this model into the one of another design and section with the same mesh and root
-        model: node positions, element lengths, changed section parameters and root springs are set
-        in the built system (about half the cost of a build; the same numbers as a new model, see
-        the tests). The state returns to the unloaded reference, not solved."""
+        model (continuum roots: and its ``root_zones``): node positions, element lengths, changed
+        section parameters, root springs and zone stiffnesses are set in the built system (about
+        half the cost of a build; the same numbers as a new model, see the tests). The state
+        returns to the unloaded reference, not solved."""
+        if (root_zones is not None) != (self.root_zones is not None):
+            raise DesignError("a model with continuum roots updates to new zones only (and only it takes them)")
+        self.root_zones = root_zones
         self._place_nodes(design, section, stress_model, root_fillet_mm)
         mbs, parameters = self._mbs, self._element_parameters()
         previous, self._beam_values = self._beam_values, []  # until every element has them
@@ -419,6 +451,10 @@ class BeamModel:
         if self.root_stiffness_Nmm_per_rad is not None:
             for spring in (self._constraints[2], self._constraints[5]):
                 mbs.SetObjectParameter(spring, "stiffness", self.root_stiffness_Nmm_per_rad)
+        if root_zones is not None:  # the hub zone's stiffness is set with the hub angle (restart)
+            x, y = self.reference_mm[0].tolist()
+            mbs.SetNodeParameter(self._hub_node, "referenceCoordinates", [x, y, 0.0])
+            mbs.SetObjectParameter(self._outer_zone, "stiffnessMatrix", root_zones[1].stiffness)
         mbs.Assemble()
         self._settings.staticSolver.newton.absoluteTolerance = (NEWTON_ABSOLUTE_TOLERANCE_PER_EA
                                                                 * section.axial_stiffness_N)
@@ -484,9 +520,9 @@ class BeamModel:
         self._hub_zone = mbs.AddObject({"objectType": "GenericODE2", "nodeNumbers": [self._hub_node, nodes[0]],
                                         "massMatrix": none6, "dampingMatrix": none6,
                                         "stiffnessMatrix": self._hub_zone_stiffness(0.0), "forceVector": [0.0] * 6})
-        mbs.AddObject({"objectType": "GenericODE2", "nodeNumbers": [nodes[-1]], "massMatrix": none3,
-                       "dampingMatrix": none3, "stiffnessMatrix": self.root_zones[1].stiffness,
-                       "forceVector": [0.0] * 3})
+        self._outer_zone = mbs.AddObject({"objectType": "GenericODE2", "nodeNumbers": [nodes[-1]],
+                                          "massMatrix": none3, "dampingMatrix": none3,
+                                          "stiffnessMatrix": self.root_zones[1].stiffness, "forceVector": [0.0] * 3})
 
     def _hub_zone_stiffness(self, angle_rad: float) -> np.ndarray:
         """6 x 6 stiffness on (hub node, first beam node) of the hub zone turned with the hub."""
@@ -570,6 +606,22 @@ class BeamModel:
                         f"angle step cut to {math.degrees(sub_step * 2):.3g} deg)"
                     )
 
+    def tangent_snapshots(self, half_step_rad: float = TANGENT_STEP_RAD):
+        """Snapshots (:meth:`snapshot`) of the equilibria at the current angle -+ ``half_step_rad``,
+        whose torques give the tangent stiffness by central difference; None when Newton fails at
+        either. The model returns to the current equilibrium's continuation afterwards (the next
+        :meth:`advance` starts from the same prediction as without this call)."""
+        saved = self._converged, self.angle_rad
+        snapshots = []
+        for offset in (-half_step_rad, half_step_rad):
+            self._converged = saved[0]
+            if not self._try_solve(saved[1] + offset):
+                snapshots = None
+                break
+            snapshots.append(self.snapshot())
+        self._converged, self.angle_rad = saved
+        return snapshots
+
     def snapshot(self) -> tuple[np.ndarray, np.ndarray]:
         """Raw result of the current equilibrium: node coordinates (n, 3: x, y displacement mm,
         rotation rad; with continuum roots one more row, the node turning with the hub) and the hub
@@ -639,6 +691,7 @@ class BeamModel:
             "node_axial_force_N": node_axial,
             "node_stress_MPa": stress,
             "strain_energy_Nmm": energy,
+            "node_positions_mm": positions,
         }
 
     def _root_zone_motions(self, coordinates: np.ndarray, hub_node: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -688,6 +741,27 @@ class BeamModel:
         """Object numbers of the hub's x, y and phi coordinate constraints."""
         return self._constraints[:3]
 
+    @property
+    def hub_end_node(self) -> int:
+        """Node number of the beam's first node, at the hub (the torque's lever arm is its place)."""
+        return self._nodes[0]
+
+    @property
+    def root_supports(self) -> tuple[int, int] | None:
+        """Object numbers of the elastic supports of the beam's ends, (hub end, outer end): the
+        rotational root springs (``"elastic"``), the zones' GenericODE2 (continuum root models);
+        None for rigid clamps. The hub end's spring is the third of :attr:`hub_constraints`."""
+        if self.root_zones is not None:
+            return self._hub_zone, self._outer_zone
+        if self.root_stiffness_Nmm_per_rad is not None:
+            return self._constraints[2], self._constraints[5]
+        return None
+
+    def hub_zone_stiffness(self, angle_rad: float) -> np.ndarray:
+        """The hub zone's 6 x 6 stiffness (on hub node, first beam node) with the hub at
+        ``angle_rad`` (continuum root models only)."""
+        return self._hub_zone_stiffness(angle_rad)
+
     def element_section_forces(self) -> np.ndarray:
         """Exudyn's own Gauss-point results per element: columns axial N (N), shear V (N),
         moment M (N*mm). Used to cross-check the statics-based recovery."""
@@ -698,6 +772,29 @@ class BeamModel:
             torque = mbs.GetObjectOutputBody(element, exu.OutputVariableType.TorqueLocal, [0.0, 0.0, 0.0])
             out.append((force[0], force[1], torque[2]))
         return np.array(out)
+
+
+def neighbour_gap_mm(positions_mm: np.ndarray, beams: int, thickness_mm: float) -> np.ndarray:
+    """Clearance (mm) between neighbouring deformed beams at k equilibria: the smallest distance
+    between beam 0's centre-line polyline (k, n, 2) and the same turned by 2 pi / beams about the
+    centre (every beam deforms alike), less H; negative where the faces overlap. The polyline runs
+    through the beam nodes, so the figure is as fine as the beam mesh."""
+    positions = np.asarray(positions_mm, float)
+    if beams < 2:
+        return np.full(len(positions), np.inf)
+    neighbour = positions @ rotation_matrix(2.0 * math.pi / beams).T
+    gaps = np.empty(len(positions))
+    for k, (points, other) in enumerate(zip(positions, neighbour)):
+        gaps[k] = min(_polyline_distance_mm(points, other), _polyline_distance_mm(other, points))
+    return gaps - thickness_mm
+
+
+def _polyline_distance_mm(points: np.ndarray, polyline: np.ndarray) -> float:
+    """Smallest distance (mm) from ``points`` (n, 2) to the segments of ``polyline`` (m, 2)."""
+    start, along = polyline[:-1], np.diff(polyline, axis=0)
+    offset = points[:, None, :] - start[None, :, :]
+    fraction = np.clip(np.sum(offset * along, axis=2) / np.maximum(np.sum(along**2, axis=1), 1e-300), 0.0, 1.0)
+    return float(np.sqrt(np.min(np.sum((offset - fraction[..., None] * along) ** 2, axis=2))))
 
 
 def hub_torque_Nmm(hub_mm, fx_N, fy_N, moment_Nmm):
@@ -754,18 +851,14 @@ def _reusable_model(design: CTEDesign, section: BeamSection, settings: AnalysisS
     root model."""
     model = getattr(_last_model, "model", None)
     mesh = (settings.elements, settings.bend_refinement_mm, settings.root_model)
-    if root_zones is not None:  # the zones' supports are built with the model
-        _last_model.model = None
-        return BeamModel(design, section, settings.elements, settings.bend_refinement_mm,
-                         settings.stress_model, root_fillet_mm, settings.root_model, root_zones)
     if model is not None and (model.elements, model.bend_refinement_mm, model.root_model) == mesh:
         try:
-            model.update(design, section, settings.stress_model, root_fillet_mm)
+            model.update(design, section, settings.stress_model, root_fillet_mm, root_zones)
             return model
         except (exu.ExudynError, RuntimeError):  # not expected; a new model is always right
             pass
     _last_model.model = model = BeamModel(design, section, settings.elements, settings.bend_refinement_mm,
-                                          settings.stress_model, root_fillet_mm, settings.root_model)
+                                          settings.stress_model, root_fillet_mm, settings.root_model, root_zones)
     return model
 
 
@@ -786,6 +879,7 @@ def torque_curve(design: CTEDesign, material: Material, settings: AnalysisSettin
     angles = settings.angles()
     count = len(angles)
     snapshots: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    tangents: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
     failures: list[str] = []
     done = 0
     for limit in (settings.max_angle_rad, settings.min_angle_rad):
@@ -806,11 +900,14 @@ def torque_curve(design: CTEDesign, material: Material, settings: AnalysisSettin
                     failures.append(str(error))
                 else:
                     snapshots[index] = model.snapshot()
+                    tangent = model.tangent_snapshots()
+                    if tangent is not None:
+                        tangents[index] = tangent
             done += 1
             if progress:
                 progress(done, count)
     converged = np.zeros(count, dtype=bool)
-    torque, stress, stress_arc, energy, axial_strain = (np.full(count, np.nan) for _ in range(5))
+    torque, stress, stress_arc, energy, axial_strain, tangent, gap = (np.full(count, np.nan) for _ in range(7))
     feature: list[str | None] = [None] * count
     if snapshots:
         solved = np.array(sorted(snapshots))
@@ -823,10 +920,16 @@ def torque_curve(design: CTEDesign, material: Material, settings: AnalysisSettin
         stress[solved] = peak_stress
         energy[solved] = recovered["strain_energy_Nmm"]
         axial_strain[solved] = np.abs(recovered["node_axial_force_N"]).max(axis=1) / section.axial_stiffness_N
+        gap[solved] = neighbour_gap_mm(recovered["node_positions_mm"], design.beams, design.thickness_mm)
         stressed = peak_stress > UNSTRESSED_FRACTION * material.stress_limit_MPa
         stress_arc[solved[stressed]] = model.node_arc_mm[peak[stressed]]
         for index, node in zip(solved[stressed], peak[stressed]):
             feature[index] = str(model.node_feature[node])
+    if tangents:
+        differenced = np.array(sorted(tangents))
+        behind, ahead = (model.recover(np.array([tangents[i][k][0] for i in differenced]),
+                                       np.array([tangents[i][k][1] for i in differenced])) for k in (0, 1))
+        tangent[differenced] = (ahead["torque_Nmm"] - behind["torque_Nmm"]) / (2.0 * TANGENT_STEP_RAD)
     return TorqueCurve(
         angle_rad=angles,
         torque_per_beam_Nmm=torque,
@@ -846,4 +949,6 @@ def torque_curve(design: CTEDesign, material: Material, settings: AnalysisSettin
         validity=beam_validity(design, settings.root_model,
                                float(np.nanmax(axial_strain)) if snapshots else None),
         max_axial_strain=axial_strain,
+        tangent_stiffness_per_beam_Nmm_per_rad=tangent,
+        neighbour_gap_mm=gap,
     )
