@@ -29,6 +29,7 @@ def optimization_text(result) -> str:
                         else "each holds or is violated as on the search's mesh"))
     elif mesh:
         lines.append(f"mesh: the best design on {mesh['refined_elements']} beam elements failed: {mesh['changed'][0]}")
+    lines += [f"check: {line}" for line in result.checks]
     lines.append(f"result: {result.verdict}")
     return "\n".join(lines)
 
