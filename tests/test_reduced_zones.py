@@ -95,6 +95,21 @@ def test_curve_with_reduced_zones_is_smooth_in_a_design_variable(spring, reduced
     assert np.abs(np.diff(peaks)).max() < 1e-3 * max(peaks)
 
 
+def test_a_reused_model_with_continuum_roots_is_a_new_one(spring, reduced):
+    """The next design's curve updates the last model with its zones: the same numbers as a model
+    built for it."""
+    from ctedesign.mechanics import cte_statics
+
+    other = spring.with_values({"cte.control_points[2][0]": 17.8, "cte.thickness_mm": 3.3})
+    with zones_module.using_reduced_zones(reduced):
+        spring.torque_curve()
+        reused = other.torque_curve()
+        cte_statics._last_model.model = None
+        new = other.torque_curve()
+    np.testing.assert_array_equal(reused.torque_Nmm, new.torque_Nmm)
+    np.testing.assert_array_equal(reused.max_stress_MPa, new.max_stress_MPa)
+
+
 def test_reduced_zones_scale_with_E_and_stay_out_of_other_contexts(spring, reduced):
     """Zones are linear in E; a design with another ring is not the model's (direct FE)."""
     soft, stiff = (reduced.zones(spring.cte, spring.export, E) for E in (10.0, 30.0))

@@ -39,6 +39,8 @@ from .root_zones import clean_section_arc_mm, root_zone_at
 
 #: directions of the cut's motion whose critical points carry the reduced zone's stress
 CRITICAL_DIRECTIONS = 1024
+#: points of largest stress bound searched first for each direction's critical point
+CANDIDATE_POINTS = 2000
 #: the peak-stress kernel's width is the lattice spacing over the square root of this
 KERNEL_SHARPNESS = 4.0
 #: the common cut lies this factor beyond the farthest clean section of the samples (over H)
@@ -259,6 +261,26 @@ def build_reduced_root_zones(designs: list[CTEDesign], options: OutlineOptions, 
     return ReducedRootZones(zone_context(built[0], options, nu, solid), tuple(fits), errors, len(built))
 
 
+def _critical_points(motions: np.ndarray, modes: np.ndarray) -> np.ndarray:
+    """(M,) index of the point of largest von Mises stress for each motion (M, 3), of stress modes
+    (3, C, P). Searched among the points of largest bound |sigma(m)| <= s_p |m| first (s_p: the
+    square root of the largest eigenvalue of the point's 3 x 3 von Mises form in the motion); a
+    motion whose peak there lies below the bound of the points left out is searched among all."""
+    form = _VON_MISES_FORMS[modes.shape[1]]
+    gram = np.einsum("icp,cd,jdp->pij", modes, form, modes)
+    bound = np.sqrt(np.maximum(np.linalg.eigvalsh(gram)[:, -1], 0.0))
+    order = np.argsort(bound)[::-1]
+    candidates, rest = order[:CANDIDATE_POINTS], order[CANDIDATE_POINTS:]
+    stress = von_mises_MPa(np.tensordot(motions, modes[:, :, candidates], axes=(1, 0)))  # (M, candidates)
+    where = candidates[np.argmax(stress, axis=1)]
+    peak = stress.max(axis=1)
+    if len(rest):
+        unsure = np.flatnonzero(bound[rest[0]] * np.linalg.norm(motions, axis=1) > peak)
+        for chunk in np.array_split(unsure, max(1, len(unsure) // 16)) if len(unsure) else ():
+            where[chunk] = np.argmax(von_mises_MPa(np.tensordot(motions[chunk], modes, axes=(1, 0))), axis=1)
+    return where
+
+
 def _fit_side(side, designs, zones, options, E_MPa, cut_per_thickness, directions):
     """The side's fit and its leave-one-out errors: the largest relative error of each stiffness
     diagonal entry, and of the peak stress over the critical directions."""
@@ -287,8 +309,7 @@ def _fit_side(side, designs, zones, options, E_MPa, cut_per_thickness, direction
     gradients, peaks = [], []
     for modes, H, points in local_modes:
         scaled = modes / (E_MPa / _motion_scale(H))[:, None, None]  # per dimensionless motion, over E
-        where = np.concatenate([np.argmax(von_mises_MPa(np.tensordot(chunk, scaled, axes=(1, 0))), axis=1)
-                                for chunk in np.array_split(motions, max(1, len(motions) // 64))])
+        where = _critical_points(motions, scaled)
         critical = scaled[:, :, where]  # (3, C, M)
         at = np.einsum("mi,icm->mc", motions, critical)  # the stress at each direction's critical point
         peak = von_mises_MPa(at[..., None])[:, 0]
