@@ -67,9 +67,12 @@ class QuantityType(click.ParamType):
         if isinstance(value, float):
             return value
         try:
-            quantity = parse_quantity(value, self.kind, field=_field(param))
+            quantity = parse_quantity(value, self.kind, field=_field(param), check_range=False)
         except CtedesignError as error:
             self.fail(str(error), param, ctx)
+        problem = check_magnitude(quantity)
+        if problem:
+            self.fail(problem, param, ctx)
         if self.positive and not quantity > 0:
             self.fail(f"must be positive, got {value}", param, ctx)
         return quantity

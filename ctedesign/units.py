@@ -35,7 +35,8 @@ QUANTITY_UNITS = {
                   "N*mm/deg": 180.0 / math.pi, "Nmm/deg": 180.0 / math.pi,
                   "N*m/deg": 180e3 / math.pi, "Nm/deg": 180e3 / math.pi},
 }
-_QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([^\s\d.+-][^\s]*)?\s*$")
+_QUANTITY = re.compile(r"^\s*([-+]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|inf|infinity|nan))\s*"
+                       r"([^\s\d.+-][^\s]*)?\s*$", re.IGNORECASE)
 
 
 def parse_quantity(text: str, kind: str, *, field: str, check_range: bool = True) -> float:
