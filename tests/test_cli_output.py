@@ -74,10 +74,14 @@ def test_missing_parent_folders_are_refused_the_same_way(capsys, tmp_path, args)
     assert not (tmp_path / "no").exists()
 
 
+#: SIGINTs sent to verify, each followed by a wait for it to end (s): a generous bound on a loaded machine
+SIGINT_TRIES, SIGINT_WAIT_S = 30, 10.0
+
+
 def test_ctrl_c_in_verify_says_aborted(tmp_path):
     """SIGINT while verify meshes and solves: 'error: aborted' and exit 130, like every command.
     The signal goes after verify's first progress line (not after a fixed time, which a loaded
-    machine may spend still importing)."""
+    machine may spend still importing), and again until verify ends."""
     from ctedesign import cli_progress
 
     command = [sys.executable, "-c", "from ctedesign.cli import main; main()", "verify", ABS,
@@ -89,8 +93,16 @@ def test_ctrl_c_in_verify_says_aborted(tmp_path):
     while line.startswith("warning: "):
         line = process.stderr.readline()
     assert line.startswith("verify: "), line
-    process.send_signal(signal.SIGINT)
-    out, err = process.communicate(timeout=600)
+    for _ in range(SIGINT_TRIES):  # a SIGINT that lands while gmsh starts up is its own to drop: send again
+        process.send_signal(signal.SIGINT)
+        try:
+            out, err = process.communicate(timeout=SIGINT_WAIT_S)
+            break
+        except subprocess.TimeoutExpired:
+            continue
+    else:
+        process.kill()
+        pytest.fail(f"verify ignored {SIGINT_TRIES} SIGINTs")
     assert process.returncode == 130, err
     assert err.rstrip().splitlines()[-1] == "error: aborted"
 
