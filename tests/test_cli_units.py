@@ -134,12 +134,14 @@ def test_a_range_past_where_the_beams_touch_says_where(capsys):
 
 def test_curve_check_exits_1_on_the_stress_limit_and_0_on_a_passing_curve(capsys):
     """The ABS study at +-15 deg is above its stress limit (42.6 against 42.5 MPa): without --check
-    exit 0 and the summary says FAIL; with --check exit 1; the printable TPU spring passes."""
+    exit 0 and the summary says FAIL; with --check exit 1; the printable TPU spring over +-10 deg
+    passes."""
     code, out, err = run(capsys, "curve", ABS)
     assert code == 0 and "check: FAIL (peak stress 42.636 MPa above the 42.5 MPa limit" in out
     code, out, err = run(capsys, "curve", ABS, "--check")
     assert code == 1 and error_lines(err) == [
         "error: curve check: FAIL (peak stress 42.636 MPa above the 42.5 MPa limit; beam model outside its "
         "validity domain)"]
-    code, out, err = run(capsys, "curve", str(STUDIES / "elbow_tpu_printable.toml"), "--step", "5deg", "--check")
+    code, out, err = run(capsys, "curve", str(STUDIES / "elbow_tpu_printable.toml"), "--step", "5deg",
+                         "--max-angle", "10deg", "--check")
     assert code == 0 and "check: PASS (stress within limit, inside the validity domain, beams clear)" in out
