@@ -15,8 +15,8 @@ _TABLE_SAMPLES_PER_MM = 40
 _TABLE_MIN_SAMPLES = 2001
 #: points per chord at which chordal_parameters measures the spline's deviation from the chord
 _CHORD_PROBES = 15
-#: vertices a straight centre line adds to its chordal measure: a tiny slope that keeps the measure
-#: strictly increasing (a straight line is then one chord)
+#: a tiny slope added to the chordal measure, which keeps it strictly increasing where the curvature
+#: is zero (a straight centre line is then one chord, not two copies of its end)
 STRAIGHT_MEASURE = 1e-9
 
 
