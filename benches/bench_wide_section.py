@@ -3,9 +3,9 @@
 own 3D continuum (`ctedesign verify --3d`, as it is: one coarse mesh).
 
 CalculiX: C3D10, NLGEOM, neo-Hookean (TPU) or St Venant-Kirchhoff (ABS), half the width with a
-symmetry plane, converged meshes, run on the exported parts with their fillets; the figures are the
-measured ratios of the plane-stress-section beam model to CalculiX (issue 27's table), turned into
-torques with the plane-stress curve computed here (the same model, unchanged since).
+symmetry plane, converged meshes, run on the exported parts with their fillets. Its torques are
+issue 27's measured ratios of the beam model (plane-stress section, the root zones of commit
+861a171) to CalculiX times that model's curve (`curve --step 0.5deg` at that commit).
 
 Run: python benches/bench_wide_section.py [--verify-3d]
 """
@@ -19,11 +19,11 @@ from ctedesign.spring.verify import verify_study
 from ctedesign.study.cte import load_study
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
-#: plane-stress-section beam model / CalculiX 3D - 1, by study and hub angle (deg)
-CALCULIX_3D = {
-    "elbow_tpu_printable": {-15.0: -0.021, -7.5: -0.039, 7.5: -0.061, 15.0: -0.023},
-    "elbow_tpu_printable_5beams": {-15.0: -0.022, -7.5: -0.039, 7.5: -0.061, 15.0: -0.022},
-    "elbow_abs_wide": {-10.0: -0.077, -5.0: -0.070, 5.0: -0.061, 10.0: -0.060},
+#: CalculiX's 3D torque (N*mm) by study and hub angle (deg), see the module docstring
+CALCULIX_3D_NMM = {
+    "elbow_tpu_printable": {-15.0: -3310.71, -7.5: -1230.35, 7.5: 562.55, 15.0: 831.79},
+    "elbow_tpu_printable_5beams": {-15.0: -4081.43, -7.5: -1524.02, 7.5: 701.82, 15.0: 1036.42},
+    "elbow_abs_wide": {-10.0: -637.46, -5.0: -258.61, 5.0: 179.29, 10.0: 311.48},
 }
 ANGLES_DEG = (-15.0, -7.5, 7.5, 15.0)
 
@@ -39,7 +39,7 @@ def main():
     args = parser.parse_args()
     print(f"{'design':>27} {'deg':>6} {'plane N*mm':>11} {'wide N*mm':>10} {'CalculiX':>9} {'plane %':>8} "
           f"{'wide %':>7} {'verify3d':>9} {'wide %':>7} {'stress plane/wide MPa':>22}")
-    for name, reference in CALCULIX_3D.items():
+    for name, reference in CALCULIX_3D_NMM.items():
         study = load_study(STUDIES / f"{name}.toml")
         before, after = curve(study, "plane_stress"), curve(study, "wide_strip")
         angles = sorted(set(ANGLES_DEG) | set(reference))
@@ -50,7 +50,7 @@ def main():
         for angle in angles:
             i = before.at(math.radians(angle))
             plane, wide = before.torque_Nmm[i], after.torque_Nmm[i]
-            ccx = plane / (1 + reference[angle]) if angle in reference else math.nan
+            ccx = reference.get(angle, math.nan)
             solid = continuum.get(angle) or math.nan
             print(f"{name:>27} {angle:6.1f} {plane:11.2f} {wide:10.2f} {ccx:9.2f} {100 * (plane / ccx - 1):8.2f} "
                   f"{100 * (wide / ccx - 1):7.2f} {solid:9.2f} {100 * (wide / solid - 1):7.2f} "
