@@ -49,16 +49,27 @@ def test_the_printable_spring_keeps_the_paper_envelope_and_the_product_models(pr
     assert printable.root_fillet_mm > 0
 
 
-def test_the_printable_spring_is_inside_the_domain_within_the_limit_and_exports(printable, printable_curve,
-                                                                              plane_section_curve):
+def test_the_printable_spring_is_inside_the_domain_and_exports(printable, printable_curve):
     curve = printable_curve
     assert curve.all_converged and curve.validity.inside, curve.validity.summary()
-    # optimised with the plane-stress section and the earlier root zones for a peak of 8 MPa; the
-    # zones' converged root stress and the wide-strip section (the part read stiffer) now put it at
-    # 9.09 and 9.18 MPa, at a root: the spring needs its optimisation re-run
-    assert 8.0 < plane_section_curve.peak_stress_MPa() < curve.peak_stress_MPa() < 8.0 * 1.2
     result = export_study(printable)
     assert result.printable, result.problems
+
+
+@pytest.mark.xfail(strict=True, reason="with the root zones' converged stress (the fillet meshed as an arc, "
+                   "sampled on its surface) the shipped spring's root stress at -15 deg is 9.09 MPa with the "
+                   "plane-stress section it was optimised with, above its 8 MPa limit (it read 7.92 MPa): the "
+                   "spring is to be re-optimised under that stress")
+def test_the_printable_spring_is_within_its_stress_limit(plane_section_curve):
+    assert plane_section_curve.peak_stress_MPa() <= 8.0
+
+
+def test_the_wide_strip_reads_the_printable_spring_stiffer_and_more_stressed(printable_curve, plane_section_curve):
+    # optimised with the plane-stress section and the earlier root zones for a peak of 8 MPa; the
+    # zones' converged root stress and the wide-strip section now put it at 9.09 and 9.18 MPa
+    assert plane_section_curve.peak_stress_MPa() < printable_curve.peak_stress_MPa() < 8.0 * 1.2
+    i = printable_curve.at(math.radians(7.5))
+    assert 1.01 < printable_curve.torque_Nmm[i] / plane_section_curve.torque_Nmm[i] < 1.03  # measured 1.018
 
 
 def test_the_printable_spring_passes_validate_with_the_elbow_requirements(printable, printable_curve, tpu_study):
