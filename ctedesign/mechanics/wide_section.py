@@ -11,9 +11,10 @@ plane-strain bound EI / (1 - nu^2) (psi = 0). Two things hold the curl:
   about H/2 at each free face; the curl returns over a boundary layer of length about B along the
   beam, psi_root = 1 - (1 - H/B) exp(-(d / (ROOT_LAYER_PER_WIDTH * B))^2) at a distance d from the
   nearer ring face (the layer's shape and length fitted to the 3D continuum of wide strips between
-  rigid ends over B/H 3-10 and L/B 1.5-10: within 0.15 % of its stiffness, tests/test_wide_section.py).
-  The same layer holds the uniform Poisson contraction of an axial force, so EA carries the same
-  factor with psi_root;
+  rigid ends over B/H 3-10, L/B 1.5-10 and nu 0.35-0.45: within 0.4 % of its stiffness,
+  tests/test_wide_section.py). The same layer holds the uniform Poisson contraction of an axial
+  force, so EA carries the same factor with psi_root, and an elastic root's spring (the ring around
+  the root, small against B) takes 1 / (1 - nu^2);
 - a bend of centre-line radius R: the section is a strip of a cylindrical shell (radius R, wall H,
   length B along the axis), whose curl w(z) strains the hoop by w/R. The curl then obeys the beam on
   an elastic foundation D w'''' + (E H / R^2) w = 0 with the decay rate lambda = (3 (1 - nu^2))^(1/4)
@@ -25,16 +26,14 @@ plane-strain bound EI / (1 - nu^2) (psi = 0). Two things hold the curl:
 Both restraints together: psi = psi_root * psi_bend. A thick bend also bends differently from EI in
 itself: plane elasticity (Golovin's curved bar) puts its pure-bending stiffness per length of centre
 line at EI (1 - 2 t^2 / 15 - ...), t = H / (2 R): 0.93 EI at R = 1.5 H/2 (:func:`curved_bar_bending_factor`).
-Winkler's A e R, 16 % above EI there, is the stiffness of fibres held on their radii; the plane-stress
-arcs between rigid ends side with the elasticity solution (tests/test_wide_section.py). The model
+Winkler's A e R puts it 16 % above EI there; the plane-stress arcs between rigid ends side with the
+elasticity solution (tests/test_wide_section.py). The model
 is the beam's centre line with EI and EA of each element scaled by these factors (series means over
 the element), on Exudyn's geometrically exact beam.
 
 ``section_model``: ``"wide_strip"`` (this module) or ``"plane_stress"`` (EI and EA of the plane
 section, the paper's beam model).
 """
-
-import math
 
 import numpy as np
 
