@@ -178,7 +178,8 @@ def test_stiff_zones_at_the_roots_converge_to_the_rigid_clamps(printable):
         clamps = tuple(RootZone(side, arc, stiff, np.zeros((0, 2)), np.zeros((3, 3, 0)), 0)
                        for side, arc in (("hub", 0.0), ("outer", design.centerline.length_mm)))
         held = torque_curve(design, printable.material,
-                            AnalysisSettings(step_rad=math.radians(2.5), root_model="continuum"), root_zones=clamps)
+                            AnalysisSettings(step_rad=math.radians(2.5), root_model="continuum",
+                                             section_model="plane_stress"), root_zones=clamps)
         errors.append(np.abs(held.torque_Nmm - rigid.torque_Nmm).max() / np.abs(rigid.torque_Nmm).max())
     assert errors[1] <= 2e-5
     assert 9.0 <= errors[0] / errors[1] <= 11.0
