@@ -3,14 +3,15 @@
 Run: python benches/bench_root_models.py [--designs 40] [--seed 0] [--reference continuum|continuum_3d]
 
 Draws designs around the printable TPU spring's envelope (beams 3-6, H 1.2-3.5 mm, B 6-14 mm, ring
-radii and walls, root angles at both rings up to 25 deg off radial either way, root fillets 0.2-1 H,
-TPU or ABS), keeps those inside the beam model's validity domain with the default elastic roots
-(every check, the axial strain of their curve included, but the H/R1 bound this scan sets), and solves each with elastic roots and with
-the reference continuum roots (plane stress by default). Prints a row a design: root angles at hub
-and outer ring (deg), the thinner ring wall over H, H over the inner ring radius, the fillet over H,
-and the departure elastic / continuum - 1 of the torque (the worst of -15, -7.5, +7.5, +15 deg) and
-of the peak stress over the range; then the worst rows. The validity domain's H/R1 bound for elastic roots
-(ctedesign/mechanics/validity.py) is set from this table.
+radii and walls, root angles at both rings up to 25 deg off radial either way, root fillets 0.2-1 H
+and at most half the thinner wall, TPU or ABS), keeps those inside the beam model's validity domain
+with the default elastic roots (every check, the axial strain of their curve included, but the H/R1
+bound this scan sets), and solves each with elastic roots and with the reference continuum roots
+(plane stress by default), both with the beam section that matches those zones. Prints a row a design: root angles at hub and outer ring (deg), the
+thinner ring wall over H, H over the inner ring radius, the fillet over H, and the departure
+elastic / continuum - 1 of the torque (at -15, -7.5, +7.5, +15 deg) and of the peak stress over the
+range; then the worst rows and the worst departure under bounds on the root angle and on H/R1, the
+bound the validity domain takes for elastic roots (ctedesign/mechanics/validity.py).
 """
 
 import argparse
@@ -25,6 +26,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from ctedesign.errors import DesignError  # noqa: E402
+from ctedesign.geometry.outline import ROOT_FILLET_PER_RING_WALL  # noqa: E402
 from ctedesign.mechanics.validity import root_angles_deg  # noqa: E402
 from ctedesign.study.cte import load_study  # noqa: E402
 
@@ -90,12 +92,16 @@ def sample_study(rng: np.random.Generator, base=None):
             beams=int(rng.integers(3, 7)), width_mm=rng.uniform(6.0, 14.0), thickness_mm=H,
             bore_radius_mm=bore, inner_ring_radius_mm=R1, outer_ring_inner_radius_mm=R2,
             outer_ring_radius_mm=outer, control_points=tuple(map(tuple, points)))
-        return study.replace_export(root_fillet_mm=rng.uniform(0.2, 1.0) * H).replace_analysis(
+        fillet = min(rng.uniform(0.2, 1.0) * H, ROOT_FILLET_PER_RING_WALL * min(R1 - bore, outer - R2))
+        return study.replace_export(root_fillet_mm=fillet).replace_analysis(
             root_model="elastic", step_rad=math.radians(STEP_DEG))
     except DesignError:
         return None
 
 
+#: the beam section set beside each continuum root model: the plane-stress section with plane-stress
+#: zones, the wide strip (the printed roots' default) with 3D zones
+SECTIONS = {"continuum": "plane_stress", "continuum_3d": "wide_strip"}
 #: the validity check this scan sets (ctedesign/mechanics/validity.py); the scan measures the
 #: domain without it
 HUB_CHECK = "hub H / R1"
@@ -103,7 +109,9 @@ HUB_CHECK = "hub H / R1"
 
 def departure(index: int, study, reference: str = "continuum", bounded: bool = False) -> Departure | None:
     """Elastic against ``reference`` roots for one study inside the elastic domain (without its
-    H/R1 bound unless ``bounded``); None when it is outside or a curve does not converge."""
+    H/R1 bound unless ``bounded``); None when it is outside or a curve does not converge. Both with
+    the beam section that matches the reference zones (SECTIONS): the roots alone differ."""
+    study = study.replace_analysis(section_model=SECTIONS[reference])
     try:
         elastic = study.torque_curve()
     except DesignError:
