@@ -79,7 +79,7 @@ def cut_radii_mm(study) -> tuple[float, float]:
 def beam_root_peaks(study, angle_rad: float) -> tuple[float, float, float]:
     """(hub, outer) root stress (MPa) of the beam model with the study's continuum roots at a hub
     angle (the zones' peak, or the beam's fibre stress at the cut if larger) and the spring torque
-    (N*mm)."""
+    (N*mm); the plane-stress beam section, as the plane-stress zones and the whole part."""
     design, settings = study.cte, study.analysis
     model = BeamModel(design, BeamSection.of(design, study.material), settings.elements,
                       settings.bend_refinement_mm, settings.stress_model, study.root_fillet_mm,
