@@ -80,8 +80,9 @@ def test_curve_with_reduced_zones_is_smooth_in_a_design_variable(spring, reduced
     """Torque at -15 and +15 deg and the peak stress over a fine scan of p2's radius (11 points,
     0.02 mm apart): the torques' second differences stay below 5 % of their first ones (a jump of
     1 % of the torque would be ten times the first differences), and the peak stress moves by less
-    than 0.1 % a step (a re-meshed zone jumps by about 1 % of its stiffness and up to 15 % of its
-    peak stress between such neighbours)."""
+    than 0.5 % a step, smoothly (measured: 0.06-0.15 %, growing steadily, with the zones' stress
+    sampled on the fillet's surface; a re-meshed zone jumps by about 1 % of its stiffness and up to
+    15 % of its peak stress between such neighbours)."""
     torques, peaks = [], []
     with zones_module.using_reduced_zones(reduced):
         for r in 17.5 + 0.02 * np.arange(11):
@@ -92,7 +93,9 @@ def test_curve_with_reduced_zones_is_smooth_in_a_design_variable(spring, reduced
     first, second = np.diff(torques, axis=0), np.diff(torques, 2, axis=0)
     assert np.all(np.abs(first) > 0)
     assert np.all(np.abs(second).max(axis=0) < 0.05 * np.abs(first).min(axis=0))
-    assert np.abs(np.diff(peaks)).max() < 1e-3 * max(peaks)
+    steps = np.diff(peaks)
+    assert np.abs(steps).max() < 5e-3 * max(peaks)
+    assert np.abs(np.diff(steps)).max() < 0.5 * np.abs(steps).min()  # no jump among the steps
 
 
 def test_a_reused_model_with_continuum_roots_is_a_new_one(spring, reduced):
