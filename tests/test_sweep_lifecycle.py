@@ -45,6 +45,12 @@ def _stored(path) -> int:
         return 0
 
 
+def _default_sigint():
+    """Ctrl-C as from a terminal: a test run started in the background hands its children an
+    inherited 'ignore' of SIGINT, which the CLI keeps."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 @pytest.mark.parametrize("how", ["finished", "SIGTERM", pytest.param("SIGINT", marks=pytest.mark.slow),
                                  pytest.param("SIGKILL", marks=pytest.mark.slow)])
@@ -54,7 +60,7 @@ def test_no_worker_outlives_the_sweep_command(tmp_path, how):
     # a session of its own: everything the sweep starts is in the process group pgid = its pid
     sweep = subprocess.Popen([sys.executable, "-m", "ctedesign.cli", "sweep", str(study), "--out", str(out),
                               "--jobs", "2"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                             start_new_session=True)
+                             start_new_session=True, preexec_fn=_default_sigint)
     try:
         if how != "finished":
             deadline = time.monotonic() + STARTUP_TIMEOUT_S
