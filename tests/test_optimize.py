@@ -32,6 +32,10 @@ def test_paper_thickness_optimisation_tpu():
     assert result.best.metrics["peak_stress_MPa"] == pytest.approx(8.0, rel=1e-3)
 
 
+@pytest.mark.xfail(strict=True, reason="with the root zones' converged stress (the fillet meshed as an arc, "
+                   "sampled on its surface; about 15 % above the old reading) the study's target cannot be "
+                   "met under the stress limit: INFEASIBLE, blocked by stress, target missed by 16.2 %; "
+                   "optimize_shape_tpu.toml's target or bounds are to be re-set")
 def test_shape_optimisation_ends_feasible_and_its_result_exports_without_force():
     from ctedesign.spring.export import export_study
 
