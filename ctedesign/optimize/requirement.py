@@ -2,8 +2,9 @@
 thickness or centre line, and an ``[optimize]`` table without ``[optimize.variables]``.
 
 :func:`requirement_bounds` chooses the variables and their bounds from the envelope and the
-printer: H from the printable wall (``print.min_wall_mm``) up to the thinnest ring wall and the
-slenderness the validity domain asks of the shortest (radial) beam; p1..p4 in overlapping radial
+printer: H from the printable wall (``print.min_wall_mm``) up to the thinnest ring wall, the
+slenderness the validity domain asks of the shortest (radial) beam and, for elastic roots, its hub
+bound H/R1; p1..p4 in overlapping radial
 bands that fill the annulus, their angles and p_fin's within REQUIREMENT_ANGLE_SHARE of the beam
 pitch of p_in (fixed, by symmetry). :class:`RequirementProblem` draws seeded Sobol samples of a
 family of smooth centre lines in that box (:func:`sampled_values`: H, the sweep from p_in to p_fin,
@@ -23,7 +24,8 @@ import numpy as np
 from ..errors import DesignError, SolverError
 from ..geometry.envelope import DesignEnvelope
 from ..geometry.printability import check_printability
-from ..mechanics.validity import MIN_RING_WALL_PER_THICKNESS, MIN_SLENDERNESS, bend_margin, beam_validity
+from ..mechanics.validity import (MAX_THICKNESS_PER_HUB_RADIUS, MIN_RING_WALL_PER_THICKNESS, MIN_SLENDERNESS,
+                                  bend_margin, beam_validity)
 from ..study.cte import Study
 from .core import TARGET_TOLERANCE
 from .cte import CTEProblem
@@ -71,12 +73,17 @@ def thickness_bounds(envelope: DesignEnvelope, root_model: str) -> tuple[float, 
     wall does not fit."""
     span = envelope.outer_ring_inner_radius_mm - envelope.inner_ring_radius_mm
     thickest = min(envelope.thinnest_ring_wall_mm / MIN_RING_WALL_PER_THICKNESS, span / MIN_SLENDERNESS[root_model])
+    hub = ""
+    if root_model == "elastic":
+        thickest = min(thickest, MAX_THICKNESS_PER_HUB_RADIUS * envelope.inner_ring_radius_mm)
+        hub = f", H/R1 <= {MAX_THICKNESS_PER_HUB_RADIUS:g} with elastic roots"
     thinnest = envelope.print_limits.min_wall_mm
     if thickest <= thinnest:
         raise RequirementError(
             f"cte: no room for a printable beam: the validity domain allows H up to {thickest:.3g} mm (the "
             f"thinnest ring wall {envelope.thinnest_ring_wall_mm:.3g} mm, a radial beam {span:.3g} mm long at L/H >= "
-            f"{MIN_SLENDERNESS[root_model]:g}), the printer needs print.min_wall_mm = {thinnest:g} mm; no design to write")
+            f"{MIN_SLENDERNESS[root_model]:g}{hub}), the printer needs print.min_wall_mm = {thinnest:g} mm; "
+            "no design to write")
     return max(thinnest, THINNEST_PER_THICKEST * thickest), thickest
 
 
