@@ -1,4 +1,7 @@
-"""End-to-end behaviour of the command line: outputs, and one-line errors with exit codes."""
+"""End-to-end behaviour of the command line: outputs, and one-line errors with exit codes.
+
+Tests here count output lines: the counts hold because the session runs with progress lines off
+(tests/conftest.py)."""
 
 import json
 import math
@@ -229,6 +232,20 @@ def test_control_elbow_one_case_short_run(capsys, tmp_path):
     assert [(r["case"], r["model"]) for r in data["runs"]] == [("b", "exact"), ("b", "b1 +20%")]
     assert data["runs"][0]["rms_position_error_deg"] < 0.05
     assert (tmp_path / "c_sine.png").read_bytes()[:4] == b"\x89PNG"
+    assert "stiffness setpoints 12000, 14000, 11000 N*mm/rad; reachable" in out
+    assert data["stiffness_setpoints"]["warnings"] == [] and "warning: stiffness" not in err
+
+
+def test_control_elbow_warns_of_a_setpoint_the_joint_cannot_hold(capsys, tmp_path):
+    text = (STUDIES / "elbow_tpu.toml").read_text().replace(
+        "stiffness_steps_Nmm_per_rad = [[2.0, 14000.0], [5.0, 11000.0]]", "stiffness_steps_Nmm_per_rad = [[0.1, 40000.0]]")
+    study = tmp_path / "stiff.toml"
+    study.write_text(text)
+    code, out, err = run(capsys, "control", "elbow", str(study), "--case", "b", "--experiment", "sine",
+                         "--duration", "0.05", "--uncertainty", "exact")
+    assert code == 0, err
+    assert ("warning: stiffness setpoints 40000 N*mm/rad lie outside the joint's reachable range 8725..16979 N*mm/rad "
+            "under the references' gravity load up to 160 N*mm") in err
 
 
 def test_control_elbow_bad_uncertainty_is_one_line(capsys):
@@ -290,7 +307,7 @@ def test_binary_study_file_step_too_small_and_missing_output_folder_are_one_line
     binary = tmp_path / "bin.toml"
     binary.write_bytes(b"\xff\xfe\x00bad")
     for args, message in ((["curve", str(binary)], "not a text (UTF-8) study file"),
-                          (["curve", ABS, "--step", "1e-9deg"], "at most 100000"),
+                          (["curve", ABS, "--step", "1e-9deg"], "at most 5000"),
                           (["optimize", str(STUDIES / "optimize_thickness_tpu.toml"), "--out",
                             str(tmp_path / "no" / "x.toml")], "no such folder")):
         code, _, err = run(capsys, *args)

@@ -181,6 +181,23 @@ def test_root_fillets_add_material_only_at_the_roots(abs_study):
     check_is_the_simulated_solid(abs_study.replace_export(root_fillet_mm=1.0), samples_per_beam=80)
 
 
+def test_the_default_root_fillets_change_smoothly_with_the_thickness():
+    """The printable TPU spring's Sobol start (H = 3.252 mm): in a scan of 301 thicknesses from 2 to
+    3.5 mm, these 12 lost every fillet (area 0 against 10.45 mm^2) before the opening was done piece
+    by piece, a jump of the part and of its continuum root zones (8 % in torque)."""
+    study = load_study(STUDIES / "optimize_printable_tpu.toml")
+    points = ((10.0, 1.27), (15.587, 1.494), (18.386, 1.654), (27.84, 1.78), (31.078, 1.75), (41.0, 1.73))
+    thicknesses = np.array([2.045, 2.095, 2.315, 2.515, 2.88, 2.9, 2.985, 3.065, 3.135, 3.185, 3.24, 3.251,
+                            3.252, 3.415])
+    areas = np.array([cte_outline(study.replace_cte(thickness_mm=float(H), control_points=points).cte,
+                                  study.export).fillet_area_mm2 for H in thicknesses])
+    assert areas[list(thicknesses).index(3.252)] == pytest.approx(10.454, abs=1e-3)
+    # the default radius is H/2: the area goes about as H^2 (within 7 % from 2 to 3.5 mm)
+    scaled = areas / thicknesses**2
+    assert scaled.min() > 0.9 * scaled.max()
+    assert abs(areas[-3] - areas[-2]) < 0.01  # H = 3.251 and 3.252 mm
+
+
 def test_bolt_holes_keyway_and_protrusions(abs_study):
     base = export_study(abs_study)
     design = abs_study.cte
@@ -301,7 +318,8 @@ def test_the_default_root_fillet_is_half_the_thickness_within_the_nozzle_and_the
 @pytest.mark.parametrize("name", ["elbow_abs", "elbow_tpu"])
 def test_3mf_passes_the_strict_lib3mf_reader_with_the_same_mesh(request, name):
     """lib3mf (the 3MF consortium's reader) in strict mode: no warning, unit mm, one manifold mesh
-    object with the exported triangles and the solid's volume."""
+    object with the exported triangles and the solid's volume, named after the study, its base
+    material the study's."""
     import lib3mf
 
     result = export_study(request.getfixturevalue(f"{name[6:]}_study"))
@@ -314,6 +332,12 @@ def test_3mf_passes_the_strict_lib3mf_reader_with_the_same_mesh(request, name):
     objects = model.GetMeshObjects()
     assert objects.Count() == 1 and objects.MoveNext()
     mesh_object = objects.GetCurrentMeshObject()
+    study = result.study
+    assert mesh_object.GetName() == study.name
+    group_id, property_id, has_property = mesh_object.GetObjectLevelProperty()
+    assert has_property
+    group = model.GetBaseMaterialGroupByID(group_id)
+    assert group.GetCount() == 1 and group.GetName(property_id) == study.material.name
     assert mesh_object.IsManifoldAndOriented()
     assert mesh_object.GetTriangleCount() == result.solid.triangles
     vertices = np.array([vertex.Coordinates[:] for vertex in mesh_object.GetVertices()])
@@ -382,3 +406,46 @@ def test_the_verdict_only_printability_search_judges_as_the_full_one(name):
         quick = check_printability(candidate.cte, candidate.export, sizes=False)
         assert quick.problems == full.problems
         assert quick.margin(candidate.cte) == pytest.approx(full.margin(candidate.cte), abs=1e-12)
+
+
+@pytest.mark.parametrize("name, thickness", [("elbow_abs", 0.9), ("elbow_tpu", 1.2), ("elbow_tpu_printable", 0.9)])
+def test_on_thin_designs_the_narrowest_gap_is_a_gap_not_the_beam(request, name, thickness):
+    """On thin beams the probes on a root fillet face the beam's other face with normals that turn:
+    that pair (about H, its midpoint on the centre line) was reported as the narrowest gap. A gap's
+    midpoint lies in the void, off every beam (farther than H/2 from each centre line), and the
+    thinnest wall is the beam, H."""
+    from matplotlib.path import Path as PolygonPath
+
+    from ctedesign.geometry.printability import _beam_samples
+
+    study = load_study(STUDIES / f"{name}.toml").replace_cte(thickness_mm=thickness)
+    result = export_study(study)
+    gap, wall = result.features.gap, result.features.wall
+    contours = result.solid.outline.contours
+    middle = np.array([gap.point_mm])
+    assert sum(PolygonPath(c).contains_points(middle)[0] for c in contours) % 2 == 0  # in the void
+    lines, _ = _beam_samples(study.cte)
+    assert min(np.linalg.norm(line - middle, axis=1).min() for line in lines) > thickness / 2
+    assert "between s = 0.9 and 0.9" not in gap.where
+    assert wall.size_mm == pytest.approx(thickness, abs=0.01)
+
+
+@pytest.mark.parametrize("thickness, printable", [(0.80105, False), (0.8012, False), (0.803, True)])
+def test_a_wall_within_the_measurement_allowance_of_the_limit_does_not_pass(abs_study, thickness, printable):
+    """The probes overstate a wall of 0.8 mm by up to 0.1^2 / (8 * 0.8) = 1.6 um: a beam of H 0.80105
+    mm (wall measured 0.8010 mm) passed by micrometres, and now fails with the reason; 3 um above the
+    limit passes. The verdict is export's (and the optimizer's margin agrees with it)."""
+    from ctedesign.geometry.printability import measurement_allowance_mm
+
+    result = export_study(abs_study.replace_cte(thickness_mm=thickness))
+    wall = result.features.wall
+    assert wall.size_mm == pytest.approx(thickness, abs=1e-4)
+    assert measurement_allowance_mm(0.8) == pytest.approx(PROBE_SPACING_MM**2 / 6.4)
+    assert result.printable is printable
+    design = result.study.cte
+    from ctedesign.geometry.printability import check_printability
+
+    assert (check_printability(design, result.study.export).margin(design) >= 0) is printable
+    if not printable:
+        assert result.problems[0].startswith(f"wall of {wall.size_mm:.5f} mm at beam ")
+        assert result.problems[0].endswith("is below print.min_wall_mm = 0.8 mm by less than the measurement's 1.6 um")

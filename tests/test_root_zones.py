@@ -4,7 +4,9 @@ continuum of the part (neo-Hookean, plane stress and 3D), energy consistency, th
 mesh convergence of the zones, the plane-stress and plane-strain bounds of the 3D zones and their
 thin-part limit."""
 
+import importlib.util
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -34,13 +36,40 @@ def test_zone_stiffness_is_symmetric_positive_definite_and_mesh_converged(printa
     for zone in zones:
         assert np.allclose(zone.stiffness, zone.stiffness.T)
         assert np.all(np.linalg.eigvalsh(zone.stiffness) > 0)
-    monkeypatch.setattr(zones_module, "FINE_PER_THICKNESS", 1.0 / 5.0)
+    monkeypatch.setattr(zones_module, "FINE_PER_THICKNESS", 1.0 / 6.0)
     zones_module._cached_root_zones.cache_clear()
     finer = zones_module.root_zones(printable.cte, printable.export, printable.material.E_MPa, printable.material.nu)
     zones_module._cached_root_zones.cache_clear()
     for coarse, fine in zip(zones, finer):
         assert fine.dofs > 1.5 * coarse.dofs
         assert np.abs(coarse.stiffness - fine.stiffness).max() <= 0.01 * np.abs(fine.stiffness).max()
+
+
+def thin_study(beams: int = 5, width_mm: float = 8.0, thickness_mm: float = 1.59):
+    """A thin TPU spring inside the validity domain with continuum roots: the printable spring's
+    centre line with H = 1.59 mm (fillets H/2), 5 beams, B = 8 mm."""
+    return load_study(STUDIES / "elbow_tpu_printable.toml").replace_cte(
+        beams=beams, width_mm=width_mm, thickness_mm=thickness_mm).replace_analysis(root_model="continuum")
+
+
+def zone_peaks_MPa(study, fine_per_thickness, monkeypatch) -> np.ndarray:
+    """(side, motion) the largest von Mises stress of each ring's zone per unit cut motion, at
+    element size ``fine_per_thickness`` H."""
+    monkeypatch.setattr(zones_module, "FINE_PER_THICKNESS", fine_per_thickness)
+    zones_module._cached_root_zones.cache_clear()
+    zones = study.root_zones()
+    zones_module._cached_root_zones.cache_clear()
+    return np.array([[zone.peak_stress_MPa(np.eye(3)[m]) for m in range(3)] for zone in zones])
+
+
+def test_zone_root_stress_is_mesh_converged_on_a_thin_filleted_spring(monkeypatch):
+    """The zones' peak stress per unit motion at H/3 and H/6 within 2.5 % (measured: 1.8 %; at the
+    study's 0.05 mm polygon with quadrature-point sampling the root stress of this spring's curve
+    at -15 deg rose 5 % from H/3 to H/6 and 22 % to H/12): the fillet is meshed as a smooth arc and
+    the stress is sampled on its surface."""
+    study = thin_study()
+    coarse, fine = (zone_peaks_MPa(study, f, monkeypatch) for f in (1.0 / 3.0, 1.0 / 6.0))
+    assert np.all(np.abs(coarse / fine - 1.0) <= 0.025), coarse / fine - 1.0
 
 
 def plane_strain_zones(study):
@@ -109,14 +138,18 @@ def test_zone_stiffness_matrix_is_scikit_fems_linear_elasticity(printable, monke
 
 @pytest.mark.slow
 def test_3d_zones_converge_through_the_width(printable, monkeypatch):
-    """2 layers of P2 tetrahedra over B/2 (the default for this spring) against 4: 0.1 % in torque."""
+    """2 layers of P2 tetrahedra over B/2 (the default for this spring) against 4: 0.1 % in torque;
+    the root stress, sampled on the surface (the element nodes), 4.8 % higher with 2 layers at
+    -15 deg and 3.6 % at +15 deg (the free face's edge of the fillet; quadrature points, inside
+    the elements, changed by under 0.5 %)."""
     coarse = printable.replace_analysis(root_model="continuum_3d", step_rad=math.radians(5.0)).torque_curve()
     monkeypatch.setattr(zones_module, "MIN_SOLID_LAYERS", 4)
     zones_module._cached_root_zones.cache_clear()
     fine = printable.replace_analysis(root_model="continuum_3d", step_rad=math.radians(5.0)).torque_curve()
     zones_module._cached_root_zones.cache_clear()
     assert np.allclose(coarse.torque_Nmm, fine.torque_Nmm, rtol=2e-3, atol=1e-3)
-    assert np.allclose(coarse.max_stress_MPa, fine.max_stress_MPa, rtol=5e-3)
+    assert np.all(fine.max_stress_MPa <= coarse.max_stress_MPa * (1 + 1e-3))
+    assert np.allclose(coarse.max_stress_MPa, fine.max_stress_MPa, rtol=0.06)
 
 
 def test_the_cut_lies_past_the_oblique_filleted_root(printable, zones):
@@ -145,7 +178,8 @@ def test_stiff_zones_at_the_roots_converge_to_the_rigid_clamps(printable):
         clamps = tuple(RootZone(side, arc, stiff, np.zeros((0, 2)), np.zeros((3, 3, 0)), 0)
                        for side, arc in (("hub", 0.0), ("outer", design.centerline.length_mm)))
         held = torque_curve(design, printable.material,
-                            AnalysisSettings(step_rad=math.radians(2.5), root_model="continuum"), root_zones=clamps)
+                            AnalysisSettings(step_rad=math.radians(2.5), root_model="continuum",
+                                             section_model="plane_stress"), root_zones=clamps)
         errors.append(np.abs(held.torque_Nmm - rigid.torque_Nmm).max() / np.abs(rigid.torque_Nmm).max())
     assert errors[1] <= 2e-5
     assert 9.0 <= errors[0] / errors[1] <= 11.0
@@ -224,3 +258,59 @@ def test_zones_build_from_several_threads_at_once(printable):
     for study, zones in zip(designs, parallel):
         for zone, alone in zip(zones, study.root_zones()):
             assert np.allclose(zone.stiffness, alone.stiffness, rtol=1e-9)
+
+
+ROOT_STRESS_BENCH = Path(__file__).resolve().parent.parent / "benches" / "bench_root_stress.py"
+
+
+@pytest.fixture(scope="module")
+def root_stress():
+    spec = importlib.util.spec_from_file_location("bench_root_stress_plain", ROOT_STRESS_BENCH)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def assert_root_stress_agrees(root_stress, study, levels):
+    """Each ring's root stress of the beam model with continuum roots against the whole part's
+    small-strain plane-stress peak within the zone's cut radius, at equal torque, within 10 %; the
+    whole part converged between the levels within 2 %."""
+    angle = math.radians(0.02)
+    (*beam, torque), whole = root_stress.comparison(study, angle, levels)
+    *fine, fine_torque, _ = whole[-1]
+    for ours, theirs in zip(beam, fine):
+        assert ours * fine_torque / (torque * theirs) == pytest.approx(1.0, abs=0.10)
+    if len(whole) > 1:
+        for coarse, finer in zip(whole[0][:2], fine):
+            assert coarse == pytest.approx(finer, rel=0.02)
+
+
+def test_zone_root_stress_agrees_with_the_whole_part_on_a_thin_spring(root_stress):
+    """The thin 5-beam TPU spring, whole part at H/4 (measured at equal torque: hub +4.5 %, outer
+    ring -6.0 %; the torques within 1.2 %)."""
+    assert_root_stress_agrees(root_stress, root_stress.thin_studies()[1], (0.25,))
+
+
+@pytest.mark.slow
+def test_zone_root_stress_agrees_with_the_whole_part_over_thin_springs(root_stress):
+    """Both thin TPU springs, whole part at H/4 and H/8 (6 beams, H/R1 0.141: hub -3.8 %, outer
+    ring -9.3 %)."""
+    for study in root_stress.thin_studies():
+        assert_root_stress_agrees(root_stress, study, (0.25, 0.125))
+
+
+@pytest.mark.slow
+def test_verify_3d_referees_the_printed_spring_on_a_converged_mesh_at_four_angles():
+    """`verify --3d` as the referee: its 3D mesh study converges (measured: 6644.2, 6564.4, 6535.3
+    N*mm/rad on the 7, 3.5, 1.75 mm plane meshes), the shipped spring's torques at -15, -7.5, +7.5
+    and +15 deg lie 0-7 % above the beam model (CalculiX's 3D: +2.1 to +6.5 %), and the tangent
+    stiffness is reported at 0 deg (3D +7.8 % on the beam model) and at both range ends."""
+    study = load_study(STUDIES / "elbow_tpu_printable.toml")
+    result = verify_study(study, np.radians([-15.0, -7.5, 7.5, 15.0]), solid=True)
+    assert result.model == "3D" and result.converged_mesh and len(result.solid_refinement) >= 2
+    assert result.solid_refinement[-1]["relative_change"] < 0.01
+    for row in result.angles:
+        assert 0.0 < row.torque_difference <= 0.07, (row.angle_rad, row.torque_difference)
+    assert [round(row["angle_deg"], 6) for row in result.stiffness] == [0.0, -15.0, 15.0]
+    assert 0.0 < result.stiffness[0]["difference"] <= 0.10
+    assert all(math.isfinite(row["continuum_Nmm_per_rad"]) for row in result.stiffness)

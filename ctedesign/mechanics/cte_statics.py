@@ -50,6 +50,7 @@ from ..materials import Material
 from .root_zone import CONTINUUM_ROOT_MODELS, RootZone
 from .section_stress import peak_fibre_stress_MPa, root_stress_concentration, root_tension_concentration
 from .validity import BeamValidity, beam_validity
+from .wide_section import SECTION_MODELS, wide_strip_scale
 
 exu.config.printToConsole = False
 
@@ -62,8 +63,9 @@ NEWTON_RELATIVE_TOLERANCE = 1e-8
 NEWTON_ABSOLUTE_TOLERANCE_PER_EA = 1e-10
 #: a peak stress below this fraction of the limit counts as unstressed (no location reported)
 UNSTRESSED_FRACTION = 1e-9
-#: most output angles a curve may have (a guard against a step typed in the wrong unit)
-MAX_CURVE_POINTS = 100_000
+#: most output angles a curve may have (a guard against a step typed in the wrong unit; a curve holds
+#: about 50 kB per angle while it is solved, so 5000 angles take about 300 MB)
+MAX_CURVE_POINTS = 5000
 #: most beam elements along a centre line (mesh convergence needs about 40 to 160)
 MAX_ELEMENTS = 2000
 #: most elements x output angles of one curve (about a minute on one core)
@@ -93,6 +95,10 @@ SHARP_CONTINUUM_ROOTS = ("continuum roots with sharp corners ([export] root_fill
                          "stress sits in a re-entrant corner and depends on their mesh; give the roots a fillet")
 #: samples per element of the fillet's thickness profile
 FILLET_SAMPLES = 16
+#: half step (rad) of the central difference that gives the tangent stiffness at each output angle:
+#: its truncation error (d^2/6 times the torque's third derivative, about 1e-6 of k) and the Newton
+#: tolerance's share (a residual of about 1e-10 EA over d) are far below what any output shows
+TANGENT_STEP_RAD = 1e-4
 
 
 @dataclass(frozen=True)
@@ -129,6 +135,11 @@ class BeamSection:
     @property
     def area_mm2(self) -> float:
         return self.width_mm * self.thickness_mm
+
+    @property
+    def poisson_ratio(self) -> float:
+        """nu = E / (2 G) - 1 (-)."""
+        return self.E_MPa / (2.0 * self.G_MPa) - 1.0
 
     @property
     def second_moment_mm4(self) -> float:
@@ -180,6 +191,10 @@ class AnalysisSettings:
             so tight bends get more elements (mm per rad; 0 for uniform arc length).
         stress_model: ``"curved_beam"`` or ``"straight_beam"`` (module docstring).
         root_model: ``"rigid"`` clamps or ``"elastic"`` roots (ROOT_MODELS).
+        section_model: ``"wide_strip"`` (the part's width and thick bends, :mod:`.wide_section`) or
+            ``"plane_stress"``; None (default): plane stress with rigid clamps (the paper's beam
+            between ideal clamps), the wide strip with every printed root model
+            (:attr:`effective_section_model`).
     """
 
     max_angle_rad: float = math.radians(15.0)
@@ -189,6 +204,7 @@ class AnalysisSettings:
     bend_refinement_mm: float = 6.0
     stress_model: str = "curved_beam"
     root_model: str = "elastic"
+    section_model: str | None = None
 
     def __post_init__(self):
         if self.min_angle_rad is None:
@@ -217,6 +233,16 @@ class AnalysisSettings:
         if self.stress_model not in STRESS_MODELS:
             raise DesignError(f"analysis.stress_model must be one of {', '.join(STRESS_MODELS)}, "
                               f"got {self.stress_model!r}")
+        if self.section_model is not None and self.section_model not in SECTION_MODELS:
+            raise DesignError(f"analysis.section_model must be one of {', '.join(SECTION_MODELS)}, "
+                              f"got {self.section_model!r}")
+
+    @property
+    def effective_section_model(self) -> str:
+        """The section model the curve uses: the one set, or the root model's default."""
+        if self.section_model is not None:
+            return self.section_model
+        return "plane_stress" if self.root_model == "rigid" else "wide_strip"
 
     def branch(self, limit_rad: float) -> np.ndarray:
         """Angles 0, step, 2 step, ... up to ``limit_rad`` (either sign), ending on it exactly."""
@@ -247,6 +273,8 @@ class TorqueCurve:
     """Torque, stiffness and stress of a CTE against hub rotation; arrays ascending in angle.
 
     Failed points (no convergence) are kept with ``converged`` False and NaN values.
+    ``tangent_stiffness_per_beam_Nmm_per_rad``: dT/dtheta of one beam at each output angle from the
+    model itself (:meth:`BeamModel.tangent_snapshots`), NaN where it could not be solved.
     """
 
     angle_rad: np.ndarray
@@ -264,12 +292,17 @@ class TorqueCurve:
     max_stress_feature: list[str | None] = field(default_factory=list)
     stress_model: str = "curved_beam"
     root_model: str = "elastic"
+    section_model: str = "wide_strip"
     #: fillet radius (mm) of the roots the stress concentration was taken for (0: none given)
     root_fillet_mm: float = 0.0
     #: whether the design lies in the beam model's validity domain, with the numbers
     validity: BeamValidity | None = None
     #: largest axial (membrane) strain |N| / EA along the beam at each angle (NaN: failed)
     max_axial_strain: np.ndarray | None = None
+    tangent_stiffness_per_beam_Nmm_per_rad: np.ndarray | None = None
+    #: clearance (mm) between a deformed beam's faces and its neighbour's at each angle (negative:
+    #: they overlap; NaN: failed; inf: one beam), see :func:`neighbour_gap_mm`
+    neighbour_gap_mm: np.ndarray | None = None
 
     @property
     def torque_Nmm(self) -> np.ndarray:
@@ -283,8 +316,10 @@ class TorqueCurve:
 
     @property
     def stiffness_Nmm_per_rad(self) -> np.ndarray:
-        """Tangent stiffness dT/dtheta of the spring (N*mm/rad), second-order finite differences
-        over the converged points (NaN where a neighbour failed)."""
+        """Tangent stiffness dT/dtheta of the spring (N*mm/rad) at each output angle: the model's own
+        (a central difference of half step :data:`TANGENT_STEP_RAD` about the solved state, the same
+        for any output step); where that is missing, second-order finite differences over the
+        converged output points (NaN where a neighbour failed)."""
         stiffness = np.full_like(self.torque_per_beam_Nmm, np.nan)
         ok = np.flatnonzero(self.converged)
         if len(ok) >= 3:
@@ -292,6 +327,9 @@ class TorqueCurve:
             for run in np.split(ok, np.flatnonzero(np.diff(ok) > 1) + 1):
                 if len(run) >= 3:
                     stiffness[run] = np.gradient(self.torque_Nmm[run], self.angle_rad[run], edge_order=2)
+        if self.tangent_stiffness_per_beam_Nmm_per_rad is not None:
+            tangent = self.beams * self.tangent_stiffness_per_beam_Nmm_per_rad
+            stiffness = np.where(np.isfinite(tangent), tangent, stiffness)
         return stiffness
 
     @property
@@ -301,6 +339,17 @@ class TorqueCurve:
     def at(self, angle_rad: float) -> int:
         """Index of the output angle closest to ``angle_rad``."""
         return int(np.argmin(np.abs(self.angle_rad - angle_rad)))
+
+    def touching_angles_rad(self) -> tuple[float | None, float | None]:
+        """The hub angles (rad), clockwise and counterclockwise, nearest 0 at which the deformed
+        beams touch their neighbours (None: not within the range). The model has no contact: past
+        them the curve is not physical."""
+        if self.neighbour_gap_mm is None:
+            return None, None
+        touching = np.flatnonzero(self.neighbour_gap_mm <= 0)
+        below, above = touching[self.angle_rad[touching] < 0], touching[self.angle_rad[touching] >= 0]
+        return (float(self.angle_rad[below.max()]) if len(below) else None,
+                float(self.angle_rad[above.min()]) if len(above) else None)
 
     def peak_stress_MPa(self) -> float:
         """Largest peak stress over the converged range (MPa)."""
@@ -326,9 +375,11 @@ class TorqueCurve:
             "stress_limit_MPa": self.stress_limit_MPa,
             "stress_model": self.stress_model,
             "root_model": self.root_model,
+            "section_model": self.section_model,
             "root_fillet_mm": self.root_fillet_mm,
             "validity": None if self.validity is None else self.validity.to_dict(),
             "max_axial_strain": None if self.max_axial_strain is None else clean(self.max_axial_strain),
+            "neighbour_gap_mm": None if self.neighbour_gap_mm is None else clean(self.neighbour_gap_mm),
             "beams": self.beams,
             "elements": self.elements,
             "failures": list(self.failures),
@@ -346,7 +397,7 @@ class BeamModel:
     def __init__(self, design: CTEDesign, section: BeamSection, elements: int,
                  bend_refinement_mm: float = 6.0, stress_model: str = "curved_beam",
                  root_fillet_mm: float = 0.0, root_model: str = "elastic",
-                 root_zones: tuple[RootZone, RootZone] | None = None):
+                 root_zones: tuple[RootZone, RootZone] | None = None, section_model: str = "plane_stress"):
         self.elements = elements
         self.bend_refinement_mm = bend_refinement_mm
         self.root_model = root_model
@@ -354,11 +405,14 @@ class BeamModel:
             raise DesignError(f'analysis.root_model = "{root_model}": the continuum root models need the root '
                               "zones of the printed part (and only they take them)")
         self.root_zones = root_zones
-        self._place_nodes(design, section, stress_model, root_fillet_mm)
+        self._place_nodes(design, section, stress_model, root_fillet_mm, section_model)
         self._build()
         self.angle_rad = 0.0
 
-    def _place_nodes(self, design: CTEDesign, section: BeamSection, stress_model: str, root_fillet_mm: float):
+    def _place_nodes(self, design: CTEDesign, section: BeamSection, stress_model: str, root_fillet_mm: float,
+                     section_model: str):
+        if section_model not in SECTION_MODELS:
+            raise DesignError(f"section_model must be one of {', '.join(SECTION_MODELS)}, got {section_model!r}")
         self.design = design
         self.section = section
         line = design.centerline
@@ -378,28 +432,42 @@ class BeamModel:
         # printed roots: the fillets thicken the beam near the rings (elastic roots only; rigid
         # clamps are the paper's uniform beam between ideal clamps)
         fillet = root_fillet_mm if self.root_model == "elastic" else 0.0  # "continuum": in the zones
-        self._stiffness_scale = filleted_stiffness_scale(self.node_arc_mm, section.thickness_mm, fillet)
+        self._geometry_scale = filleted_stiffness_scale(self.node_arc_mm, section.thickness_mm, fillet)
+        scale = dict(self._geometry_scale, shear=self._geometry_scale["axial"])
+        self.section_model = section_model
+        root_factor = 1.0
+        if section_model == "wide_strip":  # the part's width and its thick bends (.wide_section)
+            nu = section.poisson_ratio
+            wide = wide_strip_scale(self.node_arc_mm, self.node_curvature_1_per_mm, line.length_mm,
+                                    section.width_mm, section.thickness_mm, nu)
+            scale.update(bending=scale["bending"] * wide["bending"], axial=scale["axial"] * wide["axial"])
+            root_factor = 1.0 / (1.0 - nu**2)  # the ring around a root: plane strain through the width
+        self._stiffness_scale = scale
         self.root_stiffness_Nmm_per_rad = (
-            root_rotational_stiffness_Nmm_per_rad(section, section.thickness_mm + 2.0 * fillet)
+            root_factor * root_rotational_stiffness_Nmm_per_rad(section, section.thickness_mm + 2.0 * fillet)
             if self.root_model == "elastic" else None)
 
     def _element_parameters(self) -> list[dict]:
         """Per element, its ObjectBeamGeometricallyExact2D section parameters (mm, N, t, s): the
-        section's, scaled by the fillets near the roots (:attr:`element_stiffness_scale`)."""
-        section, scale = self.section, self.element_stiffness_scale
+        section's, scaled by the fillets near the roots and the section model
+        (:attr:`element_stiffness_scale`; the mass by the fillets alone)."""
+        section, scale, geometry = self.section, self.element_stiffness_scale, self._geometry_scale
         return [{
-            "massPerLength": section.density_t_per_mm3 * section.area_mm2 * axial,
-            "crossSectionInertia": section.density_t_per_mm3 * section.second_moment_mm4 * bending,
+            "massPerLength": section.density_t_per_mm3 * section.area_mm2 * area,
+            "crossSectionInertia": section.density_t_per_mm3 * section.second_moment_mm4 * inertia,
             "bendingStiffness": section.bending_stiffness_Nmm2 * bending,
             "axialStiffness": section.axial_stiffness_N * axial,
-            "shearStiffness": section.shear_stiffness_N * axial,
+            "shearStiffness": section.shear_stiffness_N * shear,
             "bendingDamping": section.bending_damping_Nmm2s * bending,
             "axialDamping": section.axial_damping_Ns * axial,
-            "shearDamping": section.shear_damping_Ns * axial,
-        } for bending, axial in zip(scale["bending"].tolist(), scale["axial"].tolist())]
+            "shearDamping": section.shear_damping_Ns * shear,
+        } for bending, axial, shear, inertia, area in zip(
+            scale["bending"].tolist(), scale["axial"].tolist(), scale["shear"].tolist(),
+            geometry["bending"].tolist(), geometry["axial"].tolist())]
 
     def update(self, design: CTEDesign, section: BeamSection, stress_model: str = "curved_beam",
-               root_fillet_mm: float = 0.0, root_zones: tuple[RootZone, RootZone] | None = None):
+               root_fillet_mm: float = 0.0, root_zones: tuple[RootZone, RootZone] | None = None,
+               section_model: str = "plane_stress"):
         """Turn this model into the one of another design and section with the same mesh and root
         model (continuum roots: and its ``root_zones``): node positions, element lengths, changed
         section parameters, root springs and zone stiffnesses are set in the built system (about
@@ -408,7 +476,7 @@ class BeamModel:
         if (root_zones is not None) != (self.root_zones is not None):
             raise DesignError("a model with continuum roots updates to new zones only (and only it takes them)")
         self.root_zones = root_zones
-        self._place_nodes(design, section, stress_model, root_fillet_mm)
+        self._place_nodes(design, section, stress_model, root_fillet_mm, section_model)
         mbs, parameters = self._mbs, self._element_parameters()
         previous, self._beam_values = self._beam_values, []  # until every element has them
         for node, (x, y) in zip(self._nodes, self.reference_mm.tolist()):
@@ -492,9 +560,9 @@ class BeamModel:
         self._hub_zone = mbs.AddObject({"objectType": "GenericODE2", "nodeNumbers": [self._hub_node, nodes[0]],
                                         "massMatrix": none6, "dampingMatrix": none6,
                                         "stiffnessMatrix": self._hub_zone_stiffness(0.0), "forceVector": [0.0] * 6})
-        self._outer_zone = mbs.AddObject({"objectType": "GenericODE2", "nodeNumbers": [nodes[-1]], "massMatrix": none3,
-                                          "dampingMatrix": none3, "stiffnessMatrix": self.root_zones[1].stiffness,
-                                          "forceVector": [0.0] * 3})
+        self._outer_zone = mbs.AddObject({"objectType": "GenericODE2", "nodeNumbers": [nodes[-1]],
+                                          "massMatrix": none3, "dampingMatrix": none3,
+                                          "stiffnessMatrix": self.root_zones[1].stiffness, "forceVector": [0.0] * 3})
 
     def _hub_zone_stiffness(self, angle_rad: float) -> np.ndarray:
         """6 x 6 stiffness on (hub node, first beam node) of the hub zone turned with the hub."""
@@ -578,6 +646,22 @@ class BeamModel:
                         f"angle step cut to {math.degrees(sub_step * 2):.3g} deg)"
                     )
 
+    def tangent_snapshots(self, half_step_rad: float = TANGENT_STEP_RAD):
+        """Snapshots (:meth:`snapshot`) of the equilibria at the current angle -+ ``half_step_rad``,
+        whose torques give the tangent stiffness by central difference; None when Newton fails at
+        either. The model returns to the current equilibrium's continuation afterwards (the next
+        :meth:`advance` starts from the same prediction as without this call)."""
+        saved = self._converged, self.angle_rad
+        snapshots = []
+        for offset in (-half_step_rad, half_step_rad):
+            self._converged = saved[0]
+            if not self._try_solve(saved[1] + offset):
+                snapshots = None
+                break
+            snapshots.append(self.snapshot())
+        self._converged, self.angle_rad = saved
+        return snapshots
+
     def snapshot(self) -> tuple[np.ndarray, np.ndarray]:
         """Raw result of the current equilibrium: node coordinates (n, 3: x, y displacement mm,
         rotation rad; with continuum roots one more row, the node turning with the hub) and the hub
@@ -631,7 +715,7 @@ class BeamModel:
         scale = self.element_stiffness_scale
         density = (element_moment**2 / (section.bending_stiffness_Nmm2 * scale["bending"])
                    + axial**2 / (section.axial_stiffness_N * scale["axial"])
-                   + shear**2 / (section.shear_stiffness_N * scale["axial"]))
+                   + shear**2 / (section.shear_stiffness_N * scale["shear"]))
         energy = 0.5 * np.sum(density * self.element_length_mm, axis=1)
         if self.root_stiffness_Nmm_per_rad is not None:  # the two root springs store M^2 / (2 k)
             energy = energy + 0.5 * (node_moment[:, 0] ** 2 + node_moment[:, -1] ** 2) / self.root_stiffness_Nmm_per_rad
@@ -647,6 +731,7 @@ class BeamModel:
             "node_axial_force_N": node_axial,
             "node_stress_MPa": stress,
             "strain_energy_Nmm": energy,
+            "node_positions_mm": positions,
         }
 
     def _root_zone_motions(self, coordinates: np.ndarray, hub_node: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -662,8 +747,9 @@ class BeamModel:
 
     @property
     def element_stiffness_scale(self) -> dict[str, np.ndarray]:
-        """Per element, its bending and its axial/shear stiffness over the uniform beam's: the series
-        (harmonic) mean of H(s)^3 and H(s) over the element (1 away from the fillets)."""
+        """Per element, its bending, axial and shear stiffness over the uniform plane-stress beam's:
+        the fillets' series (harmonic) mean of H(s)^3 and H(s) over the element (1 away from them),
+        times the wide-strip factors with ``section_model = "wide_strip"`` (:mod:`.wide_section`)."""
         return self._stiffness_scale
 
     def node_stress_MPa(self, axial_N: np.ndarray, moment_Nmm: np.ndarray) -> np.ndarray:
@@ -696,6 +782,27 @@ class BeamModel:
         """Object numbers of the hub's x, y and phi coordinate constraints."""
         return self._constraints[:3]
 
+    @property
+    def hub_end_node(self) -> int:
+        """Node number of the beam's first node, at the hub (the torque's lever arm is its place)."""
+        return self._nodes[0]
+
+    @property
+    def root_supports(self) -> tuple[int, int] | None:
+        """Object numbers of the elastic supports of the beam's ends, (hub end, outer end): the
+        rotational root springs (``"elastic"``), the zones' GenericODE2 (continuum root models);
+        None for rigid clamps. The hub end's spring is the third of :attr:`hub_constraints`."""
+        if self.root_zones is not None:
+            return self._hub_zone, self._outer_zone
+        if self.root_stiffness_Nmm_per_rad is not None:
+            return self._constraints[2], self._constraints[5]
+        return None
+
+    def hub_zone_stiffness(self, angle_rad: float) -> np.ndarray:
+        """The hub zone's 6 x 6 stiffness (on hub node, first beam node) with the hub at
+        ``angle_rad`` (continuum root models only)."""
+        return self._hub_zone_stiffness(angle_rad)
+
     def element_section_forces(self) -> np.ndarray:
         """Exudyn's own Gauss-point results per element: columns axial N (N), shear V (N),
         moment M (N*mm). Used to cross-check the statics-based recovery."""
@@ -706,6 +813,29 @@ class BeamModel:
             torque = mbs.GetObjectOutputBody(element, exu.OutputVariableType.TorqueLocal, [0.0, 0.0, 0.0])
             out.append((force[0], force[1], torque[2]))
         return np.array(out)
+
+
+def neighbour_gap_mm(positions_mm: np.ndarray, beams: int, thickness_mm: float) -> np.ndarray:
+    """Clearance (mm) between neighbouring deformed beams at k equilibria: the smallest distance
+    between beam 0's centre-line polyline (k, n, 2) and the same turned by 2 pi / beams about the
+    centre (every beam deforms alike), less H; negative where the faces overlap. The polyline runs
+    through the beam nodes, so the figure is as fine as the beam mesh."""
+    positions = np.asarray(positions_mm, float)
+    if beams < 2:
+        return np.full(len(positions), np.inf)
+    neighbour = positions @ rotation_matrix(2.0 * math.pi / beams).T
+    gaps = np.empty(len(positions))
+    for k, (points, other) in enumerate(zip(positions, neighbour)):
+        gaps[k] = min(_polyline_distance_mm(points, other), _polyline_distance_mm(other, points))
+    return gaps - thickness_mm
+
+
+def _polyline_distance_mm(points: np.ndarray, polyline: np.ndarray) -> float:
+    """Smallest distance (mm) from ``points`` (n, 2) to the segments of ``polyline`` (m, 2)."""
+    start, along = polyline[:-1], np.diff(polyline, axis=0)
+    offset = points[:, None, :] - start[None, :, :]
+    fraction = np.clip(np.sum(offset * along, axis=2) / np.maximum(np.sum(along**2, axis=1), 1e-300), 0.0, 1.0)
+    return float(np.sqrt(np.min(np.sum((offset - fraction[..., None] * along) ** 2, axis=2))))
 
 
 def hub_torque_Nmm(hub_mm, fx_N, fy_N, moment_Nmm):
@@ -764,12 +894,14 @@ def _reusable_model(design: CTEDesign, section: BeamSection, settings: AnalysisS
     mesh = (settings.elements, settings.bend_refinement_mm, settings.root_model)
     if model is not None and (model.elements, model.bend_refinement_mm, model.root_model) == mesh:
         try:
-            model.update(design, section, settings.stress_model, root_fillet_mm, root_zones)
+            model.update(design, section, settings.stress_model, root_fillet_mm, root_zones,
+                         settings.effective_section_model)
             return model
         except (exu.ExudynError, RuntimeError):  # not expected; a new model is always right
             pass
     _last_model.model = model = BeamModel(design, section, settings.elements, settings.bend_refinement_mm,
-                                          settings.stress_model, root_fillet_mm, settings.root_model, root_zones)
+                                          settings.stress_model, root_fillet_mm, settings.root_model, root_zones,
+                                          settings.effective_section_model)
     return model
 
 
@@ -790,6 +922,7 @@ def torque_curve(design: CTEDesign, material: Material, settings: AnalysisSettin
     angles = settings.angles()
     count = len(angles)
     snapshots: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    tangents: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
     failures: list[str] = []
     done = 0
     for limit in (settings.max_angle_rad, settings.min_angle_rad):
@@ -810,11 +943,14 @@ def torque_curve(design: CTEDesign, material: Material, settings: AnalysisSettin
                     failures.append(str(error))
                 else:
                     snapshots[index] = model.snapshot()
+                    tangent = model.tangent_snapshots()
+                    if tangent is not None:
+                        tangents[index] = tangent
             done += 1
             if progress:
                 progress(done, count)
     converged = np.zeros(count, dtype=bool)
-    torque, stress, stress_arc, energy, axial_strain = (np.full(count, np.nan) for _ in range(5))
+    torque, stress, stress_arc, energy, axial_strain, tangent, gap = (np.full(count, np.nan) for _ in range(7))
     feature: list[str | None] = [None] * count
     if snapshots:
         solved = np.array(sorted(snapshots))
@@ -827,10 +963,16 @@ def torque_curve(design: CTEDesign, material: Material, settings: AnalysisSettin
         stress[solved] = peak_stress
         energy[solved] = recovered["strain_energy_Nmm"]
         axial_strain[solved] = np.abs(recovered["node_axial_force_N"]).max(axis=1) / section.axial_stiffness_N
+        gap[solved] = neighbour_gap_mm(recovered["node_positions_mm"], design.beams, design.thickness_mm)
         stressed = peak_stress > UNSTRESSED_FRACTION * material.stress_limit_MPa
         stress_arc[solved[stressed]] = model.node_arc_mm[peak[stressed]]
         for index, node in zip(solved[stressed], peak[stressed]):
             feature[index] = str(model.node_feature[node])
+    if tangents:
+        differenced = np.array(sorted(tangents))
+        behind, ahead = (model.recover(np.array([tangents[i][k][0] for i in differenced]),
+                                       np.array([tangents[i][k][1] for i in differenced])) for k in (0, 1))
+        tangent[differenced] = (ahead["torque_Nmm"] - behind["torque_Nmm"]) / (2.0 * TANGENT_STEP_RAD)
     return TorqueCurve(
         angle_rad=angles,
         torque_per_beam_Nmm=torque,
@@ -846,8 +988,11 @@ def torque_curve(design: CTEDesign, material: Material, settings: AnalysisSettin
         max_stress_feature=feature,
         stress_model=settings.stress_model,
         root_model=settings.root_model,
+        section_model=settings.effective_section_model,
         root_fillet_mm=root_fillet_mm,
         validity=beam_validity(design, settings.root_model,
                                float(np.nanmax(axial_strain)) if snapshots else None),
         max_axial_strain=axial_strain,
+        tangent_stiffness_per_beam_Nmm_per_rad=tangent,
+        neighbour_gap_mm=gap,
     )

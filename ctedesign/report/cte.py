@@ -33,6 +33,7 @@ def curve_summary(curve: TorqueCurve) -> dict:
     peak = curve.peak_stress_MPa()
     limit = curve.stress_limit_MPa
     where = int(np.nanargmax(curve.max_stress_MPa)) if np.any(curve.converged) else None
+    touching = [None if angle is None else float(np.degrees(angle)) for angle in curve.touching_angles_rad()]
     return {
         **ends,
         "zero_angle_stiffness_Nmm_per_rad": finite_or_none(stiffness[curve.at(0.0)]),
@@ -42,6 +43,7 @@ def curve_summary(curve: TorqueCurve) -> dict:
         "peak_stress_feature": None if where is None else curve.max_stress_feature[where],
         "stress_model": curve.stress_model,
         "root_model": curve.root_model,
+        "section_model": curve.section_model,
         "root_fillet_mm": curve.root_fillet_mm,
         "in_validity_domain": None if curve.validity is None else curve.validity.inside,
         "validity": None if curve.validity is None else curve.validity.summary(),
@@ -49,6 +51,7 @@ def curve_summary(curve: TorqueCurve) -> dict:
         "stress_margin_MPa": finite_or_none(limit - peak),
         "stress_margin_percent": finite_or_none(100.0 * (limit - peak) / limit),
         "within_stress_limit": bool(math.isfinite(peak) and peak <= limit),
+        "beams_touch_deg": touching,
         "points": len(curve.angle_rad),
         "failed_points": int(np.count_nonzero(~curve.converged)),
     }
@@ -72,6 +75,23 @@ def curve_table(curve: TorqueCurve) -> str:
     return "\n".join(rows)
 
 
+def curve_check_failures(summary: dict) -> list[str]:
+    """What of :func:`curve_summary` a designer must not build on: the stress limit, the beam
+    model's validity domain, beams that touch, failed points (empty: the curve passes)."""
+    failures = []
+    if not summary["within_stress_limit"]:
+        failures.append(f"peak stress {_fmt(summary['peak_stress_MPa'], 0, 3).strip()} MPa above the "
+                        f"{summary['stress_limit_MPa']:g} MPa limit")
+    if summary["in_validity_domain"] is False:
+        failures.append("beam model outside its validity domain")
+    touching = [f"{angle:+.2f} deg" for angle in summary["beams_touch_deg"] if angle is not None]
+    if touching:
+        failures.append(f"beams touch at {' and '.join(touching)}")
+    if summary["failed_points"]:
+        failures.append(f"{summary['failed_points']} of {summary['points']} points failed")
+    return failures
+
+
 def summary_text(summary: dict) -> str:
     """Human-readable summary of :func:`curve_summary`."""
     lines = []
@@ -91,11 +111,18 @@ def summary_text(summary: dict) -> str:
     )
     fillet = f", root fillet {summary['root_fillet_mm']:g} mm" if summary["stress_model"] == "curved_beam" else ""
     lines.append(f"{'stress model':>20}: {summary['stress_model'].replace('_', ' ')}{fillet}; "
-                 f"{summary['root_model']} roots")
+                 f"{summary['root_model']} roots; {summary['section_model'].replace('_', '-')} section")
     if summary["validity"]:
         lines.append(f"{'beam model':>20}: {summary['validity']}")
+    touching = [f"{angle:+.2f} deg" for angle in summary["beams_touch_deg"] if angle is not None]
+    if touching:
+        lines.append(f"{'beams touch':>20}: BEAMS TOUCH their neighbours at {' and '.join(touching)}: the model has "
+                     "no contact, the curve past it is not physical (use a smaller --max-angle)")
     if summary["failed_points"]:
         lines.append(f"{'failed points':>20}: {summary['failed_points']} of {summary['points']}")
+    failures = curve_check_failures(summary)
+    lines.append(f"{'check':>20}: " + (f"FAIL ({'; '.join(failures)})" if failures else
+                                        "PASS (stress within limit, inside the validity domain, beams clear)"))
     return "\n".join(lines)
 
 
@@ -148,8 +175,26 @@ def curve_plot_png(curve: TorqueCurve, title: str = "") -> bytes:
     axes[1].set_ylabel("tangent stiffness [N*mm/rad]")
     axes[2].plot(degrees, curve.max_stress_MPa, "o-", ms=3, color="tab:red",
                  label=f"peak stress, {stress_model_label(curve)}")
-    limit_line(axes[2], curve.stress_limit_MPa, f"stress limit {curve.stress_limit_MPa:g} MPa")
-    axes[2].set_ylim(0, 1.15 * max(curve.stress_limit_MPa, float(np.nanmax(curve.max_stress_MPa))))
+    limit = curve.stress_limit_MPa
+    limit_line(axes[2], limit, f"stress limit {limit:g} MPa")
+    top = 1.15 * max(limit, float(np.nanmax(curve.max_stress_MPa)))
+    axes[2].set_ylim(0, top)
+    above = curve.max_stress_MPa > limit  # (NaN compares False)
+    if np.any(above):  # what breaks the limit, on the plot: the band, the points, the worst one
+        axes[2].axhspan(limit, top, color="tab:red", alpha=0.08, lw=0)
+        axes[2].plot(degrees[above], curve.max_stress_MPa[above], "o", ms=7, mfc="none", mec="k", mew=1.2,
+                     label="above the limit")
+        worst = int(np.nanargmax(curve.max_stress_MPa))
+        axes[2].annotate(f"ABOVE LIMIT: {curve.max_stress_MPa[worst]:.2f} MPa at {degrees[worst]:+.1f} deg",
+                         (0.5, 0.75), xycoords="axes fraction", ha="center", va="top", fontsize=9,
+                         color="tab:red", fontweight="bold",
+                         bbox={"facecolor": "white", "alpha": 0.9, "edgecolor": "tab:red", "boxstyle": "round"})
+    touching = [math.degrees(angle) for angle in curve.touching_angles_rad() if angle is not None]
+    for angle in touching:
+        for ax in axes:
+            ax.axvline(angle, color="tab:purple", ls="--", lw=1.0)
+    if touching:
+        limit_line(axes[0], touching[0], "beams touch (no contact in the model)", vertical=True, color="tab:purple")
     axes[2].set_ylabel("peak stress [MPa]")
     axes[2].set_xlabel(HUB_ROTATION_LABEL)
     outside_legend(axes[2])
@@ -209,6 +254,10 @@ def export_summary_text(summary: dict) -> str:
     verdict = "yes" if summary["printable"] else f"NO ({len(summary['problems'])} limit(s) broken)"
     lines.append(f"{'printable':>14}: {verdict} for a {summary['nozzle_mm']:g} mm nozzle")
     lines.extend(f"{'':>14}  {problem}" for problem in summary["problems"])
+    lines.append(f"{'beam model':>14}: {summary['validity']}")
+    if not summary["in_validity_domain"]:
+        lines.append(f"{'':>14}  note: printable, but the simulated torque and stress of this part are "
+                     "unconfirmed (check them with `ctedesign verify`)")
     return "\n".join(lines)
 # ------------------------------------------------------------------------ hysteresis and control
 
