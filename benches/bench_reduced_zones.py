@@ -71,9 +71,10 @@ def main():
         direct_s, direct = cpu_s(candidate.torque_curve)
         reduced_s, fast = cpu_s(lambda: problem.curve(candidate))
         zones = reduced.zones(candidate.cte, candidate.export, candidate.material.E_MPa)
-        outline = cte_outline(candidate.cte, candidate.export)
+        options = zones_module.zone_outline_options(candidate.cte, candidate.export)
+        outline = cte_outline(candidate.cte, options)
         fit = max(np.abs(zone.stiffness - fe.stiffness).max() / np.abs(fe.stiffness).max() for zone, fe in (
-            (zone, zones_module.root_zone_at(candidate.cte, candidate.export, outline, zone.side, zone.arc_mm,
+            (zone, zones_module.root_zone_at(candidate.cte, options, outline, zone.side, zone.arc_mm,
                                              candidate.material.E_MPa, candidate.material.nu,
                                              args.model == "continuum_3d")) for zone in zones))
         loaded = np.abs(direct.torque_Nmm) > 1.0

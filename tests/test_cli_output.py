@@ -181,5 +181,5 @@ def test_curve_says_while_it_builds_continuum_root_zones(capsys, monkeypatch, qu
         assert err == ""
     else:
         building = [line for line in err.splitlines()
-                    if line.startswith("curve: root zones: plane-stress FE of the hub and the outer ring, ")]
+                    if line.startswith("curve: root zones: 3D FE of the hub and the outer ring, ")]
         assert building and all(line.endswith("elapsed") for line in building)

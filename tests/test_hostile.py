@@ -23,9 +23,7 @@ WRIST = str(STUDIES / "wrist.toml")
 ABS_TEXT = (STUDIES / "elbow_abs.toml").read_text()
 WRIST_TEXT = (STUDIES / "wrist.toml").read_text()
 TPU_TEXT = (STUDIES / "elbow_tpu.toml").read_text()
-# plane-stress roots: what these refusals test does not need the 3D zones' sample FE
-SHAPE_TEXT = (STUDIES / "optimize_shape_tpu.toml").read_text().replace('root_model = "continuum_3d"',
-                                                                        'root_model = "continuum"')
+SHAPE_TEXT = (STUDIES / "optimize_shape_tpu.toml").read_text()
 
 
 def run(capsys, *args):

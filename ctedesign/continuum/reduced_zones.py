@@ -35,7 +35,7 @@ from ..geometry.centerline import rotation_matrix
 from ..geometry.cte import CTEDesign
 from ..geometry.outline import OutlineOptions, cte_outline, root_fillet_radius_mm
 from ..mechanics.root_zone import ROOT_SIDES, RootZone, von_mises_MPa
-from .root_zones import clean_section_arc_mm, root_zone_at
+from .root_zones import clean_section_arc_mm, root_zone_at, zone_outline_options
 
 #: directions of the cut's motion whose critical points carry the reduced zone's stress
 CRITICAL_DIRECTIONS = 1024
@@ -219,12 +219,13 @@ def build_reduced_root_zones(designs: list[CTEDesign], options: OutlineOptions, 
     usable, outlines, clean = [], [], {side: [] for side in ROOT_SIDES}
     for design in designs:
         try:
-            outline = cte_outline(design, options)
-            arcs = [clean_section_arc_mm(design, options, side, outline) for side in ROOT_SIDES]
+            zone_options = zone_outline_options(design, options)  # as the direct zones mesh it
+            outline = cte_outline(design, zone_options)
+            arcs = [clean_section_arc_mm(design, zone_options, side, outline) for side in ROOT_SIDES]
         except DesignError:
             continue
         usable.append(design)
-        outlines.append(outline)
+        outlines.append((zone_options, outline))
         clean["hub"].append(arcs[0] / design.thickness_mm)
         clean["outer"].append((design.centerline.length_mm - arcs[1]) / design.thickness_mm)
     # a sample whose root bends so tightly that its clean section lies far beyond the others' would
@@ -235,11 +236,11 @@ def build_reduced_root_zones(designs: list[CTEDesign], options: OutlineOptions, 
     usable, outlines = [usable[i] for i in kept], [outlines[i] for i in kept]
     samples = {side: [] for side in ROOT_SIDES}
     built = []
-    for index, (design, outline) in enumerate(zip(usable, outlines)):
+    for index, (design, (zone_options, outline)) in enumerate(zip(usable, outlines)):
         H = design.thickness_mm
         length = design.centerline.length_mm
         try:
-            pair = [root_zone_at(design, options, outline, side,
+            pair = [root_zone_at(design, zone_options, outline, side,
                                  cut[side] * H if side == "hub" else length - cut[side] * H, E_MPa, nu, solid)
                     for side in ROOT_SIDES]
         except DesignError:
