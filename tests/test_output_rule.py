@@ -190,6 +190,11 @@ MULTI_FILE = {
                          "--plot", "{d}/k.png"), 2),
     "wrist workspace": (("wrist", "workspace", WRIST, "--step", "60deg", "--preload", "0rad", "--json", "{d}/w.json",
                          "--plot", "{d}/w.png"), 2),
+    "wrist transmission": (("wrist", "transmission", WRIST, "--json", "{d}/t.json", "--plot", "{d}/t.png"), 2),
+    "control elbow": (("control", "elbow", TPU, "--case", "b", "--experiment", "sine", "--duration", "0.2",
+                       "--uncertainty", "exact", "--json", "{d}/e.json", "--plot", "{d}/e"), 2),
+    "control wrist": (("control", "wrist", WRIST, "--quick", "--preload", "0.2rad", "--json", "{d}/cw.json",
+                       "--plot", "{d}/cw"), 3),
 }
 
 
@@ -202,6 +207,24 @@ def test_a_full_disk_at_the_last_file_leaves_no_file_of_the_set(capsys, tmp_path
     assert disk.calls == files, "every file of the set was staged before the failure"
     assert code == 2 and "No space left on device" in err and "Traceback" not in err, err
     assert list(tmp_path.iterdir()) == []  # none of the set, and no temporary file
+
+
+def test_a_full_disk_at_the_last_file_of_sweep_report_leaves_no_file(capsys, tmp_path, monkeypatch):
+    """sweep-report's CSV, Parquet and plot are one set: a full disk at the plot writes none of them."""
+    text = (TPU.read_text().replace("step_deg = 1.0", "step_deg = 5.0").replace("elements = 40", "elements = 10")
+            .split("[requirements]")[0])
+    study = tmp_path / "sweep.toml"
+    study.write_text(text + '[sweep]\n[sweep.parameters]\n"cte.thickness_mm" = [3.6, 4.0]\n')
+    code, _, err = run(capsys, "sweep", study, "--out", tmp_path / "s", "--jobs", "1", "--quiet")
+    assert code == 0, err
+    out = tmp_path / "out"
+    out.mkdir()
+    disk = _FullDisk(monkeypatch, 3)
+    code, _, err = run(capsys, "sweep-report", tmp_path / "s", "--csv", out / "r.csv", "--parquet", out / "r.parquet",
+                       "--plot", out / "r.png")
+    assert disk.calls == 3, "every file of the set was staged before the failure"
+    assert code == 2 and "No space left on device" in err and "Traceback" not in err, err
+    assert list(out.iterdir()) == []
 
 
 @pytest.mark.slow
