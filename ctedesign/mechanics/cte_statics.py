@@ -604,6 +604,10 @@ class BeamModel:
         either. The model returns to the current equilibrium's continuation afterwards (the next
         :meth:`advance` starts from the same prediction as without this call)."""
         saved = self._converged, self.angle_rad
+        data = self._mbs.systemData
+        state = {(kind, configuration): getter(configuration=configuration)
+                 for kind, getter in (("ODE2", data.GetODE2Coordinates), ("AE", data.GetAECoordinates))
+                 for configuration in (exu.ConfigurationType.Current, exu.ConfigurationType.Initial)}
         snapshots = []
         for offset in (-half_step_rad, half_step_rad):
             self._converged = saved[0]
@@ -612,6 +616,10 @@ class BeamModel:
                 break
             snapshots.append(self.snapshot())
         self._converged, self.angle_rad = saved
+        self._set_hub_angle(self.angle_rad)
+        setters = {"ODE2": data.SetODE2Coordinates, "AE": data.SetAECoordinates}
+        for (kind, configuration), values in state.items():  # the solver goes on from this equilibrium's state
+            setters[kind](values, configuration=configuration)
         return snapshots
 
     def snapshot(self) -> tuple[np.ndarray, np.ndarray]:
