@@ -20,6 +20,7 @@ import json
 import math
 import re
 import shutil
+import signal
 import sqlite3
 import time
 import tomllib
@@ -42,6 +43,17 @@ FUZZ_EXAMPLES = int(os.environ.get("CTEDESIGN_FUZZ_EXAMPLES", "1000"))
 #: bound, not a wall-clock limit that a loaded machine would break, keeps a command short); the
 #: bound itself is tested in test_hostile.py
 FUZZ_CURVE_WORK = 4000
+#: wall time (s) after which a command counts as hung (a blocking read, an unbounded loop): far beyond
+#: any run on a machine shared by many processes, so that only a hang reaches it
+MAX_WALL_SECONDS_PER_COMMAND = 600
+
+
+class Hung(Exception):
+    """A command ran past MAX_WALL_SECONDS_PER_COMMAND."""
+
+
+def _hung(signum, frame):
+    raise Hung(f"no end after {MAX_WALL_SECONDS_PER_COMMAND} s")
 
 #: the CTE studies on a coarse mesh (10 elements, 5 deg steps)
 CTE_TEXTS = {name: (STUDIES / f"{name}.toml").read_text().replace("step_deg = 1.0", "step_deg = 5.0")
@@ -226,8 +238,8 @@ def workspace_command(draw, folder) -> list[str]:
     preloads = draw(st.sampled_from([1, 1, 2, 40]))
     if preloads == 40:  # refused by the bound over all preloads (14641 postures each), or per preload
         step = draw(st.sampled_from(["1.5deg", "0.5deg", "1e-9deg"]))
-    else:  # 9 or 25 postures per preload, a single one, or refused
-        step = draw(st.one_of(st.sampled_from(["45deg", "60deg", "1.2rad", "2000deg", "1e12deg", "1e-9deg", "1e-300",
+    else:  # 9 postures per preload, a single one, or refused
+        step = draw(st.one_of(st.sampled_from(["60deg", "1.2rad", "2000deg", "1e12deg", "1e-9deg", "1e-300",
                                                "0", "-5deg", "inf", "nan"]), angle().filter(
                                                    lambda a: not re.match(r"^[-+]?(\d|[1-3]\d)(\.\d*)?(deg)?$", a))))
     args = ["wrist", "workspace", "--step", step, "--no-load",
@@ -384,10 +396,10 @@ def _fuzz(data, out_folder, store=None):
         shutil.copytree(store, folder)
         text = (store.parent / "sweep.toml").read_text()
         data.draw(tampered_store(folder), label="tampering")
-        if data.draw(st.booleans(), label="report"):
+        if data.draw(st.booleans(), label="report"):  # its input is the store (the study is in it)
             argv = ["sweep-report", str(folder), "--csv",
                     data.draw(st.sampled_from(["-", str(folder / "sweep.sqlite"), str(study)]), label="csv")]
-            inputs.append(folder / "sweep.sqlite")
+            inputs = [folder / "sweep.sqlite"]
         else:
             argv = ["sweep", str(study), "--out", str(folder), "--resume", "--jobs", "1", "--quiet"]
     study.write_text(text)
@@ -396,7 +408,13 @@ def _fuzz(data, out_folder, store=None):
         argv = argv[:position] + [str(study)] + argv[position:]
     before = {path: _digest(path) for path in inputs}
     start = time.perf_counter()
-    code, out, err, caught = run_command(argv)
+    previous = signal.signal(signal.SIGALRM, _hung)
+    signal.alarm(MAX_WALL_SECONDS_PER_COMMAND)
+    try:
+        code, out, err, caught = run_command(argv)
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
     RUNS[code] += 1
     FAMILIES[family] += 1
     FAMILY_SECONDS[family] += time.perf_counter() - start

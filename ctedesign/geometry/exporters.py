@@ -7,7 +7,6 @@ import zipfile
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
-import trimesh
 
 #: 3MF core namespace; the model XML declares it once, on <model>, and nothing else
 THREEMF_CORE_NS = "http://schemas.microsoft.com/3dmanufacturing/core/2015/02"
@@ -27,20 +26,29 @@ _THREEMF_RELS = (
 )
 
 
-def stl_bytes(mesh: trimesh.Trimesh) -> bytes:
-    """Binary STL of ``mesh``."""
-    return trimesh.exchange.stl.export_stl(mesh)
+#: the 80-byte header of a binary STL (must not begin with "solid", the ASCII format's keyword)
+STL_HEADER = b"ctedesign binary STL, mm".ljust(80, b" ")
+
+
+def stl_bytes(mesh) -> bytes:
+    """Binary STL of ``mesh`` (a :class:`ctedesign.geometry.solid.TriangleMesh`): header, count,
+    then per triangle its unit normal, three vertices (float32) and a zero attribute."""
+    record = np.dtype([("normal", "<f4", 3), ("vertices", "<f4", (3, 3)), ("attribute", "<u2")])
+    data = np.zeros(len(mesh.faces), dtype=record)
+    data["normal"] = mesh.face_normals
+    data["vertices"] = mesh.vertices[mesh.faces]
+    return STL_HEADER + np.uint32(len(mesh.faces)).tobytes() + data.tobytes()
 
 
 #: display colour of the 3MF base material (sRGB with alpha): a neutral grey, the slicer's to change
 THREEMF_DISPLAY_COLOR = "#808080FF"
 
 
-def threemf_bytes(mesh: trimesh.Trimesh, name: str = "CTE", material: str | None = None) -> bytes:
-    """3MF package of ``mesh``: one mesh object called ``name`` and one build item, unit millimetre,
-    core specification only (accepted by lib3mf's strict reader); ``material`` (e.g. "ABS") is the
-    object's base material. Coordinates with 9 significant digits, so the file keeps the mesh to
-    about 1e-7 mm."""
+def threemf_bytes(mesh, name: str = "CTE", material: str | None = None) -> bytes:
+    """3MF package of ``mesh`` (a :class:`ctedesign.geometry.solid.TriangleMesh`): one mesh object
+    called ``name`` and one build item, unit millimetre, core specification only (accepted by
+    lib3mf's strict reader); ``material`` (e.g. "ABS") is the object's base material. Coordinates
+    with 9 significant digits, so the file keeps the mesh to about 1e-7 mm."""
     vertices = "".join(f'<vertex x="{x:.9g}" y="{y:.9g}" z="{z:.9g}"/>' for x, y, z in mesh.vertices)
     triangles = "".join(f'<triangle v1="{a}" v2="{b}" v3="{c}"/>' for a, b, c in mesh.faces)
     materials, properties = "", ""
