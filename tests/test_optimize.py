@@ -32,6 +32,7 @@ def test_paper_thickness_optimisation_tpu():
     assert result.best.metrics["peak_stress_MPa"] == pytest.approx(8.0, rel=1e-3)
 
 
+@pytest.mark.slow  # an optimisation of about 400 evaluations that ends infeasible (below)
 @pytest.mark.xfail(strict=True, reason="with the root zones' converged stress (the fillet meshed as an arc, "
                    "sampled on its surface; about 15 % above the old reading) the study's target cannot be "
                    "met under the stress limit: INFEASIBLE, blocked by stress, target missed by 16.2 %; "
