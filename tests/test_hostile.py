@@ -103,8 +103,9 @@ def test_a_tiny_safety_factor_cannot_make_the_stress_row_pass(capsys, tmp_path):
 
 @pytest.mark.parametrize("target", ["100.0", "-5.0"])
 def test_optimize_with_an_unreachable_target_says_target_missed_and_exits_1(capsys, tmp_path, target):
+    # a stress limit with room: the target alone is what no design meets
     text = SHAPE_TEXT.replace("target_a1_Nmm_per_rad = 5500.0", f"target_a2_over_a1_per_rad = {target}").replace(
-        "max_iterations = 40", "max_iterations = 3")
+        "max_iterations = 40", "max_iterations = 3").replace('name = "TPU"\n', 'name = "TPU"\nstress_limit_MPa = 12.0\n', 1)
     head, _, tail = text.partition("[optimize.variables]")  # two variables keep this cheap
     text = (head + '[optimize.variables]\n"cte.control_points[2][0]" = [15.0, 24.0]\n"cte.control_points[2][1]" = [1.4, 1.9]\n\n'
             + tail[tail.index("# The elbow device"):])

@@ -28,10 +28,13 @@ def bound():
 
 @pytest.mark.parametrize("root_model", ["elastic", "rigid"])
 def test_the_newton_bound_reproduces_the_exudyn_torques(tpu_study, bound, root_model):
+    # the bound's beam has one section along its length: the plane-stress section (the wide strip's
+    # factors vary along the beam)
     settings = AnalysisSettings(max_angle_rad=math.radians(6), step_rad=math.radians(1), elements=40,
-                                root_model=root_model)
+                                root_model=root_model, section_model="plane_stress")
     section = BeamSection.of(tpu_study.cte, tpu_study.material)
-    model = BeamModel(tpu_study.cte, section, settings.elements, settings.bend_refinement_mm, root_model=root_model)
+    model = BeamModel(tpu_study.cte, section, settings.elements, settings.bend_refinement_mm, root_model=root_model,
+                      section_model=settings.effective_section_model)
     root_k = model.root_stiffness_Nmm_per_rad
     curve = torque_curve(tpu_study.cte, tpu_study.material, settings)
     scale = np.abs(curve.torque_per_beam_Nmm).max()
