@@ -53,7 +53,7 @@ def test_local_optimisation_widens_the_stiffness_range_within_the_limits(local_r
     limits = result.study.transmission
     assert after["motor_torque_at_saturation_Nmm"] <= limits.motor_torque_limit_Nmm * (1 + 1e-9)
     assert after["spring_extension_at_saturation_mm"] <= limits.spring_max_extension_mm
-    assert after["width_mm"] <= after["frame_width_mm"]
+    assert after["width_mm"] <= after["frame_width_mm"] * (1 + 1e-9)  # an active bound, met to round-off
     # the softest setting still meets the required low end (the constraint that stops the span
     # from being bought with pretension) and the motor limit sets the top preload
     assert after["stiffness_zero_preload_Nmm_per_rad"] <= 650.0
