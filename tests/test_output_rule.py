@@ -232,8 +232,10 @@ def test_a_full_disk_at_the_last_file_of_sweep_report_leaves_no_file(capsys, tmp
     (("optimize", STUDIES / "optimize_thickness_abs.toml", "--max-iterations", "2", "--out", "{d}/o.toml",
       "--report", "{d}/o.json", "--plot", "{d}/o.png", "-q"), 3),
     (("report", ABS, "--quick", "--html", "--out", "{d}/r", "-q"), None),
+    (("verify", ABS, "--mesh-size", "2", "--no-refine", "--angles=5deg", "--json", "{d}/v.json", "--plot",
+      "{d}/v.png", "-q"), 2),
 ])
-def test_a_full_disk_at_the_last_file_of_optimize_and_report_leaves_no_file(capsys, tmp_path, monkeypatch, args,
+def test_a_full_disk_at_the_last_file_of_optimize_report_and_verify_leaves_no_file(capsys, tmp_path, monkeypatch, args,
                                                                              files):
     (tmp_path / "r").mkdir()
     disk = _FullDisk(monkeypatch, files or 10**9)
