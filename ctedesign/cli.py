@@ -559,7 +559,6 @@ def optimize(study, out_path, report_path, plot_path, method, workers, seed, max
                 (plot_path if result.best_curve is not None else None, plot_path and plot_png(result))])
     if report_path != "-":
         click.echo(report.optimization_text(result))
-        click.echo(f"optimised study written to {out_path}")
     unmet = unmet_requirement(result) if loaded.optimize.from_requirement else None
     if unmet:
         raise SolverError(f"{unmet}; it is written to {out_path}")
@@ -577,8 +576,11 @@ def optimize(study, out_path, report_path, plot_path, method, workers, seed, max
                           f"off the objective's target; it is written to {out_path}")
     if result.caveats:
         more = len(result.caveats) - 1
+        hint = "; [optimize] design_checks enforces them" if result.caveats[0].startswith(("outside", "not printable")) else ""
         raise SolverError(f"the optimised design meets its constraints but is {result.caveats[0]}"
-                          f"{f' (and {more} more)' if more else ''}; [optimize] design_checks enforces them")
+                          f"{f' (and {more} more)' if more else ''}{hint}; it is written to {out_path}")
+    if report_path != "-":
+        click.echo(f"optimised study written to {out_path}")
 
 @cli.command()
 @click.argument("study", type=click.Path(dir_okay=False))

@@ -183,6 +183,7 @@ def test_optimize_writes_a_loadable_study_report_and_plot(capsys, tmp_path):
     # the paper's procedure enforces the stress limit only; its optimum is not printable (the fold at
     # p3) and says so instead of FEASIBLE, with exit 1 after writing its files
     assert code == 1 and error_lines(err) and "meets its constraints but is" in err
+    assert f"it is written to {out_toml}" in err and "optimised study written" not in out
     assert "result: CONSTRAINTS MET, NOT A DESIGN TO PRINT" in out and "active constraints: stress" in out
     data = json.loads(report.read_text())
     assert data["feasible"] and data["history"] and data["active_constraints"] == ["stress"]
@@ -203,6 +204,8 @@ def test_infeasible_optimisation_exits_1_and_writes_the_closest_design(capsys, t
     assert code == 1 and len(error_lines(err)) == 1
     assert "infeasible" in err and "violates stress" in err and str(out_toml) in err
     assert "INFEASIBLE, blocked by stress" in out and out_toml.exists()
+    # what was written is said once, by the error line, not as an optimised study
+    assert "optimised study written" not in out
 
 
 def test_hysteresis_command_prints_b1_and_writes_files(capsys, tmp_path):

@@ -10,10 +10,10 @@ from .requirement import RequirementProblem
 from .wrist import WristProblem
 
 
-def cte_problem(study):
+def cte_problem(study, progress=None):
     """The CTE problem of a study: over its [optimize.variables], or without them a design from
     its requirement (:mod:`ctedesign.optimize.requirement`)."""
-    return RequirementProblem(study) if study.optimize.from_requirement else CTEProblem(study)
+    return (RequirementProblem if study.optimize.from_requirement else CTEProblem)(study, progress)
 
 
 register_problem("cte", cte_problem)

@@ -45,6 +45,10 @@ GRADIENT_STEP = 1e-4
 PENALTY_WEIGHT = 1e3
 #: objective of an invalid candidate in the global method
 INVALID_PENALTY = 1e6
+#: the local method on a fitted model (reduced root zones): at most this many SLSQP runs, each
+#: from the last one's best design with the model fitted again about it while that design leaves
+#: the box the model was fitted over
+MAX_MODEL_ROUNDS = 4
 
 
 @dataclass
@@ -77,6 +81,10 @@ class DesignProblem:
     The study must offer ``optimize`` (OptimizeSettings), ``value(path)`` and ``with_values(dict)``;
     subclasses implement :meth:`score` (an Evaluation of a candidate study) and :meth:`curve` (what
     the before/after plot draws)."""
+
+    #: how many times the problem's model was refitted (:meth:`refit_about`); evaluations of
+    #: different rounds differ for the same point
+    model_round = 0
 
     def __init__(self, study):
         if study.optimize is None:
@@ -111,6 +119,12 @@ class DesignProblem:
     def score(self, values: dict, candidate) -> Evaluation:
         raise NotImplementedError
 
+    def refit_about(self, values: dict) -> bool:
+        """For a problem evaluated on a fitted model of part of its physics (a CTE's reduced root
+        zones): when ``values`` lie outside the box the model was fitted over, fit it again about
+        them, count a :attr:`model_round` and return True; otherwise (and without such a model) False."""
+        return False
+
     def curve(self, study):
         raise NotImplementedError
 
@@ -133,15 +147,17 @@ PROBLEMS: dict[str, Callable] = {}
 
 
 def register_problem(name: str, problem: Callable) -> None:
-    """Make ``problem(study)`` the DesignProblem of studies whose ``optimize.problem`` is ``name``."""
+    """Make ``problem(study, progress)`` the DesignProblem of studies whose ``optimize.problem`` is
+    ``name`` (``progress``: the run's progress callback or None, for what the problem builds before
+    its first evaluation)."""
     PROBLEMS[name] = problem
 
 
-def problem_for(study) -> DesignProblem:
+def problem_for(study, progress: Callable | None = None) -> DesignProblem:
     """The optimisation problem of a study's ``[optimize]`` table: CTE or wrist."""
     if study.optimize is None:
         raise StudyError("the study has no [optimize] table")
-    return PROBLEMS[study.optimize.problem](study)
+    return PROBLEMS[study.optimize.problem](study, progress)
 
 
 @dataclass
@@ -222,28 +238,29 @@ def optimize_study(study, progress: ProgressCallback | None = None, replay: dict
     """Run the ``[optimize]`` problem of a CTE or wrist study; ``progress(evaluations)`` is called as
     it goes.
 
-    ``journal(z, evaluation)`` hears every new evaluation (scaled point and result); ``replay``
-    (:func:`replay_key` of a scaled point -> Evaluation, from an earlier run's journal) answers the
+    ``journal(z, evaluation, model_round)`` hears every new evaluation (scaled point, result and
+    the problem's :attr:`~DesignProblem.model_round`); ``replay`` (:func:`replay_key` of a scaled
+    point and its round -> Evaluation, from an earlier run's journal) answers the
     points it holds without evaluating them, so a resumed run takes the path of an uninterrupted one.
     When the run ends by an exception (an interrupt, a crash), ``interrupted(study, evaluation,
     evaluations)`` hears the best design so far (a study), its evaluation and how many were made
     before the exception goes on."""
-    problem = problem_for(study)
+    problem = problem_for(study, progress)
     history: list[Evaluation] = []
     cache: dict[tuple, Evaluation] = {}
     replay = replay or {}
 
     def record(z, evaluation, new=True):
-        cache[replay_key(z)] = evaluation
+        cache[replay_key(z, problem.model_round)] = evaluation
         history.append(evaluation)
         if new and journal:
-            journal(np.asarray(z, dtype=float), evaluation)
+            journal(np.asarray(z, dtype=float), evaluation, problem.model_round)
         if progress:
             progress(len(history))
         return evaluation
 
     def evaluate(z):
-        key = replay_key(z)
+        key = replay_key(z, problem.model_round)
         if key in cache:
             return cache[key]
         if key in replay:
@@ -260,9 +277,11 @@ def optimize_study(study, progress: ProgressCallback | None = None, replay: dict
         raise
 
 
-def replay_key(z) -> tuple:
-    """The key of a scaled point in the evaluation cache and a journal's replay."""
-    return tuple(np.round(np.asarray(z, dtype=float), 12))
+def replay_key(z, model_round: int = 0) -> tuple:
+    """The key of a scaled point (evaluated in a problem's ``model_round``) in the evaluation cache
+    and a journal's replay."""
+    point = tuple(np.round(np.asarray(z, dtype=float), 12))
+    return point if model_round == 0 else (("round", model_round),) + point
 
 
 def _search(problem: "DesignProblem", settings, history, evaluate, record, replay) -> OptimizationResult:
@@ -270,12 +289,23 @@ def _search(problem: "DesignProblem", settings, history, evaluate, record, repla
     step = settings.gradient_step or GRADIENT_STEP
     starts = getattr(problem, "starts", None)  # a design from a requirement: its screened designs
     initial = evaluate(problem.start)
+    first = 0  # where the last model round's evaluations start in the history
     if initial.error is not None and starts is None:
         raise StudyError(f"the study's own design cannot be evaluated: {initial.error}")
     if starts is not None:
         status, message = _multi_start(problem, history, evaluate, record, replay, starts, settings, step)
     elif settings.method == "local":
         status, message = _slsqp(problem, evaluate, problem.start, settings.max_iterations, step)
+        while problem.model_round < MAX_MODEL_ROUNDS - 1:
+            best_so_far = _best(history[first:])
+            if best_so_far.error is not None or not problem.refit_about(best_so_far.values):
+                break
+            first = len(history)
+            status, message = _slsqp(problem, evaluate, problem.scaled(best_so_far.values),
+                                     settings.max_iterations, step)
+        if problem.model_round:
+            message += (f" (the last of {problem.model_round + 1} runs, its fitted model fitted again about "
+                        f"the best design {problem.model_round} time(s))")
     else:
         status, message = _differential_evolution(problem, evaluate, record, replay, settings)
         best_so_far = _best(history)
@@ -283,7 +313,7 @@ def _search(problem: "DesignProblem", settings, history, evaluate, record, repla
             _, polish_message = _slsqp(problem, evaluate, problem.scaled(best_so_far.values),
                                        settings.max_iterations, step)
             message += f"; SLSQP polish: {polish_message}"
-    best = _best(history)
+    best = _best(history[first:])  # of the last round: the model its designs were evaluated on
     feasible = best.feasible
     active = sorted(name for name, g in best.constraints.items() if abs(g) <= ACTIVE_TOLERANCE)
     blocking = None if feasible else min(best.constraints, key=best.constraints.get)

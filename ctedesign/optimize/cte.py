@@ -29,17 +29,26 @@ from ..elbow.validation import MESH_REFINEMENT, Requirements, validate_joint
 from ..mechanics.cte_statics import MAX_ELEMENTS
 from .core import CONSTRAINT_MARGIN, FEASIBILITY_TOLERANCE, DesignProblem, Evaluation
 
+#: searched on reduced root zones, the best design's torque at the design deflection on its direct
+#: zones must lie within this of the reduced zones' (they agree within 1.6 % on nearby designs)
+DIRECT_ZONE_TORQUE_TOLERANCE = 0.03
+
 
 class CTEProblem(DesignProblem):
     """Candidate CTEs: torque curve, stress, fit and joint stiffness (module docstring)."""
 
-    def __init__(self, study: Study):
+    def __init__(self, study: Study, progress=None):
         super().__init__(study)
         self.requirements = study.requirements or Requirements()
         if self.settings.objective == "stiffness_range" and self.requirements.stiffness_range_Nmm_per_rad is None:
             raise StudyError("optimize: objective stiffness_range needs requirements.stiffness_range_Nmm_per_rad")
         self.allowed_stress_MPa = study.material.stress_limit_MPa / self.requirements.stress_safety_factor
-        self.zones = study.reduced_root_zones(self.reduced_zone_box()) if self.settings.root_zones == "reduced" else None
+        #: the stress the search holds the peak under: the allowed stress less optimize.stress_margin
+        self.search_stress_MPa = self.allowed_stress_MPa * (1.0 - self.settings.stress_margin)
+        self.progress = progress
+        self.check_lines: list[str] = []
+        self.zone_box = self.reduced_zone_box(self.start) if self.settings.root_zones == "reduced" else None
+        self.zones = None if self.zone_box is None else self._fit_zones(study, self.zone_box)
         initial = self.curve(study)
         self.direction = stiffening_direction(initial)
         deflection = self.settings.design_deflection_rad
@@ -48,15 +57,37 @@ class CTEProblem(DesignProblem):
         self.design_deflection_rad = deflection
         self.torque_scale_Nmm = abs(initial.torque_Nmm[initial.at(deflection)]) or 1.0
 
-    def reduced_zone_box(self) -> dict:
-        """Design path -> (low, high): the bounds narrowed to the start plus or minus REDUCED_ZONE_BOX
-        of their span, where root_zones = "reduced" fits its zones."""
+    def reduced_zone_box(self, centre) -> dict:
+        """Design path -> (low, high): the bounds narrowed to ``centre`` (a scaled point) plus or minus
+        REDUCED_ZONE_BOX of their span, where root_zones = "reduced" fits its zones."""
         box = {}
-        for path, start, low, high in zip(self.paths, self.lower + self.start * (self.upper - self.lower),
-                                          self.lower, self.upper):
+        for path, middle, low, high in zip(self.paths, self.lower + np.asarray(centre) * (self.upper - self.lower),
+                                           self.lower, self.upper):
             reach = REDUCED_ZONE_BOX * (high - low)
-            box[path] = (float(max(low, start - reach)), float(min(high, start + reach)))
+            box[path] = (float(max(low, middle - reach)), float(min(high, middle + reach)))
         return box
+
+    def _fit_zones(self, study: Study, box: dict):
+        """The reduced root zones of ``study`` over ``box``, saying so on the progress line."""
+        progress = self.progress
+        report = None if progress is None else (
+            lambda done, total: progress(f"reduced root zones: the FE of {done} of {total} sample designs done"))
+        if progress:
+            progress("reduced root zones: FE of the sample designs")
+        zones = study.reduced_root_zones(box, report)
+        if progress:
+            progress("")
+        return zones
+
+    def refit_about(self, values: dict) -> bool:
+        """Reduced root zones fitted again about ``values`` when they lie outside the box of the
+        present fit (see :meth:`DesignProblem.refit_about`)."""
+        if self.zones is None or all(low <= values[p] <= high for p, (low, high) in self.zone_box.items()):
+            return False
+        self.zone_box = self.reduced_zone_box(self.scaled(values))
+        self.zones = self._fit_zones(self.study.with_values(values), self.zone_box)
+        self.model_round += 1
+        return True
 
     def curve(self, study: Study) -> TorqueCurve:
         if self.zones is None:
@@ -77,7 +108,7 @@ class CTEProblem(DesignProblem):
                    torque / candidate.cte.beams, "peak_stress_MPa": peak,
                    "a1_Nmm_per_rad": fit.a1_Nmm_per_rad, "a2_Nmm_per_rad2": fit.a2_Nmm_per_rad2,
                    "a2_over_a1_per_rad": fit.a2_Nmm_per_rad2 / fit.a1_Nmm_per_rad}
-        constraints = {"stress": 1.0 - peak / self.allowed_stress_MPa - CONSTRAINT_MARGIN}
+        constraints = {"stress": 1.0 - peak / self.search_stress_MPa - CONSTRAINT_MARGIN}
         settings = self.settings
         constraints.update(self.design_constraints(candidate, curve))
         if settings.objective == "max_torque":
@@ -154,7 +185,32 @@ class CTEProblem(DesignProblem):
                 "changed": changed}
 
     def caveats(self, study: Study, curve: TorqueCurve) -> list[str]:
-        """The beam model's validity failures (of its ``curve``) and the printability problems of ``study``."""
+        """The beam model's validity failures (of its ``curve``) and the printability problems of
+        ``study``; searched on reduced root zones, also the design's curve on its direct zones (the
+        model ``validate`` judges): its peak stress above the allowed stress, or its torque at the
+        design deflection off the search's by more than DIRECT_ZONE_TORQUE_TOLERANCE (figures in
+        :attr:`check_lines`)."""
         found = [f"outside the beam model's validity domain: {c.text()}" for c in curve.validity.failed]
         found += [f"not printable: {p}" for p in check_printability(study.cte, study.export).problems]
+        self.check_lines = []
+        if self.zones is None:
+            return found
+        direct = study.torque_curve()
+        if not direct.all_converged:
+            return found + [f"its curve on direct root zones does not converge: {direct.failures[0]}"]
+        at = curve.at(self.design_deflection_rad)
+        torque, searched = float(direct.torque_Nmm[at]), float(curve.torque_Nmm[at])
+        difference = torque / searched - 1.0
+        peak = direct.peak_stress_MPa()
+        self.check_lines.append(
+            f"direct root zones (the model validate judges): torque {torque:.5g} N*mm at "
+            f"{math.degrees(self.design_deflection_rad):+g} deg ({difference:+.1%} against the reduced zones), "
+            f"peak stress {peak:.3g} MPa over the range (allowed {self.allowed_stress_MPa:.3g} MPa; the search "
+            f"held {curve.peak_stress_MPa():.3g} MPa under {self.search_stress_MPa:.3g})")
+        if peak > self.allowed_stress_MPa:
+            found.append(f"on its direct root zones the peak stress is {peak:.3g} MPa, above the allowed "
+                         f"{self.allowed_stress_MPa:.3g} MPa (raise optimize.stress_margin)")
+        if abs(difference) > DIRECT_ZONE_TORQUE_TOLERANCE:
+            found.append(f"on its direct root zones the torque differs by {difference:+.1%} from the reduced "
+                         f"zones' (tolerance {DIRECT_ZONE_TORQUE_TOLERANCE:.0%})")
         return found

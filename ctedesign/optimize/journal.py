@@ -1,7 +1,8 @@
 """The evaluation history of an optimisation as it runs, so that an interrupted run can resume.
 
 A journal is a JSON-lines file: a header naming the study and settings it belongs to (a
-fingerprint), then one line per new evaluation (the scaled point and the Evaluation), flushed as it
+fingerprint), then one line per new evaluation (the scaled point, the Evaluation and, after a
+problem's model was fitted again, its round), flushed as it
 is written. A run killed mid-line leaves at most one incomplete last line, which is ignored on
 resume. :func:`ctedesign.optimize.core.optimize_study` takes the journal's entries as its
 ``replay``: the resumed search answers those points from the file and follows the path of the
@@ -70,7 +71,7 @@ class EvaluationJournal:
         for number, line in enumerate(lines[1:], start=2):
             try:
                 entry = json.loads(line)
-                self.replay[replay_key(entry["z"])] = evaluation_from_dict(entry["evaluation"])
+                self.replay[replay_key(entry["z"], entry.get("round", 0))] = evaluation_from_dict(entry["evaluation"])
             except (json.JSONDecodeError, KeyError, TypeError, ValueError):
                 if number == len(lines):  # the line a killed run was writing
                     break
@@ -78,10 +79,12 @@ class EvaluationJournal:
             kept += len(line) + 1
         self._kept_chars = kept
 
-    def __call__(self, z, evaluation: Evaluation):
+    def __call__(self, z, evaluation: Evaluation, model_round: int = 0):
         if self._handle is None:
             self._open()
         entry = {"z": [float(v) for v in np.asarray(z, dtype=float)], "evaluation": evaluation.to_dict()}
+        if model_round:
+            entry["round"] = model_round
         self._handle.write(json.dumps(entry) + "\n")
         self._handle.flush()
 

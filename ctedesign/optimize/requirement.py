@@ -228,14 +228,13 @@ class RequirementProblem(CTEProblem):
     designs chosen here (module docstring); the study's own design, when it has one, is the first
     start."""
 
-    def __init__(self, study: Study):
+    def __init__(self, study: Study, progress=None):
         own = study.cte if study.cte is not None and len(study.cte.control_points) == INTERIOR_POINTS + 2 else None
         self.envelope = study.envelope
         self.phi_in_rad = own.control_points[0][1] if own is not None else 0.0
         bounds = requirement_bounds(self.envelope, study.analysis.root_model, self.phi_in_rad)
         screening = screen_samples(study, bounds, self.phi_in_rad)
         self.screening = screening
-        self.check_lines: list[str] = []
         settings = study.optimize
         if not screening.starts:
             raise self._no_room(study, screening)
@@ -249,7 +248,7 @@ class RequirementProblem(CTEProblem):
                 own = None
         base = dataclasses.replace(study, cte=own or first, optimize=dataclasses.replace(
             settings, bounds=bounds, gradient_step=settings.gradient_step or REQUIREMENT_GRADIENT_STEP))
-        super().__init__(base)
+        super().__init__(base, progress)
         self.starts = ([self.start] if own is not None else []) + [np.asarray(z, dtype=float) for z in unit]
 
     def caveats(self, study: Study, curve) -> list[str]:
@@ -265,7 +264,7 @@ class RequirementProblem(CTEProblem):
         angles = [a for a in (analysis.min_angle_rad, analysis.max_angle_rad) if a != 0]
         result = verify_study(study, angles, fine_mm=self.settings.continuum_mesh_mm, refine=False,
                               tolerance=CONTINUUM_TORQUE_TOLERANCE)
-        self.check_lines = ["plane-stress continuum of the printed part (" + f"{result.dofs} dofs, "
+        self.check_lines += ["plane-stress continuum of the printed part (" + f"{result.dofs} dofs, "
                             f"{result.fine_size_mm:.3g} mm elements) against the beam model: " + "; ".join(
                                 f"{math.degrees(a.angle_rad):+g} deg torque {a.continuum_torque_Nmm:.5g} N*mm "
                                 f"({a.torque_difference:+.1%}), peak stress {a.continuum_von_mises_MPa:.3g} MPa"
@@ -294,7 +293,7 @@ class RequirementProblem(CTEProblem):
             return None
         values = dict(evaluation.values)
         low, high = self.settings.bounds["cte.thickness_mm"]
-        values["cte.thickness_mm"] = min(max(values["cte.thickness_mm"] * STRESS_SIZING * self.allowed_stress_MPa / peak,
+        values["cte.thickness_mm"] = min(max(values["cte.thickness_mm"] * STRESS_SIZING * self.search_stress_MPa / peak,
                                              low), high)
         return self.scaled(values)
 

@@ -86,7 +86,8 @@ def neutral_range(study) -> dict:
 class WristProblem(DesignProblem):
     """Candidate transmissions of a wrist study (module docstring)."""
 
-    def __init__(self, study):
+    def __init__(self, study, progress=None):
+        """``progress`` is not called: a wrist problem builds nothing before its first evaluation."""
         super().__init__(study)
         self.metric = OBJECTIVE_METRICS[self.settings.objective]
         self.requirements = study.requirements

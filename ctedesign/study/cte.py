@@ -53,7 +53,7 @@ _OPTIMIZE_KEYS = ("objective", "method", "variables", "design_deflection_deg", "
                   "target_a1_Nmm_per_rad", "target_a2_Nmm_per_rad2", "target_a2_over_a1_per_rad",
                   "target_torque_Nmm", "seed", "max_iterations", "workers", "population", "design_checks",
                   "min_bend_radius_per_thickness", "root_zones", "samples", "starts", "polishes", "gradient_step",
-                  "continuum_check", "continuum_mesh_mm")
+                  "continuum_check", "continuum_mesh_mm", "stress_margin")
 _HYSTERESIS_KEYS = ("amplitude_deg", "amplitude_rad", "frequency_Hz", "ramp_cycles", "cycles", "steps_per_cycle",
                     "elements")
 #: [elbow] key -> (ElbowDevice field, factor to internal units, unit)
@@ -405,6 +405,8 @@ def _optimize(table: dict, study: Study) -> OptimizeSettings:
         values["continuum_mesh_mm"] = _number(table, "continuum_mesh_mm", "optimize.", "mm")
     if "root_zones" in table:
         values["root_zones"] = table["root_zones"]
+    if "stress_margin" in table:
+        values["stress_margin"] = _number(table, "stress_margin", "optimize.", "")
     low, high = study.analysis.min_angle_rad, study.analysis.max_angle_rad
     angles = [values.get("design_deflection_rad")] + [a for a, _ in values.get("target_torque_Nmm", ())]
     outside = [a for a in angles if a is not None and not low - 1e-12 <= a <= high + 1e-12]

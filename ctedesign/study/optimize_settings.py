@@ -36,6 +36,8 @@ DEFAULT_MIN_BEND_RADIUS_PER_THICKNESS = 0.75
 #: root_zones = "reduced": the reduced zones are fitted over the variables' bounds narrowed to the
 #: start plus or minus this fraction of each bound's span (the optimiser's neighbourhood)
 REDUCED_ZONE_BOX = 0.1
+#: largest optimize.stress_margin (a fraction of the allowed stress)
+MAX_STRESS_MARGIN = 0.5
 #: most worker processes of one optimisation or sweep on this machine
 MAX_WORKERS = 256
 
@@ -69,7 +71,12 @@ class OptimizeSettings:
             stress at the ends of the analysis range; continuum_mesh_mm: that check's fine element
             size (mm; None: verify's default, H/2).
         root_zones: CTE only: how continuum root zones are evaluated (ROOT_ZONE_EVALUATIONS): "direct"
-            or "reduced" (fitted over the variables' box, REDUCED_ZONE_BOX of their bounds about the start).
+            or "reduced" (fitted over the variables' box, REDUCED_ZONE_BOX of their bounds about the start;
+            the local method fits them again about its best design while that leaves the box, and the
+            result is checked on direct zones).
+        stress_margin: CTE only: the search holds the peak stress this fraction under the allowed
+            stress (for what the search's model may miss: reduced zones, a finer root-zone model);
+            the result's checks judge it against the allowed stress itself.
     """
 
     objective: str
@@ -95,6 +102,7 @@ class OptimizeSettings:
     gradient_step: float | None = None
     continuum_check: bool = True
     continuum_mesh_mm: float | None = None
+    stress_margin: float = 0.0
 
     @property
     def from_requirement(self) -> bool:
@@ -106,6 +114,9 @@ class OptimizeSettings:
         if self.root_zones not in ROOT_ZONE_EVALUATIONS:
             raise StudyError(f"optimize.root_zones must be one of {', '.join(map(repr, ROOT_ZONE_EVALUATIONS))}, "
                              f"got {self.root_zones!r}")
+        if not 0.0 <= self.stress_margin <= MAX_STRESS_MARGIN:
+            raise StudyError(f"optimize.stress_margin must be a fraction of the allowed stress from 0 to "
+                             f"{MAX_STRESS_MARGIN:g}, got {self.stress_margin:g}")
         if self.problem not in PROBLEM_OBJECTIVES:
             raise StudyError(f"optimize: unknown problem {self.problem!r} (known: {', '.join(PROBLEM_OBJECTIVES)})")
         objectives = PROBLEM_OBJECTIVES[self.problem]
