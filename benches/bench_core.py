@@ -58,7 +58,11 @@ from ctedesign.mechanics import cte_statics  # noqa: E402
 from ctedesign.mechanics.cte_statics import AnalysisSettings, BeamModel, BeamSection, torque_curve  # noqa: E402
 from ctedesign.optimize.cte import CTEProblem  # noqa: E402
 from ctedesign.study.cte import load_study  # noqa: E402
-from ctedesign.sweep import core as sweep
+try:
+    from ctedesign.sweep import points as sweep_points, runners as sweep_runners  # noqa: E402
+except ImportError:  # older versions, before the sweep's split into modules
+    from ctedesign.sweep import core as sweep_points  # noqa: E402
+    sweep_runners = sweep_points
 
 ROOT = Path(__file__).resolve().parent.parent
 STUDIES = ROOT / "studies"
@@ -328,8 +332,8 @@ def point_rows(repeat: int):
     cpu = interleaved({
         "curve": lambda: new_model_curve(candidate),
         "curve, model reused": lambda: torque_curve(candidate.cte, candidate.material, candidate.analysis),
-        "sweep point": fresh(lambda: sweep.evaluate_point(without, 0, values)),
-        "sweep point with [requirements]": fresh(lambda: sweep.evaluate_point(tpu, 0, values)),
+        "sweep point": fresh(lambda: sweep_points.evaluate_point(without, 0, values)),
+        "sweep point with [requirements]": fresh(lambda: sweep_points.evaluate_point(tpu, 0, values)),
         "  of which: the design and its checks": lambda: tpu.with_values(values),
         "  the printability verdict (outline, search)": fresh(lambda: check_printability(
             candidate.cte, candidate.export, sizes=False, **SWEEP_VERDICT)),
@@ -340,7 +344,7 @@ def point_rows(repeat: int):
                                                                      candidate.requirements),
     }, repeat)
     # (on its own: the others forget what the process keeps)
-    cpu.update(interleaved({"sweep point, its geometry met before": lambda: sweep.evaluate_point(without, 0, values)},
+    cpu.update(interleaved({"sweep point, its geometry met before": lambda: sweep_points.evaluate_point(without, 0, values)},
                            repeat))
     print(f"\n{'per design (elbow_tpu, 40 elements, 31 angles)':<46} {'CPU ms':>8} {'x curve':>8}")
     for name, seconds in cpu.items():
@@ -368,14 +372,14 @@ def point_rows(repeat: int):
     print(f"{'plane-stress root zones of a new design':<46} {cpu['zones'] * 1e3:8.2f} "
           f"{cpu['zones'] / cpu['curve']:8.2f}  (x its curve, the zones cached)")
     # a local sweep worker: spawn, import, initialise, one point; minus the point measured warm here
-    point = interleaved({"point": fresh(lambda: sweep.evaluate_point(without, 0, values))}, repeat)["point"]
+    point = interleaved({"point": fresh(lambda: sweep_points.evaluate_point(without, 0, values))}, repeat)["point"]
     starts = []
     for _ in range(max(2, repeat // 4)):
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         context = multiprocessing.get_context("spawn")
-        with concurrent.futures.ProcessPoolExecutor(1, mp_context=context, initializer=sweep._set_worker_evaluator,
-                                                    initargs=(sweep._StudyEvaluator(without), os.getpid())) as pool:
-            pool.submit(sweep._evaluate_in_worker, 0, values).result()
+        with concurrent.futures.ProcessPoolExecutor(1, mp_context=context, initializer=sweep_runners._set_worker_evaluator,
+                                                    initargs=(sweep_points._StudyEvaluator(without), os.getpid())) as pool:
+            pool.submit(sweep_runners._evaluate_in_worker, 0, values).result()
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
         starts.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime - point)
     print(f"{'sweep worker start-up (once per worker)':<46} {statistics.median(starts) * 1e3:8.0f}")

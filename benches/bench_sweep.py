@@ -28,7 +28,7 @@ import time
 from pathlib import Path
 
 from ctedesign.study.cte import load_study
-from ctedesign.sweep.core import local_cluster, run_sweep
+from ctedesign.sweep.runners import local_cluster, run_sweep
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
 BASE = (STUDIES / "elbow_tpu.toml").read_text()

@@ -13,7 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ctedesign.sweep import core as sweep
+try:
+    from ctedesign.sweep.points import evaluate_point
+except ImportError:  # older versions, before the sweep's split into modules
+    from ctedesign.sweep.core import evaluate_point
 from ctedesign.geometry.printability import check_printability
 from ctedesign.study.cte import load_study
 from ctedesign.elbow.validation import validate_study
@@ -35,7 +38,7 @@ def variations(study, count: int, seed: int = 7):
 def fingerprint(study, point_id: int, values: dict) -> dict:
     entry = {"study": study.name, "values": values}
     for name, subject in (("row", study), ("row_without_requirements", dataclasses.replace(study, requirements=None))):
-        row = sweep.evaluate_point(subject, point_id, values)
+        row = evaluate_point(subject, point_id, values)
         row.pop("elapsed_s")
         entry[name] = row
     try:

@@ -244,7 +244,7 @@ def _check_output_options(*derived, new_folder=None):
         if param.name in INPUT_PARAMS:
             inputs.append((label, value))
             if param.name == "directory":
-                from .sweep.core import DATABASE_NAME
+                from .sweep.store import DATABASE_NAME
 
                 inputs.append((f"the store of {label}", str(Path(value) / DATABASE_NAME)))
             continue
@@ -945,7 +945,8 @@ def sweep(study, out_dir, jobs, scheduler, resume, quiet):
     from pathlib import Path
 
     from .errors import StudyError
-    from .sweep.core import DATABASE_NAME, run_sweep
+    from .sweep.runners import run_sweep
+    from .sweep.store import DATABASE_NAME
 
     _check_out_dir(out_dir)
     _check_output_options((f"--out ({Path(out_dir) / DATABASE_NAME})", str(Path(out_dir) / DATABASE_NAME)),
@@ -976,7 +977,7 @@ def sweep_report(directory, csv_path, parquet_path, plot_path, sort_column, asce
     """Table of a sweep's best designs by a column; CSV, Parquet and plots of all its rows."""
     _check_writable(csv_path, parquet_path, plot_path)
     from .report.sweep import sweep_csv, sweep_parquet, sweep_plot_png, sweep_text
-    from .sweep.core import best_rows, load_results, point_study
+    from .sweep.results import best_rows, load_results, point_study
 
     results = load_results(directory)
     best = best_rows(results, sort_column, top, ascending)

@@ -4,7 +4,8 @@ import sqlite3
 from pathlib import Path
 
 from ctedesign.study.cte import load_study
-from ctedesign.sweep.core import DATABASE_NAME, TIMING_COLUMNS
+from ctedesign.sweep.points import TIMING_COLUMNS
+from ctedesign.sweep.store import DATABASE_NAME
 
 from .conftest import STUDIES
 

@@ -380,7 +380,7 @@ def sweep_folder(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def grid_64_reference(sweep_folder):
-    from ctedesign.sweep.core import run_sweep
+    from ctedesign.sweep.runners import run_sweep
 
     from .sweep_studies import GRID_64, load, stored_rows
 
@@ -390,7 +390,7 @@ def grid_64_reference(sweep_folder):
 
 @pytest.fixture(scope="module")
 def grid_12_reference(sweep_folder):
-    from ctedesign.sweep.core import run_sweep
+    from ctedesign.sweep.runners import run_sweep
 
     from .sweep_studies import GRID_12, load, stored_rows
 
@@ -401,9 +401,9 @@ def grid_12_reference(sweep_folder):
 def _limit_pages(monkeypatch, rows_before_full: int | None):
     """SQLite's own 'database or disk is full': after ``rows_before_full`` stored rows the store may
     not grow by another page (None: no room even to create it)."""
-    from ctedesign.sweep import core as sweep
+    from ctedesign.sweep import store as sweep_store
 
-    real_init, real_insert = sweep.SweepStore.__init__, sweep.SweepStore.insert
+    real_init, real_insert = sweep_store.SweepStore.__init__, sweep_store.SweepStore.insert
 
     def init(self, directory, read_only=False):
         real_init(self, directory, read_only)
@@ -416,8 +416,8 @@ def _limit_pages(monkeypatch, rows_before_full: int | None):
             pages = self.connection.execute("PRAGMA page_count").fetchone()[0]
             self.connection.execute(f"PRAGMA max_page_count = {pages}")
 
-    monkeypatch.setattr(sweep.SweepStore, "__init__", init)
-    monkeypatch.setattr(sweep.SweepStore, "insert", insert)
+    monkeypatch.setattr(sweep_store.SweepStore, "__init__", init)
+    monkeypatch.setattr(sweep_store.SweepStore, "insert", insert)
 
 
 def _integrity(directory) -> str:
@@ -469,7 +469,7 @@ def test_sweep_report_opens_a_store_it_cannot_write_immutable_and_writes_nothing
                                                                                  grid_12_reference, monkeypatch):
     import shutil
 
-    from ctedesign.sweep import core as sweep
+    from ctedesign.sweep import store as sweep_store
 
     store = sweep_folder / "read_only"
     store.mkdir()
@@ -478,7 +478,7 @@ def test_sweep_report_opens_a_store_it_cannot_write_immutable_and_writes_nothing
     (store / "sweep.sqlite").chmod(0o444)
     # as root the permissions above do not bind: tell the store what an ordinary user would find
     readable = os.access
-    monkeypatch.setattr(sweep.os, "access", lambda path, mode: not mode & os.W_OK and readable(path, mode))
+    monkeypatch.setattr(sweep_store.os, "access", lambda path, mode: not mode & os.W_OK and readable(path, mode))
     try:
         code, out, err = run(capsys, "sweep-report", store)
     finally:
@@ -494,20 +494,20 @@ def test_a_signal_to_the_sweep_process_itself_stops_it_like_ctrl_c(capsys, sweep
     """Cheap version of the test below: the sweep sends itself the signal after 5 stored rows."""
     import signal
 
-    from ctedesign.sweep import core as sweep
+    from ctedesign.sweep import store as sweep_store
 
     from .sweep_studies import GRID_12, stored_rows, write_study
 
     study = write_study(sweep_folder, GRID_12, name="grid12.toml")
     out = sweep_folder / f"self_{signum}"
-    number, real = getattr(signal, signum), sweep.SweepStore.insert
+    number, real = getattr(signal, signum), sweep_store.SweepStore.insert
 
     def insert(self, row):
         real(self, row)
         if row["point_id"] == 4:
             os.kill(os.getpid(), number)
 
-    monkeypatch.setattr(sweep.SweepStore, "insert", insert)
+    monkeypatch.setattr(sweep_store.SweepStore, "insert", insert)
     previous = signal.getsignal(number)
     code, _, err = run(capsys, "sweep", study, "--out", out, "--jobs", "1")
     assert code == 128 + number

@@ -128,7 +128,7 @@ def test_the_checks_can_fail():
     """The graph walk finds function-level and relative imports, and both checks report them."""
     graph = imports()
     assert "ctedesign.optimize.wrist" in graph["ctedesign.optimize"]  # package __init__, relative
-    assert "ctedesign.sweep.core" in graph["ctedesign.report.sweep"]  # inside a function
+    assert "ctedesign.sweep.results" in graph["ctedesign.report.sweep"]  # inside a function
     layers = declared_layers()
     upward = {**graph, "ctedesign.geometry.cte": graph["ctedesign.geometry.cte"] | {"ctedesign.study.cte"}}
     assert layer_violations(upward, layers) == ["ctedesign.geometry.cte (layer 2) imports ctedesign.study.cte "

@@ -15,7 +15,7 @@ from ctedesign.errors import StudyError
 from ctedesign.geometry.outline import cte_outline
 from ctedesign.mechanics.cte_statics import torque_curve
 from ctedesign.study.cte import load_study, study_from_dict
-from ctedesign.sweep.core import _StudyEvaluator
+from ctedesign.sweep.points import _StudyEvaluator
 
 from .conftest import STUDIES
 

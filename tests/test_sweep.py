@@ -13,8 +13,10 @@ import pytest
 from ctedesign.cli import main
 from ctedesign.errors import StudyError
 from ctedesign.study.cte import load_study
-from ctedesign.sweep.core import (DATABASE_NAME, RESULT_NAMES, evaluate_point, iter_points, load_results,
-                             pareto_front, run_sweep)
+from ctedesign.sweep.points import RESULT_NAMES, evaluate_point, iter_points
+from ctedesign.sweep.results import load_results, pareto_front
+from ctedesign.sweep.runners import run_sweep
+from ctedesign.sweep.store import DATABASE_NAME
 
 from .conftest import STUDIES
 from .sweep_studies import COARSE_TPU, GRID_12, load, stored_rows, write_study

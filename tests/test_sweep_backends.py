@@ -11,7 +11,8 @@ import time
 import pytest
 
 from ctedesign.cli import main
-from ctedesign.sweep.core import DATABASE_NAME, local_cluster, run_sweep
+from ctedesign.sweep.runners import local_cluster, run_sweep
+from ctedesign.sweep.store import DATABASE_NAME
 
 from .sweep_studies import GRID_12, GRID_64, load, stored_rows, write_study
 

@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from ctedesign.sweep.core import DATABASE_NAME
+from ctedesign.sweep.store import DATABASE_NAME
 
 from .sweep_studies import GRID_64, write_study
 

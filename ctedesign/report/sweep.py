@@ -96,7 +96,7 @@ def sweep_plot_png(results, best: list[dict], curves: list[TorqueCurve]) -> byte
     from matplotlib.colors import TwoSlopeNorm
     from matplotlib.figure import Figure
 
-    from ..sweep.core import pareto_front
+    from ..sweep.results import pareto_front
 
     figure = Figure(figsize=(16.0, 5.0), layout="constrained")
     scatter_axes, curve_axes, pareto_axes = figure.subplots(1, 3)
