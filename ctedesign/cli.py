@@ -453,7 +453,8 @@ def _measured(loaded, simulated, measured_path):
     """The measured spring of ``--measured`` beside the simulated curve (None without it)."""
     if not measured_path:
         return None
-    from .spring.calibration import compare_measured, read_measurement
+    from .spring.measured import compare_measured
+    from .spring.measurement import read_measurement
 
     return compare_measured(loaded, simulated, read_measurement(measured_path))
 
@@ -610,7 +611,8 @@ def calibrate(study, measured_path, joint_range, parameters, out_path, json_path
         _joint_range_check(study, joint_range, json_path)
         return
 
-    from .spring.calibration import calibrate as fit, calibrated_toml, read_measurement
+    from .spring.calibration import calibrate as fit, calibrated_toml
+    from .spring.measurement import read_measurement
     from .report.calibration import calibration_plot_png, calibration_text, joint_ranges
     from .spring.pipeline import static_curve
 
@@ -654,7 +656,7 @@ def calibrate(study, measured_path, joint_range, parameters, out_path, json_path
 
 
 def _joint_range_check(study, joint_range, json_path):
-    from .spring.calibration import table1_check
+    from .spring.joint_reach import table1_check
     from .report.calibration import table1_text
 
     parts = joint_range.split(",")

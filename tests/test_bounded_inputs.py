@@ -54,9 +54,9 @@ def test_a_rig_csv_from_dev_zero_or_a_fifo_is_refused_before_it_is_read(capsys, 
 
 
 def test_a_rig_csv_larger_than_the_bound_is_refused(capsys, tmp_path, monkeypatch):
-    from ctedesign.spring import calibration
+    from ctedesign.spring import measurement
 
-    monkeypatch.setattr(calibration, "MAX_MEASUREMENT_BYTES", 1000)
+    monkeypatch.setattr(measurement, "MAX_MEASUREMENT_BYTES", 1000)
     rig = write(tmp_path, "angle_deg,torque_Nmm\n" + "1.0,2.0\n" * 200, "rig.csv")
     refused(capsys, "calibrate", TPU, "--measured", rig, "--out", tmp_path / "o.toml",
             match="larger than a measurement may be (1000 bytes)")
@@ -73,8 +73,9 @@ def test_a_calibration_without_a_finite_result_is_a_solver_error_and_writes_noth
                                                                                     monkeypatch):
     from ctedesign.errors import SolverError
     from ctedesign.spring import calibration
+    from ctedesign.spring.measurement import parse_measurement
 
-    measurement = calibration.parse_measurement("angle_deg,torque_Nmm\n-10,-900\n-5,-400\n0,0\n5,400\n10,900\n")
+    measurement = parse_measurement("angle_deg,torque_Nmm\n-10,-900\n-5,-400\n0,0\n5,400\n10,900\n")
     real = calibration.least_squares
 
     def diverged(*args, **kwargs):

@@ -11,8 +11,9 @@ import math
 import numpy as np
 import pytest
 
-from ctedesign.spring.calibration import (IDENTIFIABLE_CORRELATION, Measurement, calibrate, compare_measured, fit_sine,
-                                   measurement_csv, parse_measurement, static_model)
+from ctedesign.spring.calibration import IDENTIFIABLE_CORRELATION, calibrate, static_model
+from ctedesign.spring.measured import compare_measured
+from ctedesign.spring.measurement import Measurement, fit_sine, measurement_csv, parse_measurement
 from ctedesign.errors import StudyError
 from ctedesign.mechanics.cte_dynamics import HysteresisSettings, simulate_hysteresis
 from ctedesign.spring.pipeline import static_curve
@@ -184,7 +185,7 @@ def test_csv_round_trip_and_units():
 
 
 def test_a_spreadsheet_byte_order_mark_is_no_column_name(tmp_path):
-    from ctedesign.spring.calibration import read_measurement
+    from ctedesign.spring.measurement import read_measurement
 
     path = tmp_path / "rig.csv"
     path.write_bytes("angle_deg,torque_Nmm\n1,2\n".encode("utf-8-sig"))
@@ -380,7 +381,7 @@ def test_report_measured_adds_the_measured_section(capsys, tmp_path):
 def test_joint_reach_scales_exactly_with_E(coarse):
     """psi is proportional to E (every section stiffness is): the joint of springs s times stiffer
     under a motor limit L reaches s times the stiffness over the preloads that L / s allows."""
-    from ctedesign.spring.calibration import joint_reach
+    from ctedesign.spring.joint_reach import joint_reach
 
     factor, limit = 0.6, 1500.0
     scaled, _ = joint_reach(coarse, {"E_MPa": factor * coarse.material.E_MPa}, span_deg=40.0, limit_Nmm=limit)
@@ -394,7 +395,7 @@ def test_joint_reach_scales_exactly_with_E(coarse):
 
 
 def test_table1_range_is_out_of_reach_of_a_single_parameter_but_a_model_range_is_not(coarse):
-    from ctedesign.spring.calibration import TABLE1_STIFFNESS_RANGE_NMM_PER_RAD, table1_check
+    from ctedesign.spring.joint_reach import TABLE1_STIFFNESS_RANGE_NMM_PER_RAD, table1_check
 
     factors = (0.3, 0.7, 1.0)
     check = table1_check(coarse, TABLE1_STIFFNESS_RANGE_NMM_PER_RAD, e_factors=factors, thickness_points=3)

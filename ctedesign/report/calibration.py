@@ -5,7 +5,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..spring.calibration import CalibrationResult, MeasuredComparison, measured_polynomial
+from ..spring.calibration import CalibrationResult
+from ..spring.measured import MeasuredComparison, measured_polynomial
 
 
 def calibration_text(result: CalibrationResult, joint: dict | None = None) -> str:
@@ -164,7 +165,7 @@ def measured_plot_png(comparison: MeasuredComparison, curve, title: str = "") ->
 
 
 def table1_text(check: dict) -> str:
-    """The joint check of :func:`~ctedesign.spring.calibration.table1_check` as a table and a verdict."""
+    """The joint check of :func:`~ctedesign.spring.joint_reach.table1_check` as a table and a verdict."""
     lo, hi = check["target_Nmm_per_rad"]
     labels = ("motors only", "motors and stress limit")
     lines = [f"joint of two CTEs, unloaded: k = 2 psi'(sigma) over the symmetric preloads sigma the motors can set, "

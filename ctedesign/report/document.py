@@ -129,7 +129,7 @@ def build_report(path: str | Path, quick: bool = False, verify: bool = False, pr
 
             raise StudyError(f"{path}: --measured compares a CTE with its rig data; a wrist study has no CTE")
         return wrist_report(load_wrist_study(path), quick, progress)
-    from ..spring.calibration import read_measurement
+    from ..spring.measurement import read_measurement
     from ..study.cte import load_study
 
     return cte_report(load_study(path), quick, verify, progress,
@@ -230,7 +230,7 @@ def _stage(progress, text):
 # ------------------------------------------------------------------------------------- CTE
 def cte_report(study, quick: bool = False, verify: bool = False, progress=None, measurement=None) -> ReportDocument:
     """Curve, fit, validation, hysteresis, elbow control and optionally the continuum check and the
-    measured spring (a :class:`~ctedesign.spring.calibration.Measurement`)."""
+    measured spring (a :class:`~ctedesign.spring.measurement.Measurement`)."""
     from ..mechanics.fitting import fit_curve
     from ..spring.pipeline import identify_cte, static_curve
     from .cte import curve_plot_png, curve_summary, curve_table, fit_text, hysteresis_plot_png, hysteresis_text, summary_text
@@ -373,7 +373,7 @@ def cte_report(study, quick: bool = False, verify: bool = False, progress=None, 
 
 def _measured_section(out: _Sections, study, curve, measurement, key: dict):
     """The measured spring beside the model and the joint stiffness range of two measured springs."""
-    from ..spring.calibration import compare_measured
+    from ..spring.measured import compare_measured
     from .calibration import measured_plot_png, measured_text
 
     comparison = compare_measured(study, curve, measurement)

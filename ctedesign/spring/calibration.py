@@ -1,9 +1,6 @@
 """Calibration: fit a study's material and geometry to a spring measured on the rig (seed 000 Sect. 4.1).
 
-The rig turns the inner ring (a 15 deg, 1 Hz sine in the paper) while a load cell reads the torque.
-A measurement is a CSV file whose header names each column with its unit: an angle (``angle_deg`` or
-``angle_rad``), the torque ``torque_Nmm`` and optionally ``time_s``; sign convention as everywhere
-(positive angle turns the inner ring counter-clockwise, the torque holds it there).
+The rig data is a :class:`~ctedesign.spring.measurement.Measurement` (its CSV format is there).
 
 - Static data (no ``time_s``): the chosen parameters (``E_MPa``, ``thickness_mm``) are fitted by
   bounded ``scipy.optimize.least_squares`` on the beam model itself; the model torque at a measured
@@ -31,20 +28,17 @@ radians under an ``angle_deg`` header) and the one the data fit is named.
 Pure functions, no printing.
 """
 
-import csv
 import dataclasses
-import io
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.optimize import least_squares
 
 from ..errors import CtedesignError, DesignError, SolverError, StudyError
-from ..fileio import read_regular_file
-from ..units import check_magnitude
+from .measured import data_scatter_Nmm
+from .measurement import RANGE_TOLERANCE_RAD, Measurement, SineDrive
 
 #: what may be fitted: name -> (design path, unit)
 PARAMETERS = {
@@ -52,8 +46,8 @@ PARAMETERS = {
     "thickness_mm": ("cte.thickness_mm", "mm"),
     "retardation_time_s": ("material.retardation_time_s", "s"),
 }
-#: CSV columns: name -> unit text of its error messages
-COLUMNS = {"angle_deg": "deg", "angle_rad": "rad", "torque_Nmm": "N*mm", "time_s": "s"}
+
+
 #: estimates correlating beyond this are not separately identifiable: the standard error of each is
 #: then more than 1 / sqrt(1 - 0.99^2) = 7 times what it would be with the other one known
 IDENTIFIABLE_CORRELATION = 0.99
@@ -67,15 +61,8 @@ RETARDATION_START_S = 0.02
 #: relative finite-difference step of the Jacobian: well above the solver's relative tolerance
 #: (1e-8), small against the curvature of the torque in the parameters
 DIFF_STEP = 1e-4
-#: the measured angle must follow a sine this closely (RMS as a fraction of the amplitude) to be
-#: read as the rig's dynamic run
-SINE_TOLERANCE = 0.02
-#: measured angles may leave the study's range by this much (rad)
-RANGE_TOLERANCE_RAD = 1e-9
-#: degree of the polynomial through the measured points for their stiffness (validate --measured)
-MEASURED_DEGREE = 4
-#: degree in the angle of the viscous coefficient of a measured loop (rate * angle^k terms)
-VISCOUS_DEGREE = 2
+
+
 #: a singular value of the (start-scaled) Jacobian below this fraction of the largest is a direction
 #: the data do not determine: a finite-difference Jacobian is good to about DIFF_STEP, a determined
 #: but correlated pair (E and H over a curve) sits near 1e-3
@@ -100,195 +87,6 @@ TORQUE_SLIPS = {1000.0: "the torque looks logged in N*m, not N*mm (x 1000)",
                 0.01: "the torque looks 100 times too large (x 1/100)",
                 -1.0: "the torque's sign looks reversed (the model's torque holds a positive angle with a positive "
                       "torque)"}
-
-
-# --------------------------------------------------------------------------------- measurement
-@dataclass(frozen=True)
-class SineDrive:
-    """angle = amplitude sin(2 pi f t + phase) fitted to the measured angle (rad, Hz)."""
-
-    amplitude_rad: float
-    frequency_Hz: float
-    phase_rad: float
-    residual_fraction: float
-
-    def phase(self, time_s):
-        """Drive phase in [0, 2 pi) at ``time_s``."""
-        return np.mod(2 * math.pi * self.frequency_Hz * np.asarray(time_s) + self.phase_rad, 2 * math.pi)
-
-    def rate_rad_per_s(self, time_s):
-        omega = 2 * math.pi * self.frequency_Hz
-        return self.amplitude_rad * omega * np.cos(omega * np.asarray(time_s) + self.phase_rad)
-
-
-@dataclass(frozen=True)
-class Measurement:
-    """Rig data: hub angle (rad), holding torque (N*mm) and, for a dynamic run, time (s)."""
-
-    angle_rad: np.ndarray
-    torque_Nmm: np.ndarray
-    time_s: np.ndarray | None = None
-    source: str = "measurement"
-
-    @property
-    def dynamic(self) -> bool:
-        return self.time_s is not None
-
-    @property
-    def points(self) -> int:
-        return len(self.angle_rad)
-
-    @property
-    def peak_torque_Nmm(self) -> float:
-        return float(np.max(np.abs(self.torque_Nmm)))
-
-    def sine(self) -> SineDrive:
-        """The rig's sine fitted to the angle; :class:`StudyError` when the run is not one."""
-        return fit_sine(self)
-
-
-#: largest rig CSV read (bytes): a day of 1 kHz samples of three columns is about 60 MB
-MAX_MEASUREMENT_BYTES = 64_000_000
-#: most data rows of a rig CSV (each one model evaluation per fit iteration)
-MAX_MEASUREMENT_ROWS = 1_000_000
-
-
-def read_measurement(path: str | Path) -> Measurement:
-    """Read a rig CSV (see the module docstring); every error names the file, line and column."""
-    path = Path(path)
-    raw = read_regular_file(path, MAX_MEASUREMENT_BYTES, "a measurement", "rig data is a CSV text file")
-    try:
-        text = raw.decode("utf-8-sig")  # a spreadsheet's byte-order mark is no column name
-    except UnicodeDecodeError:
-        raise StudyError(f"{path}: not a text (UTF-8) CSV file") from None
-    return parse_measurement(text, str(path))
-
-
-def parse_measurement(text: str, source: str = "measurement") -> Measurement:
-    """A :class:`Measurement` from CSV text; lines starting with ``#`` and blank lines are skipped."""
-    rows = [(number, row) for number, row in enumerate(csv.reader(io.StringIO(text)), start=1)
-            if row and any(cell.strip() for cell in row) and not row[0].lstrip().startswith("#")]
-    if not rows:
-        raise StudyError(f"{source}: empty file (expected a header such as angle_deg,torque_Nmm and one row per point)")
-    header_line, header = rows[0]
-    names = [cell.strip() for cell in header]
-    for name in names:
-        if name in COLUMNS:
-            continue
-        base = name.split("_")[0].lower()
-        suggestion = {"angle": "angle_deg or angle_rad", "torque": "torque_Nmm", "time": "time_s"}.get(base)
-        if suggestion and "_" not in name:
-            raise StudyError(f"{source}: column {name!r} has no unit in the header (write {suggestion})")
-        raise StudyError(f"{source}: unknown column {name!r} (known: {', '.join(COLUMNS)})")
-    duplicated = [n for n in dict.fromkeys(names) if names.count(n) > 1]
-    if duplicated:
-        raise StudyError(f"{source}: column {duplicated[0]!r} appears twice in the header")
-    angles = [n for n in names if n.startswith("angle_")]
-    if len(angles) == 2:
-        raise StudyError(f"{source}: give angle_deg or angle_rad, not both")
-    if not angles:
-        raise StudyError(f"{source}: no angle column (angle_deg or angle_rad) in the header")
-    if "torque_Nmm" not in names:
-        raise StudyError(f"{source}: no torque column (torque_Nmm) in the header")
-    if len(rows) - 1 > MAX_MEASUREMENT_ROWS:
-        raise StudyError(f"{source}: {len(rows) - 1} data rows, more than a measurement may have "
-                         f"({MAX_MEASUREMENT_ROWS})")
-    values = {name: [] for name in names}
-    for number, row in rows[1:]:
-        if len(row) != len(names):
-            raise StudyError(f"{source} line {number}: {len(row)} values, the header has {len(names)} columns")
-        for name, cell in zip(names, row):
-            try:
-                value = float(cell)
-            except ValueError:
-                raise StudyError(f"{source} line {number}, column {name}: {cell.strip()!r} is not a number "
-                                 f"({COLUMNS[name]})") from None
-            if not math.isfinite(value):
-                raise StudyError(f"{source} line {number}, column {name}: {cell.strip()!r} is not a finite "
-                                 f"number ({COLUMNS[name]})")
-            problem = check_magnitude(value)
-            if problem:
-                raise StudyError(f"{source} line {number}, column {name}: {cell.strip()[:40]!r} {problem} "
-                                 f"({COLUMNS[name]})")
-            values[name].append(value)
-    if not values["torque_Nmm"]:
-        raise StudyError(f"{source}: a header (line {header_line}) but no data rows")
-    angle = np.array(values[angles[0]])
-    if angles[0] == "angle_deg":
-        angle = np.radians(angle)
-    time = np.array(values["time_s"]) if "time_s" in values else None
-    if time is not None and not np.all(np.diff(time) > 0):
-        bad = int(np.flatnonzero(np.diff(time) <= 0)[0])
-        raise StudyError(f"{source}: time_s must increase from row to row; it does not after {time[bad]:g} s")
-    return Measurement(angle_rad=angle, torque_Nmm=np.array(values["torque_Nmm"]), time_s=time, source=source)
-
-
-def measurement_csv(measurement: Measurement) -> str:
-    """CSV text of a measurement (angle in deg), readable by :func:`parse_measurement`."""
-    lines = ["time_s,angle_deg,torque_Nmm" if measurement.dynamic else "angle_deg,torque_Nmm"]
-    for k in range(measurement.points):
-        cells = ([repr(float(measurement.time_s[k]))] if measurement.dynamic else []) + [
-            repr(float(math.degrees(measurement.angle_rad[k]))), repr(float(measurement.torque_Nmm[k]))]
-        lines.append(",".join(cells))
-    return "\n".join(lines) + "\n"
-
-
-def synthetic_measurement(study, values: dict, noise_fraction: float = 0.01, seed: int = 0, points: int = 61,
-                          dynamic: bool = False) -> Measurement:
-    """Rig data made by the model: ``study`` with ``values`` (parameter name -> value), torque plus
-    Gaussian noise of ``noise_fraction`` of the peak torque (seeded). Static: ``points`` angles evenly
-    over the analysis range; dynamic: the last cycle of the [hysteresis] run (time from its start)."""
-    truth = _with(study, values)
-    if dynamic:
-        from ..mechanics.cte_dynamics import HysteresisSettings
-        from .pipeline import study_hysteresis
-
-        settings = truth.hysteresis or HysteresisSettings(elements=truth.analysis.elements)
-        loop = study_hysteresis(truth, settings, direction=1)
-        angle, torque, time = loop.angle_rad[loop.loop], loop.torque_Nmm[loop.loop], loop.time_s[loop.loop]
-    else:
-        angle = np.linspace(truth.analysis.min_angle_rad, truth.analysis.max_angle_rad, points)
-        torque, time = static_model(truth)(angle), None
-    rng = np.random.default_rng(seed)
-    noisy = torque + rng.normal(0.0, noise_fraction * np.abs(torque).max(), len(torque))
-    return Measurement(angle, noisy, time, source="synthetic")
-
-
-def fit_sine(measurement: Measurement) -> SineDrive:
-    """angle(t) = A sin(2 pi f t + phase): frequency from the spectrum, refined by least squares."""
-    t, angle, source = measurement.time_s, measurement.angle_rad, measurement.source
-    if t is None:
-        raise StudyError(f"{source}: no time_s column: a dynamic fit needs the rig's time history")
-    if len(t) < 8:
-        raise StudyError(f"{source}: {len(t)} samples are too few for a dynamic run (the loop needs at least 8)")
-    span = t[-1] - t[0]
-    # coarse frequency: the best linear sine fit over a grid of frequencies
-    mean_step = span / (len(t) - 1)
-    grid = np.linspace(0.5 / span, 0.5 / mean_step, 4 * len(t))
-
-    def linear(f):
-        columns = np.column_stack((np.sin(2 * math.pi * f * t), np.cos(2 * math.pi * f * t)))
-        coefficients, *_ = np.linalg.lstsq(columns, angle, rcond=None)
-        return coefficients, angle - columns @ coefficients
-
-    f0 = grid[int(np.argmin([np.sum(linear(f)[1] ** 2) for f in grid]))]
-    (a, b), _ = linear(f0)
-
-    def residual(x):
-        amplitude, frequency, phase = x
-        return amplitude * np.sin(2 * math.pi * frequency * t + phase) - angle
-
-    fitted = least_squares(residual, (math.hypot(a, b), f0, math.atan2(b, a)), method="lm")
-    amplitude, frequency, phase = fitted.x
-    if amplitude < 0:
-        amplitude, phase = -amplitude, phase + math.pi
-    fraction = float(np.sqrt(np.mean(fitted.fun**2)) / amplitude) if amplitude > 0 else math.inf
-    cycles = span * frequency
-    if not fraction <= SINE_TOLERANCE or cycles < 0.95:
-        raise StudyError(f"{source}: time_s is given but the angle is not a steady sine over whole cycles (sine fit "
-                         f"residual {100 * fraction:.3g} % of the amplitude, {cycles:.3g} cycles): a dynamic fit needs "
-                         "the rig's sinusoidal run; drop the time_s column for a static fit")
-    return SineDrive(float(amplitude), float(frequency), float(math.remainder(phase, 2 * math.pi)), fraction)
 
 
 # --------------------------------------------------------------------------------- the model
@@ -329,6 +127,27 @@ def loop_model(study, drive: SineDrive) -> CubicSpline:
     order = np.argsort(phase)
     phase, torque = phase[order], loop.torque_Nmm[cycle][order]
     return CubicSpline(np.append(phase, phase[0] + 2 * math.pi), np.append(torque, torque[0]), bc_type="periodic")
+
+
+def synthetic_measurement(study, values: dict, noise_fraction: float = 0.01, seed: int = 0, points: int = 61,
+                          dynamic: bool = False) -> Measurement:
+    """Rig data made by the model: ``study`` with ``values`` (parameter name -> value), torque plus
+    Gaussian noise of ``noise_fraction`` of the peak torque (seeded). Static: ``points`` angles evenly
+    over the analysis range; dynamic: the last cycle of the [hysteresis] run (time from its start)."""
+    truth = _with(study, values)
+    if dynamic:
+        from ..mechanics.cte_dynamics import HysteresisSettings
+        from .pipeline import study_hysteresis
+
+        settings = truth.hysteresis or HysteresisSettings(elements=truth.analysis.elements)
+        loop = study_hysteresis(truth, settings, direction=1)
+        angle, torque, time = loop.angle_rad[loop.loop], loop.torque_Nmm[loop.loop], loop.time_s[loop.loop]
+    else:
+        angle = np.linspace(truth.analysis.min_angle_rad, truth.analysis.max_angle_rad, points)
+        torque, time = static_model(truth)(angle), None
+    rng = np.random.default_rng(seed)
+    noisy = torque + rng.normal(0.0, noise_fraction * np.abs(torque).max(), len(torque))
+    return Measurement(angle, noisy, time, source="synthetic")
 
 
 # --------------------------------------------------------------------------------- the fit
@@ -766,273 +585,3 @@ def calibrated_toml(result: CalibrationResult, comment: str = "") -> str:
         document[table][key] = item
     return tomlkit.dumps(document)
 
-
-# --------------------------------------------------------------------------------- measured springs
-def measured_characteristic(measurement: Measurement, curve, direction: int | None = None):
-    """The measured spring as a :class:`~ctedesign.elbow.joint.CTECharacteristic`: a degree
-    :data:`MEASURED_DEGREE` polynomial in the angle through the measured torque (with a constant
-    for a load-cell offset and, for a dynamic run, viscous terms rate * (b0 + b1 angle + b2 angle^2)
-    that take the loop's damping out), torque and stiffness from it; the stress, which the rig does not measure, from
-    the simulated ``curve``. ``direction``: working direction (default the curve's stiffening one)."""
-    from ..mechanics.fitting import stiffening_direction
-    from ..elbow.joint import CTECharacteristic
-
-    direction = stiffening_direction(curve) if direction is None else direction
-    polynomial = measured_polynomial(measurement)
-    slope = polynomial.deriv()
-    simulated = CTECharacteristic.from_curve(curve, direction)
-    ends = sorted(direction * np.array([measurement.angle_rad.min(), measurement.angle_rad.max()]))
-    low, high = max(ends[0], simulated.range_rad[0]), min(ends[1], simulated.range_rad[1])
-    if not low < high:
-        raise StudyError(f"{measurement.source}: the measured angles do not overlap the simulated range")
-    offset = polynomial(0.0)
-    return CTECharacteristic(torque=lambda e: direction * (polynomial(direction * np.asarray(e)) - offset),
-                             stiffness=lambda e: slope(direction * np.asarray(e)), stress=simulated.stress,
-                             range_rad=(float(low), float(high)),
-                             source=f"measured springs: degree-{MEASURED_DEGREE} fit of {Path(measurement.source).name}, "
-                                    "stress from the model")
-
-
-def measured_polynomial(measurement: Measurement) -> np.polynomial.Polynomial:
-    """Elastic part of the measured torque (N*mm) as a polynomial in the angle (rad), see
-    :func:`measured_characteristic`."""
-    matrix = _smooth_columns(measurement)
-    if measurement.points <= matrix.shape[1]:
-        raise StudyError(f"{measurement.source}: {measurement.points} points are too few for the measured curve "
-                         f"(a degree-{MEASURED_DEGREE} fit needs more than {matrix.shape[1]})")
-    solution = _smooth_fit(matrix, measurement.torque_Nmm)[0]
-    return np.polynomial.Polynomial(solution[:MEASURED_DEGREE + 1])
-
-
-def data_scatter_Nmm(measurement: Measurement) -> float | None:
-    """The data's own scatter (N*mm): RMS deviation from the smooth curve of :func:`measured_polynomial`
-    (for a loop with its viscous terms), with the degrees of freedom it leaves; None when the points
-    are too few to tell (at most twice the curve's coefficients)."""
-    matrix = _smooth_columns(measurement)
-    solution, rank = _smooth_fit(matrix, measurement.torque_Nmm)
-    if measurement.points <= 2 * rank:
-        return None
-    deviation = measurement.torque_Nmm - matrix @ solution
-    return float(math.sqrt(np.sum(deviation**2) / (measurement.points - rank)))
-
-
-def _smooth_columns(measurement: Measurement) -> np.ndarray:
-    """Columns angle^k (k <= MEASURED_DEGREE) and, for a loop, rate * angle^k (k <= VISCOUS_DEGREE)."""
-    angle = measurement.angle_rad
-    columns = [angle**k for k in range(MEASURED_DEGREE + 1)]
-    if measurement.dynamic:  # Kelvin-Voigt: viscous torque ~ tau_d k(angle) rate, k varying with the angle
-        rate = measurement.sine().rate_rad_per_s(measurement.time_s)
-        columns += [rate * angle**k for k in range(VISCOUS_DEGREE + 1)]
-    return np.column_stack(columns)
-
-
-def _smooth_fit(matrix: np.ndarray, torque: np.ndarray) -> tuple[np.ndarray, int]:
-    """Least-squares coefficients of ``matrix``'s columns (scaled for conditioning) and their rank."""
-    scale = np.abs(matrix).max(axis=0)
-    scale[scale == 0] = 1.0
-    solution, _, rank, _ = np.linalg.lstsq(matrix / scale, torque, rcond=None)
-    return solution / scale, int(rank)
-
-
-@dataclass
-class MeasuredComparison:
-    """The measured spring beside the model: torque differences at the measured angles and the
-    joint stiffness range the measured springs give (``validation``, when the study has requirements)."""
-
-    measurement: Measurement
-    model_minus_measured_rms_Nmm: float
-    characteristic: object
-    unloaded_stiffness_range_Nmm_per_rad: tuple[float, float]
-    validation: object | None
-
-    @property
-    def fraction_of_peak(self) -> float:
-        return self.model_minus_measured_rms_Nmm / self.measurement.peak_torque_Nmm
-
-    def to_dict(self) -> dict:
-        m = self.measurement
-        reachable = self.validation.reachable_stiffness_Nmm_per_rad if self.validation else None
-        return {"measurement": m.source, "kind": "dynamic" if m.dynamic else "static", "points": m.points,
-                "angle_range_deg": [math.degrees(m.angle_rad.min()), math.degrees(m.angle_rad.max())],
-                "peak_torque_Nmm": m.peak_torque_Nmm,
-                "model_minus_measured_rms_Nmm": self.model_minus_measured_rms_Nmm,
-                "model_minus_measured_fraction_of_peak": self.fraction_of_peak,
-                "unloaded_stiffness_range_Nmm_per_rad": list(self.unloaded_stiffness_range_Nmm_per_rad),
-                "reachable_stiffness_Nmm_per_rad": None if reachable is None else list(reachable),
-                "validation": None if self.validation is None else self.validation.to_dict()}
-
-
-def compare_measured(study, curve, measurement: Measurement, direction: int | None = None) -> MeasuredComparison:
-    """The model's ``curve`` against the measured spring (static data as measured, a loop through its
-    elastic part) and the joint of two measured springs, checked like ``validate`` checks the model."""
-    from ..elbow.joint import PRELOAD_GRID_POINTS
-    from ..elbow.validation import validate_joint
-
-    characteristic = measured_characteristic(measurement, curve, direction)
-    angle = measurement.angle_rad
-    low, high = study.analysis.min_angle_rad, study.analysis.max_angle_rad
-    inside = (angle >= low - RANGE_TOLERANCE_RAD) & (angle <= high + RANGE_TOLERANCE_RAD)
-    if not np.any(inside):
-        raise StudyError(f"{measurement.source}: no measured angle inside the study's analysis range")
-    measured = measured_polynomial(measurement)(angle) if measurement.dynamic else measurement.torque_Nmm
-    model = CubicSpline(curve.angle_rad, curve.torque_Nmm)(angle[inside])
-    rms = float(np.sqrt(np.mean((model - measured[inside]) ** 2)))
-    grid = np.linspace(*characteristic.range_rad, PRELOAD_GRID_POINTS)
-    stiffness = 2.0 * characteristic.stiffness(grid)
-    validation = (validate_joint(characteristic, study.material, study.requirements)
-                  if study.requirements is not None else None)
-    return MeasuredComparison(measurement, rms, characteristic, (float(stiffness.min()), float(stiffness.max())),
-                              validation)
-
-
-# --------------------------------------------------------------------------------- joint range (Table 1)
-#: the measured joint stiffness range of seed 000 Table 1 (N*mm/rad)
-TABLE1_STIFFNESS_RANGE_NMM_PER_RAD = (2417.0, 15830.0)
-#: the CTE curve of a joint check is simulated out to +-this (deg): wide enough that the motors,
-#: not the simulated range, bound the preload of a soft spring
-JOINT_SPAN_DEG = 60.0
-#: E factors and thickness points scanned for a single-parameter calibration of the joint range
-JOINT_E_FACTORS = tuple(np.geomspace(0.1, 2.0, 25))
-JOINT_THICKNESS_POINTS = 13
-
-
-@dataclass(frozen=True)
-class JointReach:
-    """Unloaded joint stiffness k = 2 psi'(sigma) over the symmetric preloads sigma the motors can set
-    (|psi(sigma)| <= motor limit; with ``stress_limited`` also peak stress <= limit); N*mm/rad, deg."""
-
-    values: dict
-    low_Nmm_per_rad: float
-    high_Nmm_per_rad: float
-    preload_deg: tuple[float, float]
-    span_deg: tuple[float, float]
-    stress_limited: bool
-
-    @property
-    def ratio(self) -> float:
-        return self.high_Nmm_per_rad / self.low_Nmm_per_rad
-
-    def to_dict(self) -> dict:
-        """Plain values; None where no preload is allowed."""
-        return {"values": self.values,
-                "stiffness_Nmm_per_rad": [_finite(self.low_Nmm_per_rad), _finite(self.high_Nmm_per_rad)],
-                "ratio": _finite(self.ratio), "preload_deg": [_finite(v) for v in self.preload_deg],
-                "simulated_span_deg": list(self.span_deg), "stress_limited": self.stress_limited}
-
-
-def motor_limit_Nmm(study) -> tuple[float, str]:
-    """Torque one motor can hold on its CTE (N*mm): the [elbow] motors through their gears, else
-    requirements.motor_torque_limit_Nmm."""
-    if study.elbow is not None:
-        return study.elbow.motor_torque_limit_Nmm, "[elbow] motor rated torque x gear ratio x efficiency"
-    if study.requirements is not None and study.requirements.motor_torque_limit_Nmm is not None:
-        return study.requirements.motor_torque_limit_Nmm, "requirements.motor_torque_limit_Nmm"
-    raise StudyError("the joint check needs the motors' torque: an [elbow] table or "
-                     "requirements.motor_torque_limit_Nmm")
-
-
-def joint_reach(study, values: dict | None = None, span_deg: float = JOINT_SPAN_DEG,
-                limit_Nmm: float | None = None) -> tuple[JointReach, JointReach]:
-    """(motors only, motors and stress limit) reach of the joint of two CTEs of ``study`` with the
-    calibration ``values`` (parameter name -> value) applied; the curve is simulated to +-``span_deg``.
-    ``limit_Nmm``: the motor torque limit (default :func:`motor_limit_Nmm`; ``math.inf``: none)."""
-    from ..elbow.joint import PRELOAD_GRID_POINTS, CTECharacteristic
-
-    values = dict(values or {})
-    candidate = _with(study, values).replace_analysis(max_angle_rad=math.radians(span_deg),
-                                                      min_angle_rad=-math.radians(span_deg))
-    limit = motor_limit_Nmm(study)[0] if limit_Nmm is None else limit_Nmm
-    factor = study.requirements.stress_safety_factor if study.requirements is not None else 1.0
-    allowed_stress = candidate.material.stress_limit_MPa / factor
-    curve = candidate.torque_curve()
-    cte = CTECharacteristic.from_curve(curve)
-    # the converged run around 0 only (a failed far end leaves the rest usable)
-    preload = np.linspace(*cte.range_rad, 4 * PRELOAD_GRID_POINTS)
-    stiffness = 2.0 * cte.stiffness(preload)
-    motors = np.abs(cte.torque(preload)) <= limit
-    out = []
-    for stress_limited in (False, True):
-        ok = motors & (cte.stress(preload) <= allowed_stress) if stress_limited else motors
-        ok &= _contiguous_around_zero(ok, preload)
-        if not np.any(ok):
-            out.append(JointReach(values, math.nan, math.nan, (math.nan, math.nan),
-                                  tuple(math.degrees(v) for v in cte.range_rad), stress_limited))
-            continue
-        out.append(JointReach(values, float(stiffness[ok].min()), float(stiffness[ok].max()),
-                              (float(math.degrees(preload[ok].min())), float(math.degrees(preload[ok].max()))),
-                              tuple(float(math.degrees(v)) for v in cte.range_rad), stress_limited))
-    return out[0], out[1]
-
-
-def _contiguous_around_zero(ok: np.ndarray, preload: np.ndarray) -> np.ndarray:
-    """The run of allowed preloads that contains (or starts nearest) zero: a motor reaches a preload
-    by turning through every smaller one."""
-    zero = int(np.argmin(np.abs(preload)))
-    keep = np.zeros_like(ok)
-    if not ok[zero]:
-        return keep
-    low = zero
-    while low > 0 and ok[low - 1]:
-        low -= 1
-    high = zero
-    while high < len(ok) - 1 and ok[high + 1]:
-        high += 1
-    keep[low:high + 1] = True
-    return keep
-
-
-def table1_check(study, target=TABLE1_STIFFNESS_RANGE_NMM_PER_RAD, progress=None, e_factors=JOINT_E_FACTORS,
-                 thickness_points: int = JOINT_THICKNESS_POINTS) -> dict:
-    """Can a single calibration parameter bring the joint's reach to the measured ``target`` range?
-
-    For E (scaled 0.1 to 2 times) and the thickness (its valid range), the reach over the preloads the
-    motors can set, motors only and with the stress limit; the value that matches each end of the
-    target and the other end there; the largest max/min ratio any value reaches against the target's."""
-    limit, limit_source = motor_limit_Nmm(study)
-    simulated = joint_reach(study)
-    unlimited = joint_reach(study, limit_Nmm=math.inf)
-    scans = {}
-    h0 = study.cte.thickness_mm
-    h_low, h_high = _bounds(study, "thickness_mm", h0)
-    grids = {"E_MPa": [study.material.E_MPa * f for f in e_factors],
-             "thickness_mm": list(np.linspace(h_low, h_high, thickness_points))}
-    done = 0
-    for name, grid in grids.items():
-        rows = []
-        for value in grid:
-            rows.append(joint_reach(study, {name: float(value)}))
-            done += 1
-            if progress:
-                progress(done)
-        scans[name] = rows
-    labels = ("motors only", "motors and stress limit")
-    findings = {}
-    for name, rows in scans.items():
-        grid = grids[name]
-        finding = {"scan": [{"value": float(v), **{label: r[i].to_dict() for i, label in enumerate(labels)}}
-                            for v, r in zip(grid, rows)]}
-        for i, label in enumerate(labels):
-            reach = [r[i] for r in rows]
-            finding[label] = {
-                "largest_ratio": max((r.ratio for r in reach if math.isfinite(r.ratio)), default=None),
-                "covers_target": [float(v) for v, r in zip(grid, reach)
-                                  if r.low_Nmm_per_rad <= target[0] and r.high_Nmm_per_rad >= target[1]],
-                "nearest_low_end": _nearest(grid, reach, "low_Nmm_per_rad", target[0]),
-                "nearest_high_end": _nearest(grid, reach, "high_Nmm_per_rad", target[1]),
-            }
-        findings[name] = finding
-    return {"target_Nmm_per_rad": list(target), "target_ratio": target[1] / target[0],
-            "motor_limit_Nmm": limit, "motor_limit_source": limit_source, "span_deg": JOINT_SPAN_DEG,
-            "study_values": {"E_MPa": study.material.E_MPa, "thickness_mm": h0},
-            "simulated": {"motors only": simulated[0].to_dict(), "motors and stress limit": simulated[1].to_dict(),
-                          "no motor limit": unlimited[0].to_dict()},
-            "parameters": findings,
-            "single_parameter_can": any(f[label]["covers_target"] for f in findings.values() for label in labels)}
-
-
-def _nearest(grid, reach: list[JointReach], end: str, target: float) -> float | None:
-    """The scanned value whose reach has its ``end`` nearest ``target`` (log distance)."""
-    finite = [(v, r) for v, r in zip(grid, reach) if math.isfinite(getattr(r, end)) and getattr(r, end) > 0]
-    if not finite:
-        return None
-    return float(min(finite, key=lambda item: abs(math.log(getattr(item[1], end) / target)))[0])
