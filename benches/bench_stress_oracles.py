@@ -15,12 +15,17 @@ Mesh levels (elements per H) and wall time per row; stresses in MPa for E = 1000
 import argparse
 import math
 import os
+import sys
 import time
+from pathlib import Path
 
-from ctedesign.continuum.specimens import (ArcSpecimen, FilletSpecimen, converge, curved_bar_hoop_stress_MPa,
-                                           solve_arc, solve_fillet)
-from ctedesign.mechanics.section_stress import (fibre_stresses_MPa, root_stress_concentration,
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from ctedesign.mechanics.section_stress import (fibre_stresses_MPa, root_stress_concentration,  # noqa: E402
                                                 root_tension_concentration)
+from tests.specimens import (ArcSpecimen, FilletSpecimen, converge, curved_bar_hoop_stress_MPa,  # noqa: E402
+                             solve_arc, solve_fillet)
 
 THICKNESS_MM, WIDTH_MM = 1.0, 1.0
 RATIOS = (1.5, 2.0, 3.0, 5.0, 10.0)

@@ -15,12 +15,13 @@ import math
 import numpy as np
 import pytest
 
-from ctedesign.continuum.specimens import (ArcSpecimen, FilletSpecimen, StraightBarSpecimen, converge,
-                                           curved_bar_end_force_MPa, curved_bar_hoop_stress_MPa,
-                                           curved_bar_pure_bending_MPa, solve_arc, solve_fillet, solve_straight_bar)
 from ctedesign.errors import DesignError
 from ctedesign.mechanics.section_stress import (fibre_stresses_MPa, root_stress_concentration,
                                                 root_tension_concentration)
+
+from .specimens import (ArcSpecimen, FilletSpecimen, StraightBarSpecimen, converge, curved_bar_end_force_MPa,
+                        curved_bar_hoop_stress_MPa, curved_bar_pure_bending_MPa, solve_arc, solve_fillet,
+                        solve_straight_bar)
 
 H, B = 1.0, 2.0
 ROTATION = 1e-3

@@ -2,7 +2,7 @@
 
 - Free curl over a strip on an elastic foundation: its limits (free strip, two edge layers).
 - Curved bar: Golovin's plane-elasticity pure bending, and the plane-stress arcs between rigid ends
-  (ctedesign/continuum/specimens.py) with the end effects taken out (two sweeps).
+  (tests/specimens.py) with the end effects taken out (two sweeps).
 - Root layer and bend restraint: the beams of a design between rigid rims, 3D (P2 tetrahedra, half
   the width, ctedesign/continuum/solid.py) against plane stress on the same plane mesh; the beam
   model's wide strip against its plane-stress section must show the same ratio.
@@ -18,7 +18,6 @@ import pytest
 from ctedesign.continuum.mesher import MeshSize, mesh_polygons
 from ctedesign.continuum.plane_stress import PlaneStressModel
 from ctedesign.continuum.solid import SolidModel
-from ctedesign.continuum.specimens import ArcSpecimen, default_sweep_rad, solve_arc
 from ctedesign.errors import CtedesignError
 from ctedesign.geometry import CTEDesign
 from ctedesign.geometry.outline import OutlineOptions, cte_outline
@@ -30,6 +29,7 @@ from ctedesign.report.cte import curve_summary, summary_text
 from ctedesign.study.cte import load_study
 
 from .conftest import STUDIES
+from .specimens import ArcSpecimen, default_sweep_rad, solve_arc
 
 PROBE = 1e-3
 #: a bent beam's rims lie this far inside the outline's ring polygons (twice their chordal tolerance)

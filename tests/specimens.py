@@ -36,8 +36,8 @@ from scipy.spatial import cKDTree
 from skfem import Basis, BilinearForm, ElementTriP2, ElementVector, MeshTri2, asm
 from skfem.helpers import ddot, sym_grad, trace, eye
 
-from ..processes import signal_handlers_kept
-from ..errors import DesignError, SolverError
+from ctedesign.errors import DesignError, SolverError
+from ctedesign.processes import signal_handlers_kept
 
 #: end-effect margin excluded from the "middle" of a bar, along its centre line (in units of H): the
 #: rigid tie's self-equilibrated disturbance of the hoop stress is 7 % at 0.45 H from the end of an
