@@ -23,7 +23,7 @@ its layer; tests/test_layout.py holds the code to this list.
   8  sweep                                    parameter sweeps and their store
   9  report                                   text, JSON, plots and the study document
   10 cli_progress                             the progress line of long commands on stderr
-  11 cli                                      the click commands (thin)
+  11 cli                                      the click commands (thin), by subject
 """
 
 __version__ = "0.1.0"

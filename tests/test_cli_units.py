@@ -10,7 +10,8 @@ import math
 import numpy as np
 import pytest
 
-from ctedesign.cli import ANGLE_UNIT_HELP, AngleType, QuantityType, cli
+from ctedesign.cli import cli
+from ctedesign.cli.types import ANGLE_UNIT_HELP, AngleType, QuantityType
 from ctedesign.errors import StudyError
 from ctedesign.mechanics.cte_statics import neighbour_gap_mm
 from ctedesign.units import parse_quantity

@@ -248,9 +248,9 @@ def test_a_full_disk_at_the_last_file_of_optimize_report_and_verify_leaves_no_fi
             return real(items)
 
         monkeypatch.setattr(fileio, "write_atomic_many", count_then_fail)
-        import ctedesign.cli as cli
+        from ctedesign.cli import output
 
-        monkeypatch.setattr(cli, "write_atomic_many", count_then_fail)
+        monkeypatch.setattr(output, "write_atomic_many", count_then_fail)
     code, _, err = run(capsys, *[str(a).format(d=tmp_path) for a in args])
     assert code == 2 and "No space left on device" in err and "Traceback" not in err, err
     assert sorted(p.name for p in tmp_path.rglob("*")) == ["r"]
