@@ -84,6 +84,21 @@ def test_infeasible_problem_reports_the_blocking_constraint():
     assert result.best.values["cte.thickness_mm"] == pytest.approx(4.35, rel=1e-6)  # least violation
 
 
+def test_a_start_over_the_stress_limit_is_resized_in_H_before_the_local_search():
+    """The paper's TPU spring (rigid roots) under a 6 MPa limit: its start breaks it, and SLSQP
+    starts from H scaled by 0.98 * limit / peak. The bending stress at a given deflection grows
+    about as H (within 5 % here, the stiffening shifts it), so that start meets the limit."""
+    study = load_study(STUDIES / "optimize_thickness_tpu.toml")
+    strict = dataclasses.replace(study, material=dataclasses.replace(study.material, stress_limit_MPa=6.0),
+                                 optimize=dataclasses.replace(study.optimize, max_iterations=3))
+    result = optimize_study(strict)
+    start, sized = result.history[0], result.history[1]
+    assert start.constraints["stress"] < 0
+    H = start.values["cte.thickness_mm"] * 0.98 * 6.0 / start.metrics["peak_stress_MPa"]
+    assert sized.values["cte.thickness_mm"] == pytest.approx(H, rel=1e-9)
+    assert sized.metrics["peak_stress_MPa"] == pytest.approx(0.98 * 6.0, rel=0.05)
+
+
 @pytest.mark.parametrize("change, message", [
     ({"cte.widthmm": [1, 2]}, "unknown design path"),
     ({"cte.control_points[0][0]": [9, 11]}, "end point"),

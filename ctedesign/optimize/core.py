@@ -11,8 +11,11 @@ on whichever problem the study describes (:func:`problem_for`) and returns one
 A candidate that is geometrically invalid or unprintable (the CTEDesign checks) or whose curve does
 not converge (for the wrist: whose transmission cannot be built) is infeasible with constraint
 ``validity`` = -1. ``local`` is SLSQP with
-finite-difference gradients; ``global`` is differential evolution (seeded, optional worker
-processes) on a penalised objective, polished by SLSQP from its best feasible point.
+finite-difference gradients (from the start, or from the start re-sized to the stress limit when
+the problem offers one, :meth:`DesignProblem.stress_sized`; on a fitted model, run again with the
+model fitted about its best design while that leaves the model's box, :meth:`DesignProblem.refit_about`);
+``global`` is differential evolution (seeded, optional worker processes) on a penalised objective,
+polished by SLSQP from its best feasible point.
 """
 
 import math
@@ -118,6 +121,11 @@ class DesignProblem:
 
     def score(self, values: dict, candidate) -> Evaluation:
         raise NotImplementedError
+
+    def stress_sized(self, z, evaluation: Evaluation):
+        """A scaled point near ``z`` that meets the stress limit which ``evaluation`` (of ``z``)
+        breaks, found without a search; None when there is none to offer (the default)."""
+        return None
 
     def refit_about(self, values: dict) -> bool:
         """For a problem evaluated on a fitted model of part of its physics (a CTE's reduced root
@@ -295,7 +303,10 @@ def _search(problem: "DesignProblem", settings, history, evaluate, record, repla
     if starts is not None:
         status, message = _multi_start(problem, history, evaluate, record, replay, starts, settings, step)
     elif settings.method == "local":
-        status, message = _slsqp(problem, evaluate, problem.start, settings.max_iterations, step)
+        # a start that breaks the stress limit: SLSQP starts from it re-sized (one more curve)
+        sized = problem.stress_sized(problem.start, initial)
+        status, message = _slsqp(problem, evaluate, problem.start if sized is None else sized,
+                                 settings.max_iterations, step)
         while problem.model_round < MAX_MODEL_ROUNDS - 1:
             best_so_far = _best(history[first:])
             if best_so_far.error is not None or not problem.refit_about(best_so_far.values):

@@ -29,6 +29,8 @@ from ..elbow.validation import MESH_REFINEMENT, Requirements, validate_joint
 from ..mechanics.cte_statics import MAX_ELEMENTS
 from .core import CONSTRAINT_MARGIN, FEASIBILITY_TOLERANCE, DesignProblem, Evaluation
 
+#: a start over the stress limit is re-sized to this share of the H that would meet it
+STRESS_SIZING = 0.98
 #: searched on reduced root zones, the best design's torque at the design deflection on its direct
 #: zones must lie within this of the reduced zones' (they agree within 1.6 % on nearby designs)
 DIRECT_ZONE_TORQUE_TOLERANCE = 0.03
@@ -149,6 +151,21 @@ class CTEProblem(DesignProblem):
             objective = -margin / self.allowed_stress_MPa
             metrics.update(reachable_stiffness_Nmm_per_rad=[reach_lo, reach_hi], stress_margin_MPa=margin)
         return Evaluation(values, objective, constraints, metrics)
+
+    def stress_sized(self, z, evaluation):
+        """The scaled point of ``z`` with H scaled by the search's stress limit / peak stress (within
+        its bounds) when ``evaluation`` breaks that limit and H is a variable, else None: the bending stress of a spring turned
+        through a given angle grows about as H, so one more curve brings a start near the limit."""
+        peak = evaluation.metrics.get("peak_stress_MPa")
+        if evaluation.error is not None or peak is None or evaluation.constraints.get("stress", 0.0) >= 0:
+            return None
+        values = dict(evaluation.values)
+        if "cte.thickness_mm" not in self.settings.bounds:
+            return None
+        low, high = self.settings.bounds["cte.thickness_mm"]
+        values["cte.thickness_mm"] = min(max(values["cte.thickness_mm"] * STRESS_SIZING * self.search_stress_MPa / peak,
+                                             low), high)
+        return self.scaled(values)
 
     def design_constraints(self, candidate: Study, curve: TorqueCurve) -> dict:
         """The enforced [optimize] design_checks as constraints (>= 0 feasible, relative margins)."""

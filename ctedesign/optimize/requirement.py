@@ -44,8 +44,6 @@ CONTINUUM_TORQUE_TOLERANCE = 0.05
 #: ... and its peak von Mises stress at most this share above the allowed stress (the continuum's
 #: peak at a filleted root or a bend is a local value the beam's section stress averages)
 CONTINUUM_STRESS_TOLERANCE = 0.15
-#: a start over the stress limit is re-sized to this share of the H that would meet it
-STRESS_SIZING = 0.98
 #: SLSQP's finite-difference step (scaled variables) for a design from a requirement: 1 % of each
 #: variable's bounds, well above the mesh round-off of continuum root zones (about 2e-5 of the torque)
 REQUIREMENT_GRADIENT_STEP = 1e-2
@@ -283,19 +281,6 @@ class RequirementProblem(CTEProblem):
                 found.append(f"its plane-stress continuum's peak stress is {angle.continuum_von_mises_MPa:.3g} MPa at "
                              f"{where}, above {limit:.3g} MPa (the allowed stress + {CONTINUUM_STRESS_TOLERANCE:.0%})")
         return found
-
-    def stress_sized(self, z, evaluation):
-        """The scaled point of ``z`` with H scaled by allowed / peak stress (within its bounds) when
-        ``evaluation`` breaks the stress limit, else None: the bending stress of a spring turned
-        through a given angle grows about as H, so one more curve brings a start near the limit."""
-        peak = evaluation.metrics.get("peak_stress_MPa")
-        if evaluation.error is not None or peak is None or evaluation.constraints.get("stress", 0.0) >= 0:
-            return None
-        values = dict(evaluation.values)
-        low, high = self.settings.bounds["cte.thickness_mm"]
-        values["cte.thickness_mm"] = min(max(values["cte.thickness_mm"] * STRESS_SIZING * self.search_stress_MPa / peak,
-                                             low), high)
-        return self.scaled(values)
 
     def _no_room(self, study: Study, screening: Screening) -> RequirementError:
         envelope = self.envelope
