@@ -115,6 +115,18 @@ def test_a_run_with_refits_resumes_to_the_uninterrupted_result(monkeypatch, tmp_
     assert problem.evaluated == 5  # only what the interrupted run had not evaluated
 
 
+def test_a_resized_start_outside_the_box_has_the_model_fitted_about_it(monkeypatch):
+    """A start the problem re-sizes (as a CTE start over the stress limit is re-sized in H) far
+    outside the model's box: the model is fitted about the re-sized start before SLSQP leaves it."""
+    monkeypatch.setattr(ToyFittedProblem, "stress_sized", lambda self, z, evaluation: np.array([0.75, 0.75]))
+    result, problem = _run(monkeypatch)
+    assert result.history[1].values == {"x": 0.75, "y": 0.75}  # SLSQP's first point: the re-sized start
+    # its model was fitted about it: exact there (the first box, about 0.2, would add 2 * 0.45^2)
+    assert result.history[1].objective == pytest.approx(0.05**2 + 0.05**2, abs=1e-12)
+    assert problem.model_round == 1
+    assert result.best.values["x"] == pytest.approx(0.8, abs=1e-4)
+
+
 @pytest.fixture(scope="module")
 def shape_study():
     """The shape study on plane-stress reduced zones (what the default suite affords)."""

@@ -303,8 +303,11 @@ def _search(problem: "DesignProblem", settings, history, evaluate, record, repla
     if starts is not None:
         status, message = _multi_start(problem, history, evaluate, record, replay, starts, settings, step)
     elif settings.method == "local":
-        # a start that breaks the stress limit: SLSQP starts from it re-sized (one more curve)
+        # a start that breaks the stress limit: SLSQP starts from it re-sized (one more curve), on a
+        # fitted model fitted again about the re-sized start when that leaves the model's box
         sized = problem.stress_sized(problem.start, initial)
+        if sized is not None and problem.refit_about(problem.values(sized)):
+            first = len(history)
         status, message = _slsqp(problem, evaluate, problem.start if sized is None else sized,
                                  settings.max_iterations, step)
         while problem.model_round < MAX_MODEL_ROUNDS - 1:
