@@ -16,7 +16,8 @@ from ctedesign.geometry.printability import check_printability
 from ctedesign.optimize.core import optimize_study
 from ctedesign.optimize.requirement import CONTINUUM_TORQUE_TOLERANCE, RequirementError
 from ctedesign.spring.export import export_study
-from ctedesign.study.cte import parse_toml, study_from_dict
+from ctedesign.study.cte import study_from_dict
+from ctedesign.study.reading import parse_toml
 
 ANALYSIS = """
 [analysis]

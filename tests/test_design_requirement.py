@@ -12,7 +12,7 @@ from ctedesign.cli import main
 from ctedesign.optimize.core import TARGET_TOLERANCE, optimize_study
 from ctedesign.optimize.cte import CTEProblem
 from ctedesign.study.cte import load_study, study_from_dict, study_to_toml
-from ctedesign.study.cte import parse_toml
+from ctedesign.study.reading import parse_toml
 
 #: a small envelope (3 beams between 14 and 36 mm, TPU) on a coarse, cheap model: elastic roots (H up
 #: to 0.1 R1 = 1.4 mm), 12 elements, 5 deg steps; the search is short (16 samples, 3 starts, one

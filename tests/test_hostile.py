@@ -145,7 +145,7 @@ def test_hostile_numbers_in_wrist_studies_are_one_line_errors(capsys, tmp_path, 
 
 def test_a_seed_may_be_any_64_bit_integer_but_not_beyond(tmp_path):
     from ctedesign.errors import StudyError
-    from ctedesign.study.cte import parse_toml
+    from ctedesign.study.reading import parse_toml
 
     assert parse_toml("seed = 9223372036854775807\n")["seed"] == 2**63 - 1
     with pytest.raises(StudyError, match="seed is an integer of 20 digits"):
@@ -233,7 +233,7 @@ def test_dev_zero_and_a_fifo_are_refused_at_once(capsys, tmp_path):
 
 
 def test_a_study_file_larger_than_the_bound_is_refused(capsys, tmp_path):
-    from ctedesign.study.cte import MAX_STUDY_BYTES
+    from ctedesign.study.reading import MAX_STUDY_BYTES
 
     study = write(tmp_path, ABS_TEXT + "#" * MAX_STUDY_BYTES + "\n")
     refused(capsys, "curve", study, match=f"larger than a study may be ({MAX_STUDY_BYTES} bytes)")

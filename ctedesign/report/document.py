@@ -26,7 +26,7 @@ from pathlib import Path
 
 from .. import __version__
 from ..checks import verdict_line
-from ..study.cte import _read_toml
+from ..study.reading import _read_toml
 
 #: quick mode: elbow experiments shortened to this (s), and the hysteresis discretisation
 QUICK_ELBOW_DURATION_S = 4.0

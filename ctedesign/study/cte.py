@@ -8,74 +8,39 @@ may be given in ``_deg`` or ``_rad``. Unknown tables or keys are rejected so tha
 silently. Wrist studies have their own loader, :mod:`ctedesign.study.wrist`.
 """
 
-import codecs
 import dataclasses
 import math
 import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import CtedesignError, DesignError, StudyError
-from ..fileio import read_regular_file
-from ..units import check_magnitude
+from ..errors import DesignError, StudyError
 from ..elbow.control import ElbowDevice
 from ..elbow.experiments import ElbowControlSettings
 from ..geometry.cte import SIZE_RANGE_MM, CTEDesign, PrintLimits
-from ..geometry.envelope import RING_RADII, DesignEnvelope
-from ..geometry.outline import BoltCircle, OutlineOptions, root_fillet_radius_mm
+from ..geometry.envelope import DesignEnvelope
+from ..geometry.outline import OutlineOptions, root_fillet_radius_mm
 from ..materials import Material, builtin_material
 from ..mechanics.cte_dynamics import HysteresisSettings
-from ..mechanics.cte_statics import ROOT_MODELS, STRESS_MODELS, AnalysisSettings, TorqueCurve, torque_curve
+from ..mechanics.cte_statics import AnalysisSettings, TorqueCurve, torque_curve
 from ..mechanics.root_zone import CONTINUUM_ROOT_MODELS
-from ..mechanics.wide_section import SECTION_MODELS
 from .optimize_settings import DESIGN_CHECKS, OBJECTIVES, OptimizeSettings
 from .sweep_settings import MAX_SWEEP_POINTS, SweepParameter, SweepSettings
 from ..elbow.validation import Requirements
+from .reading import _angles, _is_number, _number, _pair, _reject_unknown, _table, _whole, load_file
+from .tables import (_CTE_KEYS, _MATERIAL_KEYS, _PRINT_KEYS, _analysis, _cte, _elbow, _elbow_control, _export,
+                     _hysteresis, _material, _requirements, optimize_bounds, optimize_solver_options)
 
 KNOWN_TABLES = ("study", "cte", "material", "analysis", "print", "export", "requirements", "optimize",
                 "sweep", "hysteresis", "elbow", "elbow_control")
 
-_CTE_KEYS = ("beams", "width_mm", "thickness_mm", "control_points", "bore_radius_mm",
-             "inner_ring_radius_mm", "outer_ring_inner_radius_mm", "outer_ring_radius_mm")
-_MATERIAL_KEYS = ("name", "E_MPa", "nu", "stress_limit_MPa", "density_t_per_mm3", "damping_Ns_per_mm",
-                  "retardation_time_s")
-_ANALYSIS_ANGLES = ("max_angle", "min_angle", "step")
-_ANALYSIS_KEYS = tuple(f"{a}_{u}" for a in _ANALYSIS_ANGLES for u in ("deg", "rad")) + (
-    "elements", "bend_refinement_mm", "stress_model", "root_model", "section_model")
-_PRINT_KEYS = ("nozzle_mm", "min_wall_mm", "min_gap_mm")
-_REQUIREMENT_KEYS = ("stiffness_range_Nmm_per_rad", "external_torque_Nmm", "motor_torque_limit_Nmm",
-                     "stress_safety_factor", "range_of_motion_deg", "range_of_motion_rad",
-                     "motor_travel_deg", "motor_travel_rad")
 _OPTIMIZE_KEYS = ("objective", "method", "variables", "design_deflection_deg", "design_deflection_rad",
                   "target_a1_Nmm_per_rad", "target_a2_Nmm_per_rad2", "target_a2_over_a1_per_rad",
                   "target_torque_Nmm", "seed", "max_iterations", "workers", "population", "design_checks",
                   "min_bend_radius_per_thickness", "root_zones", "samples", "starts", "polishes", "gradient_step",
                   "continuum_check", "continuum_mesh_mm")
-_HYSTERESIS_KEYS = ("amplitude_deg", "amplitude_rad", "frequency_Hz", "ramp_cycles", "cycles", "steps_per_cycle",
-                    "elements")
-#: [elbow] key -> (ElbowDevice field, factor to internal units, unit)
-_ELBOW_KEYS = {
-    "forearm_mass_g": ("forearm_mass_t", 1e-6, "g"),
-    "forearm_length_mm": ("forearm_length_mm", 1.0, "mm"),
-    "payload_mass_g": ("payload_mass_t", 1e-6, "g"),
-    "payload_arm_mm": ("payload_arm_mm", 1.0, "mm"),
-    "motor_rotor_inertia_gcm2": ("motor_rotor_inertia_t_mm2", 1e-4, "g*cm^2"),
-    "motor_rated_torque_mNm": ("motor_rated_torque_Nmm", 1.0, "mN*m"),
-    "transmission_efficiency": ("transmission_efficiency", 1.0, ""),
-    "link_damping_Nmms_per_rad": ("link_damping_Nmms_per_rad", 1.0, "N*mm*s/rad"),
-    "gravity_mm_per_s2": ("gravity_mm_per_s2", 1.0, "mm/s^2"),
-}
-_ELBOW_RATIOS = ("gearbox_ratio", "bevel_ratio")
-_ELBOW_CONTROL_NUMBERS = {
-    "position_pole_rad_per_s": "rad/s", "stiffness_pole_rad_per_s": "rad/s", "step_s": "s", "duration_s": "s",
-    "sine_frequency_Hz": "Hz", "sine_ramp_s": "s", "stiffness_initial_Nmm_per_rad": "N*mm/rad",
-    "transition_s": "s", "velocity_noise_rad_per_s": "rad/s"}
-_ELBOW_CONTROL_KEYS = tuple(_ELBOW_CONTROL_NUMBERS) + (
-    "sample_rate_Hz", "sine_amplitude_deg", "sine_amplitude_rad", "position_steps_deg", "position_steps_rad",
-    "stiffness_steps_Nmm_per_rad", "position_noise_deg", "position_noise_rad", "seed", "pole_placement")
 #: sample designs (besides the study's own) of a reduced root zone model, and their Sobol seed
 REDUCED_ZONE_SAMPLES = 16
 REDUCED_ZONE_SEED = 0
@@ -86,13 +51,6 @@ ROOT_ZONE_PROGRESS = {"continuum": "root zones: plane-stress FE of the hub and t
                       "continuum_3d": "root zones: 3D FE of the hub and the outer ring"}
 #: a design path such as ``cte.thickness_mm`` or ``cte.control_points[2][0]``
 _PATH = re.compile(r"^(cte|material)\.([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\]\[(\d+)\])?$")
-_EXPORT_LENGTHS = ("tolerance_mm", "root_fillet_mm", "keyway_width_mm", "keyway_depth_mm",
-                   "protrusion_width_mm", "protrusion_height_mm")
-_EXPORT_ANGLES = ("keyway_angle", "protrusion_angle", "inner_bolt_angle", "outer_bolt_angle")
-_EXPORT_BOLT_LENGTHS = tuple(f"{ring}_bolt_{what}_mm" for ring in ("inner", "outer")
-                             for what in ("diameter", "radius"))
-_EXPORT_KEYS = (_EXPORT_LENGTHS + ("protrusions", "inner_bolts", "outer_bolts") + _EXPORT_BOLT_LENGTHS
-                + tuple(f"{a}_{u}" for a in _EXPORT_ANGLES for u in ("deg", "rad")))
 
 
 @dataclass(frozen=True)
@@ -249,17 +207,6 @@ def load_study(path: str | Path, requirement: bool = False) -> Study:
     return study
 
 
-def load_file(path: str | Path, build):
-    """``build(tables, default_name=stem)`` of a TOML file, keeping its text in ``source_text``;
-    every error is prefixed with the file's path."""
-    path = Path(path)
-    text, data = _read_toml(path)
-    try:
-        return dataclasses.replace(build(data, default_name=path.stem), source_text=text)
-    except CtedesignError as error:
-        raise type(error)(f"{path}: {error}") from None
-
-
 def study_from_dict(data: dict, default_name: str = "study") -> Study:
     """Build a :class:`Study` from the parsed TOML tables."""
     if "transmission" in data and "cte" not in data:
@@ -295,53 +242,6 @@ def study_from_dict(data: dict, default_name: str = "study") -> Study:
     if "sweep" in data:
         study = dataclasses.replace(study, sweep=_sweep(_table(data, "sweep"), study))
     return study
-
-
-def _angle(table: dict, name: str, prefix: str):
-    """Value of ``name_deg`` or ``name_rad`` in radians (None when absent); a list stays a list."""
-    given = [u for u in ("deg", "rad") if f"{name}_{u}" in table]
-    if len(given) == 2:
-        raise StudyError(f"{prefix}: give {name}_deg or {name}_rad, not both")
-    if not given:
-        return None
-    key = f"{name}_{given[0]}"
-    value = table[key]
-    values = value if isinstance(value, list) else [value]
-    if not values or not all(_is_number(v) and math.isfinite(v) for v in values):
-        raise StudyError(f"{prefix}.{key} must be a finite number or a list of them in {given[0]}")
-    converted = [math.radians(v) if given[0] == "deg" else float(v) for v in values]
-    return converted if isinstance(value, list) else converted[0]
-
-
-def _pair(table: dict, key: str, prefix: str, unit: str):
-    value = table[key]
-    if not (isinstance(value, list) and len(value) == 2 and all(_is_number(v) for v in value)):
-        raise StudyError(f"{prefix}.{key} must be [low, high] in {unit}, got {value!r}")
-    return float(value[0]), float(value[1])
-
-
-def _requirements(table: dict) -> Requirements:
-    if not isinstance(table, dict):
-        raise StudyError("[requirements] must be a table")
-    _reject_unknown(table, _REQUIREMENT_KEYS, "requirements.")
-    values = {}
-    if "stiffness_range_Nmm_per_rad" in table:
-        values["stiffness_range_Nmm_per_rad"] = _pair(table, "stiffness_range_Nmm_per_rad", "requirements", "N*mm/rad")
-    for key, unit in (("external_torque_Nmm", "N*mm"), ("motor_torque_limit_Nmm", "N*mm"),
-                      ("stress_safety_factor", "")):
-        if key in table:
-            values[key] = _number(table, key, "requirements.", unit)
-    rom = _angle(table, "range_of_motion", "requirements")
-    if rom is not None:
-        if not (isinstance(rom, list) and len(rom) == 2):
-            raise StudyError("requirements.range_of_motion_deg must be [low, high]")
-        values["range_of_motion_rad"] = tuple(rom)
-    travel = _angle(table, "motor_travel", "requirements")
-    if travel is not None:
-        if isinstance(travel, list):
-            raise StudyError("requirements.motor_travel_deg must be one number")
-        values["motor_travel_rad"] = travel
-    return Requirements(**values)
 
 
 def _optimize(table: dict, study: Study) -> OptimizeSettings:
@@ -414,34 +314,6 @@ def _optimize(table: dict, study: Study) -> OptimizeSettings:
     return OptimizeSettings(**values)
 
 
-def optimize_solver_options(table: dict) -> dict:
-    """The solver keys of an ``[optimize]`` table (method, seed, max_iterations, workers,
-    population), shared by CTE and wrist studies."""
-    values = {}
-    if "method" in table:
-        values["method"] = table["method"]
-    for key in ("seed", "max_iterations", "workers", "population"):
-        if key in table:
-            values[key] = _whole(table, key, "optimize.")
-    return values
-
-
-def optimize_bounds(variables, check_path) -> dict:
-    """``[optimize.variables]`` as path -> (low, high); ``check_path(path)`` raises for a path that
-    cannot be optimised."""
-    if not isinstance(variables, dict) or not variables:
-        raise StudyError("optimize.variables must be a table of design paths with [low, high] bounds, "
-                         'e.g. "cte.thickness_mm" = [0.8, 10.0]')
-    bounds = {}
-    for path in variables:
-        check_path(path)
-        lo, hi = _pair(variables, path, "optimize.variables", "the path's unit")
-        if not lo < hi:
-            raise StudyError(f"optimize.variables.{path}: low must be below high, got [{lo}, {hi}]")
-        bounds[path] = (lo, hi)
-    return bounds
-
-
 def _sweep(table: dict, study: Study) -> SweepSettings:
     _reject_unknown(table, _SWEEP_KEYS, "sweep.")
     parameters = table.get("parameters")
@@ -511,206 +383,6 @@ def _sweep_parameter(path: str, spec, study: Study) -> SweepParameter:
     return SweepParameter(path, values=tuple(float(v) for v in values))
 
 
-def _cte(table: dict, limits: PrintLimits) -> CTEDesign | DesignEnvelope:
-    """The design, or without thickness_mm and control_points the envelope of a requirement."""
-    _reject_unknown(table, _CTE_KEYS, "cte.")
-    design_keys = ("thickness_mm", "control_points")
-    if not any(key in table for key in design_keys):
-        for key in ("beams", "width_mm") + RING_RADII:
-            if key not in table:
-                raise StudyError(f"missing key cte.{key}")
-        return DesignEnvelope(beams=_whole(table, "beams", "cte."), print_limits=limits,
-                              **{k: _number(table, k, "cte.", "mm") for k in ("width_mm",) + RING_RADII})
-    for key in _CTE_KEYS:
-        if key not in table:
-            hint = (" (or leave out both thickness_mm and control_points: a requirement for optimize)"
-                    if key in design_keys else "")
-            raise StudyError(f"missing key cte.{key}{hint}")
-    points = table["control_points"]
-    if not isinstance(points, list) or not all(
-        isinstance(p, list) and len(p) == 2 and all(_is_number(v) for v in p) for p in points
-    ):
-        raise StudyError("cte.control_points must be a list of [r_mm, phi_rad] number pairs")
-    beams = _whole(table, "beams", "cte.")
-    values = {k: _number(table, k, "cte.", "mm") for k in _CTE_KEYS if k.endswith("_mm")}
-    return CTEDesign(beams=beams, control_points=tuple(map(tuple, points)), print_limits=limits, **values)
-
-
-def _material(table: dict) -> Material:
-    _reject_unknown(table, _MATERIAL_KEYS, "material.")
-    units = {"E_MPa": "MPa", "nu": "", "stress_limit_MPa": "MPa", "density_t_per_mm3": "t/mm^3",
-             "damping_Ns_per_mm": "N*s/mm", "retardation_time_s": "s"}
-    overrides = {k: _number(table, k, "material.", units[k]) for k in table if k != "name"}
-    if "name" in table:
-        base = builtin_material(table["name"])
-        if not overrides:
-            return base
-        return dataclasses.replace(base, name=f"{base.name} (modified)", source="study file", **overrides)
-    for key in ("E_MPa", "nu", "stress_limit_MPa"):
-        if key not in overrides:
-            raise StudyError(f"material: give a built-in name or {key} (missing key material.{key})")
-    return Material(name="custom", source="study file", **overrides)
-
-
-def _analysis(table: dict) -> AnalysisSettings:
-    _reject_unknown(table, _ANALYSIS_KEYS, "analysis.")
-    values = _angles(table, _ANALYSIS_ANGLES, "analysis.")
-    if "elements" in table:
-        values["elements"] = _whole(table, "elements", "analysis.")
-    if "bend_refinement_mm" in table:
-        values["bend_refinement_mm"] = _number(table, "bend_refinement_mm", "analysis.", "mm")
-    for key, allowed in (("stress_model", STRESS_MODELS), ("root_model", ROOT_MODELS),
-                         ("section_model", SECTION_MODELS)):
-        if key in table:
-            if table[key] not in allowed:
-                raise StudyError(f"analysis.{key} must be one of {', '.join(repr(m) for m in allowed)}, "
-                                 f"got {table[key]!r}")
-            values[key] = table[key]
-    return AnalysisSettings(**values)
-
-
-def _export(table: dict) -> OutlineOptions:
-    _reject_unknown(table, _EXPORT_KEYS, "export.")
-    values = {k: _number(table, k, "export.", "mm") for k in _EXPORT_LENGTHS if k in table}
-    angles = _angles(table, _EXPORT_ANGLES, "export.")
-    for name in ("keyway_angle_rad", "protrusion_angle_rad"):
-        if name in angles:
-            values[name] = angles[name]
-    if "protrusions" in table:
-        values["protrusions"] = _whole(table, "protrusions", "export.")
-    for ring in ("inner", "outer"):
-        bolts = {}
-        if f"{ring}_bolts" in table:
-            bolts["count"] = _whole(table, f"{ring}_bolts", "export.")
-        for what in ("diameter", "radius"):
-            key = f"{ring}_bolt_{what}_mm"
-            if key in table:
-                bolts[f"{what}_mm"] = _number(table, key, "export.", "mm")
-        if f"{ring}_bolt_angle_rad" in angles:
-            bolts["angle_rad"] = angles[f"{ring}_bolt_angle_rad"]
-        values[f"{ring}_bolts"] = BoltCircle(**bolts)
-    return OutlineOptions(**values)
-
-
-def _angles(table: dict, names: tuple[str, ...], prefix: str) -> dict[str, float]:
-    """Single angles given as ``NAME_deg`` or ``NAME_rad`` (not both), as ``NAME_rad`` in radians."""
-    values = {}
-    for angle in names:
-        value = _angle(table, angle, prefix.rstrip("."))
-        if isinstance(value, list):
-            raise StudyError(f"{prefix}{angle}_deg must be one number")
-        if value is not None:
-            values[f"{angle}_rad"] = value
-    return values
-
-
-def _whole(table: dict, key: str, prefix: str) -> int:
-    value = table[key]
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise StudyError(f"{prefix}{key} must be a whole number, got {value!r}")
-    return value
-
-
-def _hysteresis(table: dict) -> HysteresisSettings:
-    _reject_unknown(table, _HYSTERESIS_KEYS, "hysteresis.")
-    values = {}
-    amplitude = _angle(table, "amplitude", "hysteresis")
-    if amplitude is not None:
-        if isinstance(amplitude, list):
-            raise StudyError("hysteresis.amplitude_deg must be one number")
-        values["amplitude_rad"] = amplitude
-    if "frequency_Hz" in table:
-        values["frequency_Hz"] = _number(table, "frequency_Hz", "hysteresis.", "Hz")
-    for key in ("ramp_cycles", "cycles", "steps_per_cycle", "elements"):
-        if key in table:
-            values[key] = _whole(table, key, "hysteresis.")
-    return HysteresisSettings(**values)
-
-
-def _elbow(table: dict) -> ElbowDevice:
-    _reject_unknown(table, tuple(_ELBOW_KEYS) + _ELBOW_RATIOS, "elbow.")
-    values = {}
-    for key, (name, factor, unit) in _ELBOW_KEYS.items():
-        if key in table:
-            values[name] = _number(table, key, "elbow.", unit) * factor
-    for key in ("forearm_mass_g", "forearm_length_mm", "motor_rotor_inertia_gcm2", "motor_rated_torque_mNm"):
-        if key not in table:
-            raise StudyError(f"missing key elbow.{key}")
-    ratio = 1.0
-    for key in _ELBOW_RATIOS:
-        if key in table:
-            ratio *= _number(table, key, "elbow.", "")
-    return ElbowDevice(gear_ratio=ratio, **values)
-
-
-def _elbow_control(table: dict) -> ElbowControlSettings:
-    _reject_unknown(table, _ELBOW_CONTROL_KEYS, "elbow_control.")
-    values = {key: _number(table, key, "elbow_control.", unit)
-              for key, unit in _ELBOW_CONTROL_NUMBERS.items() if key in table}
-    if "sample_rate_Hz" in table:
-        rate = _number(table, "sample_rate_Hz", "elbow_control.", "Hz")
-        values["sample_rate_Hz"] = None if rate == 0 else rate  # 0: continuous feedback
-    for name in ("sine_amplitude", "position_noise"):
-        value = _angle(table, name, "elbow_control")
-        if isinstance(value, list):
-            raise StudyError(f"elbow_control.{name}_deg must be one number")
-        if value is not None:
-            values[f"{name}_rad"] = value
-    given = [u for u in ("deg", "rad") if f"position_steps_{u}" in table]
-    if len(given) == 2:
-        raise StudyError("elbow_control: give position_steps_deg or position_steps_rad, not both")
-    if given:
-        steps = _pairs(table, f"position_steps_{given[0]}", "[time_s, angle]")
-        values["position_steps_rad"] = tuple((t, math.radians(a) if given[0] == "deg" else a) for t, a in steps)
-    if "stiffness_steps_Nmm_per_rad" in table:
-        values["stiffness_steps_Nmm_per_rad"] = _pairs(table, "stiffness_steps_Nmm_per_rad", "[time_s, N*mm/rad]")
-    if "seed" in table:
-        values["seed"] = _whole(table, "seed", "elbow_control.")
-    if "pole_placement" in table:
-        if not isinstance(table["pole_placement"], str):
-            raise StudyError("elbow_control.pole_placement must be a string (equal_poles or equal_bandwidth)")
-        values["pole_placement"] = table["pole_placement"]
-    return ElbowControlSettings(**values)
-
-
-def _pairs(table: dict, key: str, what: str) -> tuple[tuple[float, float], ...]:
-    value = table[key]
-    if not (isinstance(value, list) and all(
-            isinstance(p, list) and len(p) == 2 and all(_is_number(v) for v in p) for p in value)):
-        raise StudyError(f"elbow_control.{key} must be a list of {what} pairs")
-    return tuple((float(a), float(b)) for a, b in value)
-
-
-def _table(data: dict, name: str, required: bool = True) -> dict:
-    if name not in data:
-        if required:
-            raise StudyError(f"missing table [{name}]")
-        return {}
-    table = data[name]
-    if not isinstance(table, dict):
-        raise StudyError(f"[{name}] must be a table")
-    return table
-
-
-def _reject_unknown(table: dict, known: tuple[str, ...], prefix: str):
-    for key in table:
-        if key not in known:
-            what = "table" if not prefix else "key"
-            raise StudyError(f"unknown {what} {prefix}{key} (known: {', '.join(known)})")
-
-
-def _is_number(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
-
-
-def _number(table: dict, key: str, prefix: str, unit: str) -> float:
-    value = table[key]
-    if not (_is_number(value) and math.isfinite(value)):
-        unit_text = f" in {unit}" if unit else ""
-        raise StudyError(f"{prefix}{key} must be a finite number{unit_text}, got {value!r}")
-    return float(value)
-
-
 def study_to_toml(study: Study, comment: str = "") -> str:
     """The study's source text with its [cte] values replaced by ``study.cte`` (comments kept)."""
     import tomlkit
@@ -735,64 +407,3 @@ def study_to_toml(study: Study, comment: str = "") -> str:
     text = tomlkit.dumps(document)
     return "".join(f"# {line}\n" for line in comment.splitlines()) + text if comment else text
 
-
-#: hard bounds on a study file, named in their errors
-MAX_STUDY_BYTES = 1_000_000
-MAX_NESTING_DEPTH = 8  # tables and arrays inside one another (control_points is 3 deep)
-_INT64 = 2**63
-
-
-def _read_toml(path: Path) -> tuple[str, dict]:
-    """The file's text and its parsed tables, every number in it checked by :func:`check_numbers`;
-    errors name the file. Only a regular file of at most MAX_STUDY_BYTES is read; a UTF-8 byte-order
-    mark (a Windows editor's) is skipped."""
-    raw = read_regular_file(path, MAX_STUDY_BYTES, "a study", "a study is a TOML text file")
-    if raw.startswith(codecs.BOM_UTF8):
-        raw = raw[len(codecs.BOM_UTF8):]
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise StudyError(f"{path}: not a text (UTF-8) study file") from None
-    return text, parse_toml(text, str(path))
-
-
-def parse_toml(text: str, where: str = "study") -> dict:
-    """``tomllib.loads`` with its failures (malformed text, too deep nesting, integers of thousands
-    of digits) as one-line StudyErrors, then :func:`check_numbers`."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise StudyError(f"{where}: malformed TOML: {error}") from None
-    except RecursionError:
-        raise StudyError(f"{where}: tables or arrays nested deeper than {MAX_NESTING_DEPTH} levels") from None
-    except ValueError:  # int() refuses more than sys.get_int_max_str_digits() digits
-        raise StudyError(f"{where}: malformed TOML: an integer with thousands of digits "
-                         "(TOML integers are 64-bit)") from None
-    check_numbers(data, where)
-    return data
-
-
-def check_numbers(data: dict, where: str = "study"):
-    """Refuse, naming the key, nesting deeper than MAX_NESTING_DEPTH, integers beyond TOML's 64-bit
-    range, inf and NaN, and numbers other than 0 outside units.NUMBER_MAGNITUDE (keys named ``seed`` are
-    exempt from the magnitude): every loader can then convert any number to a float safely."""
-    stack = [("", data, 1)]
-    while stack:
-        name, value, depth = stack.pop()
-        if isinstance(value, (dict, list)):
-            if depth > MAX_NESTING_DEPTH:
-                raise StudyError(f"{where}: {name or 'the file'} nests tables or arrays deeper than "
-                                 f"{MAX_NESTING_DEPTH} levels")
-            if isinstance(value, dict):
-                stack.extend((f"{name}.{key}" if name else key, item, depth + 1) for key, item in value.items())
-            else:
-                stack.extend((f"{name}[{i}]", item, depth + 1) for i, item in enumerate(value))
-            continue
-        if not _is_number(value):
-            continue
-        if isinstance(value, int) and not -_INT64 <= value < _INT64:
-            raise StudyError(f"{where}: {name} is an integer of {len(str(abs(value)))} digits, beyond the "
-                             "64-bit range of TOML integers")
-        problem = check_magnitude(float(value))
-        if problem and not (name.rsplit(".", 1)[-1] == "seed" and math.isfinite(value)):
-            raise StudyError(f"{where}: {name} {problem}")

@@ -18,20 +18,8 @@ from pathlib import Path
 
 from ..errors import StudyError
 from .optimize_settings import OptimizeSettings
-from .cte import (
-    _angle,
-    _angles,
-    _is_number,
-    _number,
-    _pair,
-    _read_toml,
-    load_file,
-    _reject_unknown,
-    _table,
-    _whole,
-    optimize_bounds,
-    optimize_solver_options,
-)
+from .reading import _angle, _angles, _is_number, _number, _pair, _read_toml, _reject_unknown, _table, _whole, load_file
+from .tables import optimize_bounds, optimize_solver_options
 from ..wrist.experiments import WristControlSettings
 from ..wrist.control import Calibration
 from ..wrist.kinematics import WristGeometry

@@ -19,7 +19,8 @@ from typing import Iterator
 import numpy as np
 
 from ..errors import DesignError, SolverError, StudyError
-from ..study.cte import MAX_STUDY_BYTES, Study, parse_toml, study_from_dict
+from ..study.cte import Study, study_from_dict
+from ..study.reading import MAX_STUDY_BYTES, parse_toml
 from ..study.sweep_settings import SweepSettings
 
 #: status of a point: computed, geometrically invalid/unprintable, or failed (solver, fit, ...)
