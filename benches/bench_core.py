@@ -55,7 +55,7 @@ from ctedesign.elbow.joint import CTECharacteristic  # noqa: E402
 from ctedesign.elbow.validation import validate_joint  # noqa: E402
 from ctedesign.continuum import root_zones as root_zones_module  # noqa: E402
 from ctedesign.mechanics import cte_statics  # noqa: E402
-from ctedesign.mechanics.cte_statics import AnalysisSettings, BeamModel, BeamSection, torque_curve  # noqa: E402
+from ctedesign.mechanics import AnalysisSettings, BeamModel, BeamSection, torque_curve  # noqa: E402
 from ctedesign.optimize.cte import CTEProblem  # noqa: E402
 from ctedesign.study.cte import load_study  # noqa: E402
 try:

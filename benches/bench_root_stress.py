@@ -28,7 +28,8 @@ from ctedesign.errors import DesignError, SolverError  # noqa: E402
 from ctedesign.continuum.plane_stress import PlaneStressModel  # noqa: E402
 from ctedesign.continuum.root_zones import node_stresses, von_mises_MPa, zone_outline_options  # noqa: E402
 from ctedesign.geometry.outline import cte_outline  # noqa: E402
-from ctedesign.mechanics.cte_statics import BeamModel, BeamSection  # noqa: E402
+from ctedesign.mechanics.beam_section import BeamSection  # noqa: E402
+from ctedesign.mechanics.cte_statics import BeamModel  # noqa: E402
 from ctedesign.mechanics.validity import root_angles_deg  # noqa: E402
 from ctedesign.study.cte import load_study  # noqa: E402
 

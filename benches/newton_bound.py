@@ -234,7 +234,7 @@ def _branch(ref, theta_ref, length, ea, ga, ei, root_k, angles, relative_toleran
 def curve_torques(reference_mm, section, angles_rad, relative_tolerance=1e-8, absolute_tolerance_per_EA=1e-10,
                   root_stiffness_Nmm_per_rad=None):
     """Torque per beam (N*mm) at ``angles_rad`` (ascending, containing 0) for nodes ``reference_mm``
-    (n + 1, 2) and a :class:`ctedesign.mechanics.cte_statics.BeamSection`; both branches from 0
+    (n + 1, 2) and a :class:`ctedesign.mechanics.beam_section.BeamSection`; both branches from 0
     outwards. Roots rigid (None) or elastic, held by rotational springs of that stiffness. The
     default tolerances are the product's Newton tolerances (cte_statics); 0 and 0 converge to
     round-off. Returns (torque, Newton solves)."""

@@ -13,7 +13,7 @@ import pytest
 from ctedesign.cli import cli
 from ctedesign.cli.types import ANGLE_UNIT_HELP, AngleType, QuantityType
 from ctedesign.errors import StudyError
-from ctedesign.mechanics.cte_statics import neighbour_gap_mm
+from ctedesign.mechanics.curve import neighbour_gap_mm
 from ctedesign.units import parse_quantity
 
 from .conftest import STUDIES

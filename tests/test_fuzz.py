@@ -437,9 +437,9 @@ def small_store(tmp_path_factory):
 
 @pytest.fixture
 def cheap_curves(monkeypatch):
-    from ctedesign.mechanics import cte_statics
+    from ctedesign.mechanics import beam_section
 
-    monkeypatch.setattr(cte_statics, "MAX_CURVE_WORK", FUZZ_CURVE_WORK)
+    monkeypatch.setattr(beam_section, "MAX_CURVE_WORK", FUZZ_CURVE_WORK)
     monkeypatch.setenv("CTEDESIGN_PROGRESS_INTERVAL_S", "1e9")  # no progress line, however slow a run
 
 

@@ -80,7 +80,7 @@ def test_elastic_roots_soften_the_thick_tpu_spring_about_as_the_continuum_found(
 
 
 def test_fillets_thicken_only_the_elements_at_the_roots(tpu_study):
-    from ctedesign.mechanics.cte_statics import fillet_profile_mm
+    from ctedesign.mechanics.beam_section import fillet_profile_mm
 
     assert fillet_profile_mm(0.0, 1.5) == pytest.approx(1.5) and fillet_profile_mm(1.5, 1.5) == 0.0
     model = BeamModel(tpu_study.cte, BeamSection.of(tpu_study.cte, tpu_study.material), elements=40,

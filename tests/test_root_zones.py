@@ -13,7 +13,8 @@ import pytest
 
 from ctedesign.continuum import root_zones as zones_module
 from ctedesign.spring.verify import verify_study
-from ctedesign.mechanics.cte_statics import AnalysisSettings, torque_curve
+from ctedesign.mechanics.beam_section import AnalysisSettings
+from ctedesign.mechanics.cte_statics import torque_curve
 from ctedesign.mechanics.root_zone import RootZone
 from ctedesign.study.cte import load_study
 

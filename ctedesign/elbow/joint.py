@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import DesignError
 from ..mechanics.fitting import PolynomialFit, stiffening_direction, working_curve
-from ..mechanics.cte_statics import TorqueCurve
+from ..mechanics.curve import TorqueCurve
 
 #: preload grid points used to map stiffness against preload
 PRELOAD_GRID_POINTS = 301

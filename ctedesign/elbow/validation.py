@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import StudyError
-from ..mechanics.cte_statics import MAX_ELEMENTS
+from ..mechanics.beam_section import MAX_ELEMENTS
 from .joint import PRELOAD_GRID_POINTS, AntagonisticJoint, CTECharacteristic
 from ..materials import Material
 from ..checks import Check, ValidationResult

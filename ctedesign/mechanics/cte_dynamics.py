@@ -28,7 +28,8 @@ from ..errors import DesignError, SolverError
 from .fitting import stiffening_direction
 from ..geometry.cte import CTEDesign
 from ..materials import Material
-from .cte_statics import MAX_ELEMENTS, AnalysisSettings, BeamModel, BeamSection, hub_torque_Nmm
+from .beam_section import MAX_ELEMENTS, AnalysisSettings, BeamSection
+from .cte_statics import BeamModel, hub_torque_Nmm
 
 exu.config.printToConsole = False
 
@@ -58,7 +59,7 @@ class HysteresisSettings:
         cycles: full-amplitude cycles after the ramp (>= 1); the last one is the loop.
         steps_per_cycle: time steps per cycle (>= 40).
         elements: beam elements along the centre line (>= 2).
-        bend_refinement_mm: mesh grading as in :class:`~.cte_statics.AnalysisSettings` (mm/rad).
+        bend_refinement_mm: mesh grading as in :class:`~.beam_section.AnalysisSettings` (mm/rad).
     """
 
     amplitude_rad: float = math.radians(15.0)

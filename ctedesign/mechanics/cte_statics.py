@@ -36,7 +36,6 @@ node whose curvature raises the curved-beam stress noticeably) or ``span``.
 
 import math
 import threading
-from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
@@ -47,15 +46,16 @@ from ..errors import DesignError, SolverError
 from ..geometry.centerline import rotation_matrix
 from ..geometry.cte import CTEDesign
 from ..materials import Material
+from .beam_section import AnalysisSettings, BeamSection, filleted_stiffness_scale, root_rotational_stiffness_Nmm_per_rad
+from .curve import BeamState, TorqueCurve, neighbour_gap_mm
 from .root_zone import CONTINUUM_ROOT_MODELS, RootZone
 from .section_stress import peak_fibre_stress_MPa, root_stress_concentration, root_tension_concentration
-from .validity import BeamValidity, beam_validity
+from .validity import beam_validity
 from .wide_section import SECTION_MODELS, wide_strip_scale
 
 exu.config.printToConsole = False
 
-#: shear correction factor of a rectangular section (Timoshenko)
-RECTANGLE_SHEAR_FACTOR = 5.0 / 6.0
+
 #: Newton relative tolerance of the static solver (residual relative to the first one)
 NEWTON_RELATIVE_TOLERANCE = 1e-8
 #: Newton absolute residual tolerance as a fraction of the axial stiffness EA (N): above the round-off
@@ -63,27 +63,8 @@ NEWTON_RELATIVE_TOLERANCE = 1e-8
 NEWTON_ABSOLUTE_TOLERANCE_PER_EA = 1e-10
 #: a peak stress below this fraction of the limit counts as unstressed (no location reported)
 UNSTRESSED_FRACTION = 1e-9
-#: most output angles a curve may have (a guard against a step typed in the wrong unit; a curve holds
-#: about 50 kB per angle while it is solved, so 5000 angles take about 300 MB)
-MAX_CURVE_POINTS = 5000
-#: most beam elements along a centre line (mesh convergence needs about 40 to 160)
-MAX_ELEMENTS = 2000
-#: most elements x output angles of one curve (about a minute on one core)
-MAX_CURVE_WORK = 2_000_000
 #: continuation gives up on an angle once its sub-step is this fraction of the nominal step
 MIN_STEP_FRACTION = 1.0 / 64.0
-#: how node stress is read from section forces (see module docstring)
-STRESS_MODELS = ("curved_beam", "straight_beam")
-#: how the beam ends are held: clamped in rigid rings, or through the rotational compliance of the
-#: ring material around an elastic root (see :func:`root_rotational_stiffness_Nmm_per_rad`)
-ROOT_MODELS = ("rigid", "elastic") + CONTINUUM_ROOT_MODELS
-#: root rotational stiffness k = ROOT_STIFFNESS_FACTOR * E * B * H^2 (N*mm/rad) of a beam built into
-#: the ring material: O'Donnell's root rotation of a cantilever on an elastic support (W. J.
-#: O'Donnell, "The additional deflection of a cantilever due to the elasticity of the support",
-#: J. Appl. Mech. 27, 1960: theta = 16.67 M / (pi E B H^2)); radial bars between the Table 1 rings
-#: match the plane-stress continuum with it within 2 % for L/H from 10 to 31, where rigid clamps
-#: are 10-22 % too stiff (tests/test_root_compliance.py)
-ROOT_STIFFNESS_FACTOR = math.pi / 16.67
 #: a node is in a "bend" where |kappa| H/2 reaches this (the curved-beam inner-fibre stress is then
 #: about 7 % above the straight-beam value)
 BEND_CURVATURE = 0.1
@@ -93,298 +74,10 @@ SHARP_ROOT_RADIUS_PER_NOZZLE = 0.5
 #: continuum roots without fillets have re-entrant corners, whose stress grows as the mesh is refined
 SHARP_CONTINUUM_ROOTS = ("continuum roots with sharp corners ([export] root_fillet_mm = 0): the root zones' peak "
                          "stress sits in a re-entrant corner and depends on their mesh; give the roots a fillet")
-#: samples per element of the fillet's thickness profile
-FILLET_SAMPLES = 16
 #: half step (rad) of the central difference that gives the tangent stiffness at each output angle:
 #: its truncation error (d^2/6 times the torque's third derivative, about 1e-6 of k) and the Newton
 #: tolerance's share (a residual of about 1e-10 EA over d) are far below what any output shows
 TANGENT_STEP_RAD = 1e-4
-
-
-@dataclass(frozen=True)
-class BeamSection:
-    """Rectangular beam section stiffness (mm, N, MPa)."""
-
-    E_MPa: float
-    G_MPa: float
-    width_mm: float
-    thickness_mm: float
-    density_t_per_mm3: float = 0.0
-    shear_factor: float = RECTANGLE_SHEAR_FACTOR
-    retardation_time_s: float = 0.0
-
-    def __post_init__(self):
-        for name, unit in (("E_MPa", "MPa"), ("G_MPa", "MPa"), ("width_mm", "mm"), ("thickness_mm", "mm")):
-            if not getattr(self, name) > 0:
-                raise DesignError(f"section.{name} must be positive, got {getattr(self, name)} {unit}")
-        if not (self.density_t_per_mm3 >= 0 and self.retardation_time_s >= 0):
-            raise DesignError(f"section density ({self.density_t_per_mm3} t/mm^3) and retardation time "
-                              f"({self.retardation_time_s} s) must be >= 0")
-
-    @classmethod
-    def of(cls, design: CTEDesign, material: Material, **overrides) -> "BeamSection":
-        """Section of ``design``'s beams made of ``material``; keywords override fields. The
-        material's retardation time (0 when unknown) sets the Kelvin-Voigt damping."""
-        values = dict(E_MPa=material.E_MPa, G_MPa=material.G_MPa, width_mm=design.width_mm,
-                      thickness_mm=design.thickness_mm,
-                      density_t_per_mm3=material.density_t_per_mm3,
-                      retardation_time_s=material.retardation_time_s or 0.0)
-        values.update(overrides)
-        return cls(**values)
-
-    @property
-    def area_mm2(self) -> float:
-        return self.width_mm * self.thickness_mm
-
-    @property
-    def poisson_ratio(self) -> float:
-        """nu = E / (2 G) - 1 (-)."""
-        return self.E_MPa / (2.0 * self.G_MPa) - 1.0
-
-    @property
-    def second_moment_mm4(self) -> float:
-        return self.width_mm * self.thickness_mm**3 / 12.0
-
-    @property
-    def bending_stiffness_Nmm2(self) -> float:
-        return self.E_MPa * self.second_moment_mm4
-
-    @property
-    def axial_stiffness_N(self) -> float:
-        return self.E_MPa * self.area_mm2
-
-    @property
-    def shear_stiffness_N(self) -> float:
-        return self.shear_factor * self.G_MPa * self.area_mm2
-
-    @property
-    def bending_damping_Nmm2s(self) -> float:
-        """Kelvin-Voigt bending damping tau_d * EI (N*mm^2*s): moment per curvature rate."""
-        return self.retardation_time_s * self.bending_stiffness_Nmm2
-
-    @property
-    def axial_damping_Ns(self) -> float:
-        """tau_d * EA (N*s): axial force per axial strain rate."""
-        return self.retardation_time_s * self.axial_stiffness_N
-
-    @property
-    def shear_damping_Ns(self) -> float:
-        """tau_d * kGA (N*s): shear force per shear strain rate."""
-        return self.retardation_time_s * self.shear_stiffness_N
-
-    def stress_MPa(self, axial_force_N, moment_Nmm):
-        """Peak fibre stress |N|/A + |M|(H/2)/I (MPa)."""
-        return (np.abs(axial_force_N) / self.area_mm2
-                + np.abs(moment_Nmm) * 0.5 * self.thickness_mm / self.second_moment_mm4)
-
-
-@dataclass(frozen=True)
-class AnalysisSettings:
-    """What to compute: angle range and step (rad) and the mesh.
-
-    Attributes:
-        max_angle_rad: largest counter-clockwise hub rotation (rad), >= 0.
-        min_angle_rad: largest clockwise rotation as a negative number (rad); default -max.
-        step_rad: output angle step (rad).
-        elements: beam elements along the centre line.
-        bend_refinement_mm: node spacing is uniform in s + bend_refinement_mm * (turning angle),
-            so tight bends get more elements (mm per rad; 0 for uniform arc length).
-        stress_model: ``"curved_beam"`` or ``"straight_beam"`` (module docstring).
-        root_model: ``"rigid"`` clamps or ``"elastic"`` roots (ROOT_MODELS).
-        section_model: ``"wide_strip"`` (the part's width and thick bends, :mod:`.wide_section`) or
-            ``"plane_stress"``; None (default): plane stress with rigid clamps (the paper's beam
-            between ideal clamps), the wide strip with every printed root model
-            (:attr:`effective_section_model`).
-    """
-
-    max_angle_rad: float = math.radians(15.0)
-    min_angle_rad: float | None = None
-    step_rad: float = math.radians(1.0)
-    elements: int = 40
-    bend_refinement_mm: float = 6.0
-    stress_model: str = "curved_beam"
-    root_model: str = "elastic"
-    section_model: str | None = None
-
-    def __post_init__(self):
-        if self.min_angle_rad is None:
-            object.__setattr__(self, "min_angle_rad", -self.max_angle_rad)
-        if not (math.isfinite(self.max_angle_rad) and self.max_angle_rad >= 0):
-            raise DesignError(f"analysis.max_angle must be >= 0, got {math.degrees(self.max_angle_rad):g} deg")
-        if not (math.isfinite(self.min_angle_rad) and self.min_angle_rad <= 0):
-            raise DesignError(f"analysis.min_angle must be <= 0, got {math.degrees(self.min_angle_rad):g} deg")
-        if self.max_angle_rad - self.min_angle_rad <= 0:
-            raise DesignError("analysis: the angle range is empty (min_angle = max_angle = 0)")
-        if not (math.isfinite(self.step_rad) and self.step_rad > 0):
-            raise DesignError(f"analysis.step must be positive, got {math.degrees(self.step_rad):g} deg")
-        points = (self.max_angle_rad - self.min_angle_rad) / self.step_rad
-        if points > MAX_CURVE_POINTS:
-            raise DesignError(f"analysis.step = {math.degrees(self.step_rad):g} deg gives {points:.3g} points over the "
-                              f"range; at most {MAX_CURVE_POINTS} (use a larger step)")
-        if isinstance(self.elements, bool) or not isinstance(self.elements, int) or not 2 <= self.elements <= MAX_ELEMENTS:
-            raise DesignError(f"analysis.elements must be a whole number from 2 to {MAX_ELEMENTS}, got {self.elements!r}")
-        if self.elements * points > MAX_CURVE_WORK:
-            raise DesignError(f"analysis: {self.elements} elements x {points:.0f} angle steps exceeds the "
-                              f"{MAX_CURVE_WORK} element-steps a curve may take (use fewer elements or a larger step)")
-        if not (math.isfinite(self.bend_refinement_mm) and self.bend_refinement_mm >= 0):
-            raise DesignError(f"analysis.bend_refinement_mm must be >= 0, got {self.bend_refinement_mm} mm")
-        if self.root_model not in ROOT_MODELS:
-            raise DesignError(f"analysis.root_model must be one of {', '.join(ROOT_MODELS)}, got {self.root_model!r}")
-        if self.stress_model not in STRESS_MODELS:
-            raise DesignError(f"analysis.stress_model must be one of {', '.join(STRESS_MODELS)}, "
-                              f"got {self.stress_model!r}")
-        if self.section_model is not None and self.section_model not in SECTION_MODELS:
-            raise DesignError(f"analysis.section_model must be one of {', '.join(SECTION_MODELS)}, "
-                              f"got {self.section_model!r}")
-
-    @property
-    def effective_section_model(self) -> str:
-        """The section model the curve uses: the one set, or the root model's default."""
-        if self.section_model is not None:
-            return self.section_model
-        return "plane_stress" if self.root_model == "rigid" else "wide_strip"
-
-    def branch(self, limit_rad: float) -> np.ndarray:
-        """Angles 0, step, 2 step, ... up to ``limit_rad`` (either sign), ending on it exactly."""
-        count = max(1, math.ceil(abs(limit_rad) / self.step_rad - 1e-9))  # a step beyond the range: the end
-        angles = np.minimum(np.arange(count + 1) * self.step_rad, abs(limit_rad))
-        return math.copysign(1.0, limit_rad) * angles if limit_rad else np.zeros(1)
-
-    def angles(self) -> np.ndarray:
-        """All output angles, ascending (rad)."""
-        return np.concatenate((self.branch(self.min_angle_rad)[:0:-1], self.branch(self.max_angle_rad)))
-
-
-@dataclass(frozen=True)
-class BeamState:
-    """Equilibrium of one beam at one hub angle."""
-
-    angle_rad: float
-    torque_Nmm: float
-    node_moment_Nmm: np.ndarray
-    node_axial_force_N: np.ndarray
-    node_stress_MPa: np.ndarray
-    strain_energy_Nmm: float
-    node_positions_mm: np.ndarray
-
-
-@dataclass
-class TorqueCurve:
-    """Torque, stiffness and stress of a CTE against hub rotation; arrays ascending in angle.
-
-    Failed points (no convergence) are kept with ``converged`` False and NaN values.
-    ``tangent_stiffness_per_beam_Nmm_per_rad``: dT/dtheta of one beam at each output angle from the
-    model itself (:meth:`BeamModel.tangent_snapshots`), NaN where it could not be solved.
-    """
-
-    angle_rad: np.ndarray
-    torque_per_beam_Nmm: np.ndarray
-    max_stress_MPa: np.ndarray
-    max_stress_arc_mm: np.ndarray
-    strain_energy_per_beam_Nmm: np.ndarray
-    converged: np.ndarray
-    beams: int
-    stress_limit_MPa: float
-    elements: int
-    failures: list[str] = field(default_factory=list)
-    warnings: list[str] = field(default_factory=list)
-    #: where each angle's peak stress sits: "root", "bend", "span" (None: failed or unstressed)
-    max_stress_feature: list[str | None] = field(default_factory=list)
-    stress_model: str = "curved_beam"
-    root_model: str = "elastic"
-    section_model: str = "wide_strip"
-    #: fillet radius (mm) of the roots the stress concentration was taken for (0: none given)
-    root_fillet_mm: float = 0.0
-    #: whether the design lies in the beam model's validity domain, with the numbers
-    validity: BeamValidity | None = None
-    #: largest axial (membrane) strain |N| / EA along the beam at each angle (NaN: failed)
-    max_axial_strain: np.ndarray | None = None
-    tangent_stiffness_per_beam_Nmm_per_rad: np.ndarray | None = None
-    #: clearance (mm) between a deformed beam's faces and its neighbour's at each angle (negative:
-    #: they overlap; NaN: failed; inf: one beam), see :func:`neighbour_gap_mm`
-    neighbour_gap_mm: np.ndarray | None = None
-
-    @property
-    def torque_Nmm(self) -> np.ndarray:
-        """Spring torque: N times the beam torque (N*mm)."""
-        return self.beams * self.torque_per_beam_Nmm
-
-    @property
-    def strain_energy_Nmm(self) -> np.ndarray:
-        """Spring strain energy (N*mm)."""
-        return self.beams * self.strain_energy_per_beam_Nmm
-
-    @property
-    def stiffness_Nmm_per_rad(self) -> np.ndarray:
-        """Tangent stiffness dT/dtheta of the spring (N*mm/rad) at each output angle: the model's own
-        (a central difference of half step :data:`TANGENT_STEP_RAD` about the solved state, the same
-        for any output step); where that is missing, second-order finite differences over the
-        converged output points (NaN where a neighbour failed)."""
-        stiffness = np.full_like(self.torque_per_beam_Nmm, np.nan)
-        ok = np.flatnonzero(self.converged)
-        if len(ok) >= 3:
-            # contiguous converged runs only: a failed point must not be differenced across
-            for run in np.split(ok, np.flatnonzero(np.diff(ok) > 1) + 1):
-                if len(run) >= 3:
-                    stiffness[run] = np.gradient(self.torque_Nmm[run], self.angle_rad[run], edge_order=2)
-        if self.tangent_stiffness_per_beam_Nmm_per_rad is not None:
-            tangent = self.beams * self.tangent_stiffness_per_beam_Nmm_per_rad
-            stiffness = np.where(np.isfinite(tangent), tangent, stiffness)
-        return stiffness
-
-    @property
-    def all_converged(self) -> bool:
-        return bool(np.all(self.converged))
-
-    def at(self, angle_rad: float) -> int:
-        """Index of the output angle closest to ``angle_rad``."""
-        return int(np.argmin(np.abs(self.angle_rad - angle_rad)))
-
-    def touching_angles_rad(self) -> tuple[float | None, float | None]:
-        """The hub angles (rad), clockwise and counterclockwise, nearest 0 at which the deformed
-        beams touch their neighbours (None: not within the range). The model has no contact: past
-        them the curve is not physical."""
-        if self.neighbour_gap_mm is None:
-            return None, None
-        touching = np.flatnonzero(self.neighbour_gap_mm <= 0)
-        below, above = touching[self.angle_rad[touching] < 0], touching[self.angle_rad[touching] >= 0]
-        return (float(self.angle_rad[below.max()]) if len(below) else None,
-                float(self.angle_rad[above.min()]) if len(above) else None)
-
-    def peak_stress_MPa(self) -> float:
-        """Largest peak stress over the converged range (MPa)."""
-        return float(np.nanmax(self.max_stress_MPa)) if np.any(self.converged) else float("nan")
-
-    def to_dict(self) -> dict:
-        """Plain-Python view with unit-suffixed keys; NaN becomes None (JSON null)."""
-
-        def clean(values):
-            return [None if not np.isfinite(v) else float(v) for v in values]
-
-        return {
-            "angle_rad": clean(self.angle_rad),
-            "angle_deg": clean(np.degrees(self.angle_rad)),
-            "torque_Nmm": clean(self.torque_Nmm),
-            "torque_per_beam_Nmm": clean(self.torque_per_beam_Nmm),
-            "stiffness_Nmm_per_rad": clean(self.stiffness_Nmm_per_rad),
-            "max_stress_MPa": clean(self.max_stress_MPa),
-            "max_stress_arc_mm": clean(self.max_stress_arc_mm),
-            "max_stress_feature": list(self.max_stress_feature),
-            "strain_energy_Nmm": clean(self.strain_energy_Nmm),
-            "converged": [bool(c) for c in self.converged],
-            "stress_limit_MPa": self.stress_limit_MPa,
-            "stress_model": self.stress_model,
-            "root_model": self.root_model,
-            "section_model": self.section_model,
-            "root_fillet_mm": self.root_fillet_mm,
-            "validity": None if self.validity is None else self.validity.to_dict(),
-            "max_axial_strain": None if self.max_axial_strain is None else clean(self.max_axial_strain),
-            "neighbour_gap_mm": None if self.neighbour_gap_mm is None else clean(self.neighbour_gap_mm),
-            "beams": self.beams,
-            "elements": self.elements,
-            "failures": list(self.failures),
-            "warnings": list(self.warnings),
-        }
 
 
 class BeamModel:
@@ -823,60 +516,10 @@ class BeamModel:
         return np.array(out)
 
 
-def neighbour_gap_mm(positions_mm: np.ndarray, beams: int, thickness_mm: float) -> np.ndarray:
-    """Clearance (mm) between neighbouring deformed beams at k equilibria: the smallest distance
-    between beam 0's centre-line polyline (k, n, 2) and the same turned by 2 pi / beams about the
-    centre (every beam deforms alike), less H; negative where the faces overlap. The polyline runs
-    through the beam nodes, so the figure is as fine as the beam mesh."""
-    positions = np.asarray(positions_mm, float)
-    if beams < 2:
-        return np.full(len(positions), np.inf)
-    neighbour = positions @ rotation_matrix(2.0 * math.pi / beams).T
-    gaps = np.empty(len(positions))
-    for k, (points, other) in enumerate(zip(positions, neighbour)):
-        gaps[k] = min(_polyline_distance_mm(points, other), _polyline_distance_mm(other, points))
-    return gaps - thickness_mm
-
-
-def _polyline_distance_mm(points: np.ndarray, polyline: np.ndarray) -> float:
-    """Smallest distance (mm) from ``points`` (n, 2) to the segments of ``polyline`` (m, 2)."""
-    start, along = polyline[:-1], np.diff(polyline, axis=0)
-    offset = points[:, None, :] - start[None, :, :]
-    fraction = np.clip(np.sum(offset * along, axis=2) / np.maximum(np.sum(along**2, axis=1), 1e-300), 0.0, 1.0)
-    return float(np.sqrt(np.min(np.sum((offset - fraction[..., None] * along) ** 2, axis=2))))
-
-
 def hub_torque_Nmm(hub_mm, fx_N, fy_N, moment_Nmm):
     """Torque about the centre applied to the inner ring by the hub clamp, from the clamp's constraint
     forces (Lagrange multipliers) and the hub node position (sign pinned by the tests)."""
     return moment_Nmm + hub_mm[0] * fy_N - hub_mm[1] * fx_N
-
-
-def root_rotational_stiffness_Nmm_per_rad(section: BeamSection, root_thickness_mm: float) -> float:
-    """Rotational stiffness (N*mm/rad) of an elastic beam root in its ring, ROOT_STIFFNESS_FACTOR
-    E B H_root^2, with H_root the beam's width at the ring face (H plus both fillets)."""
-    return ROOT_STIFFNESS_FACTOR * section.E_MPa * section.width_mm * root_thickness_mm**2
-
-
-def fillet_profile_mm(distance_mm, fillet_mm: float):
-    """Height (mm) a fillet of radius ``fillet_mm`` adds to one beam face at ``distance_mm`` from the
-    ring face: the circle tangent to both, r - sqrt(r^2 - (r - d)^2) for d < r, else 0."""
-    if fillet_mm <= 0:
-        return np.zeros_like(np.asarray(distance_mm, dtype=float))
-    d = np.clip(np.asarray(distance_mm, dtype=float), 0.0, fillet_mm)
-    return fillet_mm - np.sqrt(fillet_mm**2 - (fillet_mm - d) ** 2)
-
-
-def filleted_stiffness_scale(node_arc_mm: np.ndarray, thickness_mm: float, fillet_mm: float,
-                          samples: int = FILLET_SAMPLES) -> dict[str, np.ndarray]:
-    """Per element of the nodes at ``node_arc_mm``, the bending and axial stiffness factors of the
-    filleted beam (H + 2 fillet heights, both faces) over the uniform one: the harmonic mean of
-    (H(s)/H)^3 and of H(s)/H over the element, sampled at ``samples`` points."""
-    start, end = node_arc_mm[:-1, None], node_arc_mm[1:, None]
-    s = start + (end - start) * (np.arange(samples) + 0.5) / samples
-    distance = np.minimum(s, node_arc_mm[-1] - s)
-    ratio = 1.0 + 2.0 * fillet_profile_mm(distance, fillet_mm) / thickness_mm
-    return {"bending": 1.0 / np.mean(ratio**-3, axis=1), "axial": 1.0 / np.mean(1.0 / ratio, axis=1)}
 
 
 def node_features(curvature_1_per_mm: np.ndarray, thickness_mm: float) -> np.ndarray:
@@ -1004,3 +647,4 @@ def torque_curve(design: CTEDesign, material: Material, settings: AnalysisSettin
         tangent_stiffness_per_beam_Nmm_per_rad=tangent,
         neighbour_gap_mm=gap,
     )
+

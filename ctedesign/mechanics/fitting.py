@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DesignError, SolverError
-from .cte_statics import TorqueCurve
+from .curve import TorqueCurve
 
 #: points of the grid on which a polynomial fit's stiffness floor is first enforced
 MONOTONE_GRID_POINTS = 201

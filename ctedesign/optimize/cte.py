@@ -21,12 +21,12 @@ from ..errors import CtedesignError, StudyError
 from ..mechanics.fitting import fit_curve, stiffening_direction
 from ..elbow.joint import CTECharacteristic
 from ..geometry.printability import check_printability
-from ..mechanics.cte_statics import TorqueCurve
+from ..mechanics.curve import TorqueCurve
 from ..mechanics.validity import bend_margin
 from ..study.cte import Study
 from ..study.optimize_settings import REDUCED_ZONE_BOX
 from ..elbow.validation import MESH_REFINEMENT, Requirements, validate_joint
-from ..mechanics.cte_statics import MAX_ELEMENTS
+from ..mechanics.beam_section import MAX_ELEMENTS
 from .core import CONSTRAINT_MARGIN, FEASIBILITY_TOLERANCE, DesignProblem, Evaluation
 
 

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from ..mechanics.cte_statics import TorqueCurve
+from ..mechanics.curve import TorqueCurve
 from ..study.cte import Study
 from ..units import finite_or_none
 from .common import HUB_ROTATION_LABEL, _fmt, _png, limit_line, outside_legend

@@ -5,7 +5,7 @@ import io
 
 import numpy as np
 
-from ..mechanics.cte_statics import TorqueCurve
+from ..mechanics.curve import TorqueCurve
 from .common import HUB_ROTATION_LABEL, _png, limit_line
 
 

@@ -8,7 +8,7 @@ from ..mechanics.fitting import PolynomialFit, fit_curve, stiffening_direction
 from ..elbow.joint import CTECharacteristic
 from ..mechanics.cte_dynamics import (DampingIdentification, HysteresisLoop, HysteresisSettings, identify_damping,
                                      simulate_hysteresis)
-from ..mechanics.cte_statics import TorqueCurve
+from ..mechanics.curve import TorqueCurve
 from ..mechanics.root_zone import CONTINUUM_ROOT_MODELS
 from ..study.cte import Study
 

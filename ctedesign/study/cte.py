@@ -24,7 +24,9 @@ from ..geometry.envelope import DesignEnvelope
 from ..geometry.outline import OutlineOptions, root_fillet_radius_mm
 from ..materials import Material, builtin_material
 from ..mechanics.cte_dynamics import HysteresisSettings
-from ..mechanics.cte_statics import AnalysisSettings, TorqueCurve, torque_curve
+from ..mechanics.beam_section import AnalysisSettings
+from ..mechanics.cte_statics import torque_curve
+from ..mechanics.curve import TorqueCurve
 from ..mechanics.root_zone import CONTINUUM_ROOT_MODELS
 from .optimize_settings import DESIGN_CHECKS, OBJECTIVES, OptimizeSettings
 from .sweep_settings import MAX_SWEEP_POINTS, SweepParameter, SweepSettings

@@ -14,7 +14,7 @@ from ..geometry.envelope import RING_RADII, DesignEnvelope
 from ..geometry.outline import BoltCircle, OutlineOptions
 from ..materials import Material, builtin_material
 from ..mechanics.cte_dynamics import HysteresisSettings
-from ..mechanics.cte_statics import ROOT_MODELS, STRESS_MODELS, AnalysisSettings
+from ..mechanics.beam_section import ROOT_MODELS, STRESS_MODELS, AnalysisSettings
 from ..mechanics.wide_section import SECTION_MODELS
 from ..elbow.validation import Requirements
 from .reading import _angle, _angles, _is_number, _number, _pair, _pairs, _reject_unknown, _whole
