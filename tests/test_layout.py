@@ -142,3 +142,18 @@ def test_the_checks_can_fail():
 @pytest.mark.parametrize("layer_line", ["  2  checks geometry", "  11 cli"])
 def test_the_layer_table_parses(layer_line):
     assert all(name in declared_layers() for name in layer_line.split()[1:])
+
+
+#: longest module of the package, and of the command line (lines)
+MAX_MODULE_LINES = 700
+MAX_CLI_MODULE_LINES = 300
+
+
+def test_no_module_holds_more_than_one_room():
+    """Every module fits its work: none longer than MAX_MODULE_LINES, none of the command line longer
+    than MAX_CLI_MODULE_LINES (a module that grows past them is split by subject)."""
+    lengths = {path.relative_to(PACKAGE.parent).as_posix(): len(path.read_text().splitlines())
+               for path in PACKAGE.rglob("*.py")}
+    assert {p: n for p, n in lengths.items() if n > MAX_MODULE_LINES} == {}
+    assert {p: n for p, n in lengths.items() if p.startswith("ctedesign/cli/") and n > MAX_CLI_MODULE_LINES} == {}
+    assert len(lengths) > 80  # the walk found the package
