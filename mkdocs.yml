@@ -21,6 +21,8 @@ markdown_extensions:
   - tables
   - toc:
       permalink: true
+  - pymdownx.betterem:       # N*mm is a unit, not emphasis
+      smart_enable: all
   - pymdownx.superfences
   - pymdownx.details
   - pymdownx.snippets:
