@@ -12,6 +12,9 @@ theme:
     - content.code.copy
     - toc.follow
 
+extra_css:
+  - stylesheets/extra.css
+
 hooks:
   - tools/mkdocs_hooks.py
 
@@ -26,7 +29,7 @@ markdown_extensions:
   - pymdownx.superfences
   - pymdownx.details
   - pymdownx.snippets:
-      base_path: [docs/examples]
+      base_path: [docs/examples, studies]   # command outputs; the shipped study files
       check_paths: true
   - mkdocs-click
 
