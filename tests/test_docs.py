@@ -49,3 +49,19 @@ def test_the_unit_of_a_key_is_read_from_its_name():
                                  "motor_gain_per_s", "beams", "sine_frequency_Hz", "mass_kg")] == [
         "N*mm/rad", "N*mm/rad^2", "MPa", "1/s", "", "Hz", "kg"]
 
+
+def test_the_readme_is_a_short_guide_with_links_into_the_site():
+    text = README.read_text(encoding="utf-8")
+    assert len(text.splitlines()) <= 300
+    for page in re.findall(r"\]\((docs/[^)#]+)", text):
+        assert (REPO / page).exists(), page
+
+
+def test_the_readme_gives_install_main_job_and_tests_as_one_command_each():
+    text = README.read_text(encoding="utf-8")
+    blocks = re.findall(r"```sh\n(.*?)```", text, re.S)
+    assert 'python3 -m venv .venv && .venv/bin/pip install -e ".[test,cad]"\n' in blocks
+    assert ".venv/bin/ctedesign validate studies/elbow_tpu_printable.toml\n" in blocks
+    assert '.venv/bin/python -m pytest -m "not slow"\n' in blocks
+    ci = (REPO / ".ci" / "run").read_text(encoding="utf-8")
+    assert 'pip install --quiet -e ".[test,cad]"' in ci and '.venv/bin/python -m pytest -m "not slow"' in ci

@@ -70,6 +70,8 @@ def test_readme_code_fences_are_balanced_and_alone_on_their_line():
 
 
 def test_readme_lists_gmsh_system_packages_next_to_the_install():
-    install = README.read_text(encoding="utf-8").split("## Daily commands")[0]
+    text = README.read_text(encoding="utf-8")
+    assert "## Install" in text and "## The main job" in text
+    install = text.split("## Install")[1].split("## The main job")[0]
     for package in set(mesher.GMSH_SYSTEM_LIBRARIES.values()) - {"libgomp1"}:
         assert package in install
