@@ -29,7 +29,7 @@ from ctedesign.geometry.cte import SIZE_RANGE_MM, CTEDesign, PrintLimits  # noqa
 from ctedesign.geometry.outline import BoltCircle, OutlineOptions  # noqa: E402
 from ctedesign.materials import Material  # noqa: E402
 from ctedesign.mechanics.cte_dynamics import MAX_TIME_STEPS, HysteresisSettings  # noqa: E402
-from ctedesign.mechanics.cte_statics import MAX_CURVE_POINTS, MAX_ELEMENTS, AnalysisSettings  # noqa: E402
+from ctedesign.mechanics.beam_section import MAX_CURVE_POINTS, MAX_ELEMENTS, AnalysisSettings  # noqa: E402
 from ctedesign.study import cte as cte_loader  # noqa: E402
 from ctedesign.study import wrist as wrist_loader  # noqa: E402
 from ctedesign.study.optimize_settings import OptimizeSettings  # noqa: E402
@@ -172,26 +172,25 @@ def unit_of(key: str) -> str:
 def recorded_keys() -> dict[tuple[str, str], tuple[str, ...]]:
     """(study kind, table) -> the keys its loader accepts: the loaders' own lists, recorded while
     every shipped study loads (a table no shipped study has is an error here)."""
-    recorded = {}
-    real = cte_loader._reject_unknown
+    recorded, kind = {}, ["cte"]
+    modules = [m for name, m in sorted(sys.modules.items())
+               if name.startswith("ctedesign.study.") and hasattr(m, "_reject_unknown")]
+    real = modules[0]._reject_unknown
 
-    def recording(kind):
-        def reject_unknown(table, known, prefix):
-            name = prefix.rstrip(".")
-            if name.startswith("sweep.parameters."):
-                name = "sweep.parameters.PATH"
-            elif prefix == "":
-                name = ""
-            recorded.setdefault((kind, name), tuple(known))
-            return real(table, known, prefix)
-        return reject_unknown
+    def reject_unknown(table, known, prefix):
+        name = prefix.rstrip(".")
+        if name.startswith("sweep.parameters."):
+            name = "sweep.parameters.PATH"
+        recorded.setdefault((kind[0], name), tuple(known))
+        return real(table, known, prefix)
 
     with contextlib.ExitStack() as stack:
-        for module, kind in ((cte_loader, "cte"), (wrist_loader, "wrist")):
+        for module in modules:  # every study module that checks keys, wherever the check is imported
             stack.callback(setattr, module, "_reject_unknown", module._reject_unknown)
-            module._reject_unknown = recording(kind)
+            module._reject_unknown = reject_unknown
         for path in sorted(STUDIES.glob("*.toml")):
-            if wrist_loader.is_wrist_study(path):
+            kind[0] = "wrist" if wrist_loader.is_wrist_study(path) else "cte"
+            if kind[0] == "wrist":
                 wrist_loader.load_wrist_study(path)
             else:
                 cte_loader.load_study(path, requirement=True)
