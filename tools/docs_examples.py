@@ -94,7 +94,7 @@ EXAMPLES = (
                                   "sweep-report sweep_small --top 5"), slow=True),
     # the tutorial: a new spring from its requirement to the printed, validated part
     Example("tutorial_optimize", _split("optimize studies/design_tpu.toml --out my_spring.toml",
-                                        "validate my_spring.toml",
+                                        "curve my_spring.toml --check",
                                         "verify my_spring.toml",
                                         "export my_spring.toml --stl my_spring.stl --3mf my_spring.3mf"),
             slow=True),
