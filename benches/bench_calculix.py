@@ -13,7 +13,14 @@ and outer rim with u_z = 0 too), torques doubled.
 
 With --fillets the study's root fillets are kept (the geometry `export` writes).
 
-Run: python benches/bench_calculix.py [--study studies/elbow_tpu.toml] [--mesh-size 1.09] [--angles=-15,15] [--3d] [--fillets]
+With --beam the beam model's curve (the study's own models) stands beside CalculiX instead of the
+product's continuum on the same mesh (which is then not solved), and CalculiX's peak von Mises
+stress (its nodal stresses, extrapolated from the integration points) is printed too. The angles of
+one sign run in one CalculiX job, one step each, smallest first. --keep DIR keeps the decks and
+CalculiX's output files there.
+
+Run: python benches/bench_calculix.py [--study studies/elbow_tpu.toml] [--mesh-size 1.09] [--angles=-15,15] [--3d]
+     [--layers 2] [--fillets] [--beam] [--keep DIR]
 """
 
 import argparse
@@ -38,8 +45,8 @@ ROOT = Path(__file__).resolve().parent.parent
 SECTION_MM = 0.1
 
 
-def deck(model, study, angle_rad: float, law: str, increment: float = 0.05) -> str:
-    """CalculiX input of the plane-stress model at one hub angle."""
+def deck(model, study, angles_rad, law: str, increment: float = 0.05) -> str:
+    """CalculiX input of the plane-stress model: one step to each hub angle in turn."""
     mesh = model.mesh
     scalar = Basis(mesh, ElementTriP2())
     nodes = scalar.doflocs.T
@@ -69,17 +76,11 @@ def deck(model, study, angle_rad: float, law: str, increment: float = 0.05) -> s
         lines += ["*HYPERELASTIC, NEO HOOKE", f"{mu / 2:.10g}, {2 / K:.10g}"]
     else:
         lines += ["*ELASTIC", f"{material.E_MPa:.10g}, {material.nu:.10g}"]
-    lines += ["*SOLID SECTION, ELSET=EALL, MATERIAL=M", f"{SECTION_MM:.10g}",
-              "*STEP, NLGEOM, INC=1000", "*STATIC", f"{increment:g}, 1.0, 1e-6, {increment:g}", "*BOUNDARY", "CLAMP, 1, 2, 0"]
-    c, s = math.cos(angle_rad), math.sin(angle_rad)
-    for i in hub:
-        px, py = nodes[i]
-        lines += [f"{i + 1}, 1, 1, {c * px - s * py - px:.12g}", f"{i + 1}, 2, 2, {s * px + c * py - py:.12g}"]
-    lines += ["*NODE PRINT, NSET=HUB", "U, RF", "*END STEP"]
-    return "\n".join(lines) + "\n"
+    lines += ["*SOLID SECTION, ELSET=EALL, MATERIAL=M", f"{SECTION_MM:.10g}"]
+    return "\n".join(lines + _steps(nodes, hub, angles_rad, increment, ["CLAMP, 1, 2, 0"])) + "\n"
 
 
-def solid_deck(model, study, angle_rad: float, law: str, increment: float = 0.05) -> str:
+def solid_deck(model, study, angles_rad, law: str, increment: float = 0.05) -> str:
     """CalculiX input (C3D10) of the half-width 3D model: symmetry plane z = 0 (u_z = 0), bore rim
     rotated rigidly (u_z = 0), outer rim clamped."""
     from skfem import ElementTetP2
@@ -117,33 +118,72 @@ def solid_deck(model, study, angle_rad: float, law: str, increment: float = 0.05
         lines += ["*HYPERELASTIC, NEO HOOKE", f"{mu / 2:.10g}, {2 / K:.10g}"]
     else:
         lines += ["*ELASTIC", f"{material.E_MPa:.10g}, {material.nu:.10g}"]
-    lines += ["*SOLID SECTION, ELSET=EALL, MATERIAL=M", "*STEP, NLGEOM, INC=1000", "*STATIC",
-              f"{increment:g}, 1.0, 1e-6, {increment:g}", "*BOUNDARY", "CLAMP, 1, 3, 0", "SYM, 3, 3, 0", "HUB, 3, 3, 0"]
-    c, s = math.cos(angle_rad), math.sin(angle_rad)
-    for i in hub:
-        px, py, _ = nodes[i]
-        lines += [f"{i + 1}, 1, 1, {c * px - s * py - px:.12g}", f"{i + 1}, 2, 2, {s * px + c * py - py:.12g}"]
-    lines += ["*NODE PRINT, NSET=HUB", "U, RF", "*END STEP"]
-    return "\n".join(lines) + "\n"
+    lines += ["*SOLID SECTION, ELSET=EALL, MATERIAL=M"]
+    fixed = ["CLAMP, 1, 3, 0", "SYM, 3, 3, 0", "HUB, 3, 3, 0"]
+    return "\n".join(lines + _steps(nodes, hub, angles_rad, increment, fixed)) + "\n"
 
 
-def read_torque(dat: str, nodes: np.ndarray) -> float:
-    """Moment about the z axis (N*mm) of the hub reactions at their displaced positions (last
-    increment of the .dat file)."""
-    blocks, current = {}, None
-    for line in dat.splitlines():
+def _steps(nodes, hub, angles_rad, increment: float, fixed: list[str]) -> list[str]:
+    """One NLGEOM step to each hub angle in turn (the hub rim's exact rigid rotation), the hub's
+    displacements and reactions printed at the end of each step, nodal stresses in the .frd."""
+    lines = []
+    for angle_rad in angles_rad:
+        lines += ["*STEP, NLGEOM, INC=1000", "*STATIC", f"{increment:g}, 1.0, 1e-6, {increment:g}", "*BOUNDARY"]
+        lines += fixed
+        c, s = math.cos(angle_rad), math.sin(angle_rad)
+        for i in hub:
+            px, py = nodes[i][:2]
+            lines += [f"{i + 1}, 1, 1, {c * px - s * py - px:.12g}", f"{i + 1}, 2, 2, {s * px + c * py - py:.12g}"]
+        lines += ["*NODE PRINT, NSET=HUB, FREQUENCY=1000", "U, RF", "*NODE FILE, FREQUENCY=1000", "S", "*END STEP"]
+    return lines
+
+
+def read_torques(dat: str, nodes: np.ndarray) -> list[float]:
+    """Moment about the z axis (N*mm) of the hub reactions at their displaced positions, one per
+    printed block pair of the .dat file (the end of each step)."""
+    torques, blocks, current = [], {}, None
+    for line in dat.splitlines() + [""]:  # the last block ends with the file
         words = line.split()
         if "for set HUB" in line:
             current = blocks["U" if words[0] == "displacements" else "RF"] = {}
         elif current is not None and words and words[0].isdigit():
             current[int(words[0])] = np.array([float(v) for v in words[1:3]])  # x, y components
-        elif not words:
-            current = None if current else current
-    torque = 0.0
-    for node, (fx, fy) in blocks["RF"].items():
-        x, y = nodes[node - 1][:2] + blocks["U"][node]
-        torque += x * fy - y * fx
-    return torque
+        elif not words and current:
+            current = None
+            if "U" in blocks and "RF" in blocks:
+                torque = 0.0
+                for node, (fx, fy) in blocks["RF"].items():
+                    x, y = nodes[node - 1][:2] + blocks["U"][node]
+                    torque += x * fy - y * fx
+                torques.append(torque)
+                blocks = {}
+    return torques
+
+
+def read_peak_von_mises(frd: str) -> list[float]:
+    """Largest von Mises stress (MPa) of CalculiX's nodal stresses, one per STRESS block of the .frd
+    file (fixed columns: node in 10, six components in 12 characters each)."""
+    peaks, block = [], None
+    for line in frd.splitlines():
+        if line.startswith(" -4  STRESS"):
+            block = []
+        elif block is not None and line.startswith(" -1"):
+            block.append([float(line[13 + 12 * k:25 + 12 * k]) for k in range(6)])
+        elif block is not None and line.startswith(" -3"):
+            sxx, syy, szz, sxy, syz, szx = np.array(block).T
+            peaks.append(float(np.max(np.sqrt(0.5 * ((sxx - syy) ** 2 + (syy - szz) ** 2 + (szz - sxx) ** 2)
+                                                + 3 * (sxy ** 2 + syz ** 2 + szx ** 2)))))
+            block = None
+    return peaks
+
+
+def run_ccx(text: str, folder: Path, name: str) -> tuple[str, str, float]:
+    """Run CalculiX on one deck in ``folder``: (.dat text, .frd text, seconds)."""
+    (folder / f"{name}.inp").write_text(text)
+    start = time.perf_counter()
+    subprocess.run(["ccx", name], cwd=folder, check=True, capture_output=True,
+                   env={"OMP_NUM_THREADS": "1", "PATH": "/usr/bin:/bin"})
+    return (folder / f"{name}.dat").read_text(), (folder / f"{name}.frd").read_text(), time.perf_counter() - start
 
 
 def main():
@@ -157,6 +197,9 @@ def main():
     parser.add_argument("--increment", type=float, default=0.05,
                         help="CalculiX's largest load increment (fraction of the step)")
     parser.add_argument("--fillets", action="store_true", help="keep the study's root fillets (default: sharp roots)")
+    parser.add_argument("--beam", action="store_true",
+                        help="compare with the beam model's curve (not the product's continuum) and print the peak stress")
+    parser.add_argument("--keep", help="folder to keep the decks and CalculiX's output files in")
     args = parser.parse_args()
     if shutil.which("ccx") is None:
         raise SystemExit("error: ccx not found (apt-get install calculix-ccx)")
@@ -169,28 +212,47 @@ def main():
 
         model = build_solid_model(study, args.mesh_size, args.layers, law)
         nodes, write, factor, kind = Basis(model.mesh, ElementTetP2()).doflocs.T, solid_deck, 2.0, "3D (half width)"
+        kind += f", {args.layers} layers"
     else:
         model = build_model(study, args.mesh_size, law=law)
         nodes, write = Basis(model.mesh, ElementTriP2()).doflocs.T, deck
         factor, kind = study.cte.width_mm / SECTION_MM, "plane stress"
     angles = [float(a) for a in args.angles.split(",")]
     start = time.perf_counter()
-    ours = model.nonlinear([math.radians(a) for a in angles], math.radians(5.0))
+    if args.beam:
+        analysis = dataclasses.replace(study.analysis, step_rad=math.radians(0.5))
+        beam = study.torque_curve(analysis)
+        ours = {a: (beam.torque_Nmm[beam.at(math.radians(a))], beam.max_stress_MPa[beam.at(math.radians(a))])
+                for a in angles}
+        label = "beam model"
+    else:
+        states = model.nonlinear([math.radians(a) for a in angles], math.radians(5.0))
+        ours = {a: (math.nan, math.nan) if s is None else (s.torque_Nmm, s.max_von_mises_MPa) for a, s in zip(angles, states)}
+        label = "ctedesign continuum"
     ours_s = time.perf_counter() - start
     roots = f"root fillets {study.root_fillet_mm:g} mm" if args.fillets else "sharp roots"
-    print(f"{study.name}, {law}, {kind}, fine size {args.mesh_size:g} mm, {model.dofs} dofs, {roots}")
-    print(f"{'angle deg':>9} {'ctedesign N*mm':>15} {'CalculiX N*mm':>14} {'diff %':>7} {'ccx s':>6}")
-    for angle, state in zip(angles, ours):
-        with tempfile.TemporaryDirectory() as folder:
-            (Path(folder) / "job.inp").write_text(write(model, study, math.radians(angle), law, args.increment))
-            start = time.perf_counter()
-            subprocess.run(["ccx", "job"], cwd=folder, check=True, capture_output=True,
-                           env={"OMP_NUM_THREADS": "1", "PATH": "/usr/bin:/bin"})
-            ccx_s = time.perf_counter() - start
-            theirs = read_torque((Path(folder) / "job.dat").read_text(), nodes) * factor
-        mine = math.nan if state is None else state.torque_Nmm
-        print(f"{angle:9.2f} {mine:15.2f} {theirs:14.2f} {100 * (mine / theirs - 1):7.2f} {ccx_s:6.1f}")
-    print(f"ctedesign non-linear solves: {ours_s:.1f} s (all angles)")
+    print(f"{study.name}, {law}, {kind}, fine size {args.mesh_size:g} mm, {model.dofs} dofs, {roots}; "
+          f"CalculiX against the {label}")
+    print(f"{'angle deg':>9} {'ours N*mm':>11} {'CalculiX N*mm':>14} {'diff %':>7} {'ours MPa':>9} {'ccx MPa':>8} "
+          f"{'diff %':>7} {'ccx s':>6}")
+    keep = Path(args.keep) if args.keep else None
+    if keep:
+        keep.mkdir(parents=True, exist_ok=True)
+    for sign in (-1, 1):
+        group = sorted((a for a in angles if a * sign > 0), key=abs)
+        if not group:
+            continue
+        text = write(model, study, [math.radians(a) for a in group], law, args.increment)
+        name = f"{study.name}_{'3d' if args.solid else 'ps'}_{args.mesh_size:g}mm_{'neg' if sign < 0 else 'pos'}"
+        with tempfile.TemporaryDirectory() as scratch:
+            dat, frd, ccx_s = run_ccx(text, keep or Path(scratch), name)
+        torques = [t * factor for t in read_torques(dat, nodes)]
+        stresses = read_peak_von_mises(frd)
+        for angle, theirs, peak in zip(group, torques, stresses):
+            mine, mine_stress = ours[angle]
+            print(f"{angle:9.2f} {mine:11.2f} {theirs:14.2f} {100 * (mine / theirs - 1):7.2f} {mine_stress:9.3f} "
+                  f"{peak:8.3f} {100 * (mine_stress / peak - 1):7.2f} {ccx_s / len(group):6.1f}")
+    print(f"{label}: {ours_s:.1f} s (all angles)")
 
 
 if __name__ == "__main__":
