@@ -66,10 +66,11 @@ def test_the_printable_spring_is_within_its_stress_limit(plane_section_curve):
 
 def test_the_wide_strip_reads_the_printable_spring_stiffer_and_more_stressed(printable_curve, plane_section_curve):
     # optimised with the plane-stress section and the earlier root zones for a peak of 8 MPa; the
-    # zones' converged root stress and the wide-strip section now put it at 9.09 and 9.18 MPa
+    # zones' converged root stress and the wide-strip section (the width, the curved bar's bending
+    # and neutral axis) now put it at 9.09 and 9.44 MPa
     assert plane_section_curve.peak_stress_MPa() < printable_curve.peak_stress_MPa() < 8.0 * 1.2
     i = printable_curve.at(math.radians(7.5))
-    assert 1.01 < printable_curve.torque_Nmm[i] / plane_section_curve.torque_Nmm[i] < 1.03  # measured 1.018
+    assert 1.03 < printable_curve.torque_Nmm[i] / plane_section_curve.torque_Nmm[i] < 1.06  # measured 1.042
 
 
 def test_the_printable_spring_passes_validate_with_the_elbow_requirements(printable, printable_curve, tpu_study):

@@ -206,13 +206,16 @@ def test_continuum_roots_keep_torque_the_derivative_of_strain_energy(printable):
 
 
 def test_continuum_roots_agree_with_the_continuum_of_the_printed_spring(printable):
-    """The beam model with continuum roots against the neo-Hookean plane-stress continuum of the
-    whole printed part (fine size H/4): within 5 % in torque (the issue's bound; measured at most
-    4.6 %) and 12 % in peak stress (the issue's: 15 %; measured at most 9.6 %) at +-7.5 and +-15 deg."""
-    result = verify_study(printable, ANGLES, fine_mm=printable.cte.thickness_mm / 4, refine=False)
+    """The beam model in plane stress (plane-stress continuum roots, the curved bar's section plane
+    stress through the width) against the neo-Hookean plane-stress continuum of the whole printed
+    part (fine size H/4) at +-7.5 and +-15 deg: within 3 % in torque (measured +0.69 / +0.72 / +2.44 /
+    +1.36 %; 4.6 % at most with the beam on the centre line) and 8 % in peak stress (measured at most
+    5.7 %; the issue's bounds: 5 and 15 %)."""
+    plane = printable.replace_analysis(root_model="continuum", section_model="curved_bar")
+    result = verify_study(plane, ANGLES, fine_mm=printable.cte.thickness_mm / 4, refine=False)
     for row in result.angles:
-        assert abs(row.torque_difference) <= 0.05, (row.angle_rad, row.torque_difference)
-        assert abs(row.continuum_von_mises_MPa / row.beam_stress_MPa - 1) <= 0.12, row.to_dict()
+        assert abs(row.torque_difference) <= 0.03, (row.angle_rad, row.torque_difference)
+        assert abs(row.continuum_von_mises_MPa / row.beam_stress_MPa - 1) <= 0.08, row.to_dict()
     assert result.agrees
     elastic = printable.replace_analysis(root_model="elastic").torque_curve()
     misses = [row.continuum_torque_Nmm / elastic.torque_Nmm[elastic.at(row.angle_rad)] - 1 for row in result.angles]

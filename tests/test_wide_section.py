@@ -25,7 +25,7 @@ from ctedesign.geometry.outline import OutlineOptions, cte_outline
 from ctedesign.materials import Material
 from ctedesign.mechanics import AnalysisSettings, torque_curve
 from ctedesign.mechanics.wide_section import (bend_free_fraction, curved_bar_bending_factor, free_curl_fraction,
-                                              wide_strip_scale)
+                                              neutral_axis_offset_mm, wide_strip_scale)
 from ctedesign.report.cte import curve_summary, summary_text
 from ctedesign.study.cte import load_study
 
@@ -224,5 +224,17 @@ def test_section_model_is_a_study_key_and_the_summary_names_it(tmp_path):
     assert curve.section_model == "plane_stress"
     assert "plane-stress section" in summary_text(curve_summary(curve))
     path.write_text(text.replace("elements = 40", 'elements = 40\nsection_model = "3d"', 1))
-    with pytest.raises(CtedesignError, match="analysis.section_model must be one of 'wide_strip', 'plane_stress'"):
+    with pytest.raises(CtedesignError, match="analysis.section_model must be one of 'wide_strip', 'curved_bar', 'plane_stress'"):
         load_study(path)
+
+
+def test_the_neutral_axis_is_winkler_bachs_and_lies_towards_the_centre_of_curvature():
+    # R = 7 mm, H = 3.5 mm: r_n = H / ln(8.75 / 5.25) = 6.85175 mm
+    assert neutral_axis_offset_mm(np.array([1 / 7.0, -1 / 7.0]), 3.5) == pytest.approx(
+        [7.0 - 3.5 / math.log(8.75 / 5.25), -(7.0 - 3.5 / math.log(8.75 / 5.25))], rel=1e-12)
+    # the series meets the closed form at t = 0.02, and tends to H^2 / (12 R)
+    H, t = 1.0, 0.02
+    below, above = neutral_axis_offset_mm(np.array([2 * t / H * (1 - 1e-9), 2 * t / H]), H)
+    assert below == pytest.approx(above, rel=1e-6)
+    assert neutral_axis_offset_mm(np.array([1e-4]), 2.0)[0] == pytest.approx(4.0 * 1e-4 / 12.0, rel=1e-6)
+    assert neutral_axis_offset_mm(np.array([0.0]), 2.0)[0] == 0.0

@@ -50,7 +50,7 @@ from ..materials import Material
 from .root_zone import CONTINUUM_ROOT_MODELS, RootZone
 from .section_stress import peak_fibre_stress_MPa, root_stress_concentration, root_tension_concentration
 from .validity import BeamValidity, beam_validity
-from .wide_section import SECTION_MODELS, wide_strip_scale
+from .wide_section import SECTION_MODELS, curved_bar_scale, neutral_axis_offset_mm, wide_strip_scale
 
 exu.config.printToConsole = False
 
@@ -191,7 +191,8 @@ class AnalysisSettings:
             so tight bends get more elements (mm per rad; 0 for uniform arc length).
         stress_model: ``"curved_beam"`` or ``"straight_beam"`` (module docstring).
         root_model: ``"rigid"`` clamps or ``"elastic"`` roots (ROOT_MODELS).
-        section_model: ``"wide_strip"`` (the part's width and thick bends, :mod:`.wide_section`) or
+        section_model: ``"wide_strip"`` (the part's width and thick bends, :mod:`.wide_section`),
+            ``"curved_bar"`` (the thick bends alone, plane stress through the width) or
             ``"plane_stress"``; None (default): plane stress with rigid clamps (the paper's beam
             between ideal clamps), the wide strip with every printed root model
             (:attr:`effective_section_model`).
@@ -421,10 +422,15 @@ class BeamModel:
         else:  # the beam runs between the cut sections of the two root zones
             u = line.graded_parameters(self.elements, self.bend_refinement_mm,
                                        (self.root_zones[0].arc_mm, self.root_zones[1].arc_mm))
-        self.reference_mm = line.point(u)
         self.reference_tangent = line.tangent(u)
         self.node_arc_mm = line.arc_length(u)
         self.node_curvature_1_per_mm = line.curvature(u)
+        # the beam's line: the centre line, or the curved bar's neutral axis (.wide_section), on the
+        # centre line at both ends (the rings' and the root zones' reference points)
+        self.node_offset_mm = np.zeros(len(u))
+        if section_model != "plane_stress":
+            self.node_offset_mm[1:-1] = neutral_axis_offset_mm(self.node_curvature_1_per_mm[1:-1], section.thickness_mm)
+        self.reference_mm = line.point(u) + self.node_offset_mm[:, None] * _left_normals(self.reference_tangent)
         self.element_length_mm = np.linalg.norm(np.diff(self.reference_mm, axis=0), axis=1)
         self.stress_model = stress_model
         self.root_fillet_mm = root_fillet_mm
@@ -442,6 +448,8 @@ class BeamModel:
                                     section.width_mm, section.thickness_mm, nu)
             scale.update(bending=scale["bending"] * wide["bending"], axial=scale["axial"] * wide["axial"])
             root_factor = 1.0 / (1.0 - nu**2)  # the ring around a root: plane strain through the width
+        elif section_model == "curved_bar":  # the curved bar's bending alone, plane stress through the width
+            scale.update(bending=scale["bending"] * curved_bar_scale(self.node_curvature_1_per_mm, section.thickness_mm))
         self._stiffness_scale = scale
         self.root_stiffness_Nmm_per_rad = (
             root_factor * root_rotational_stiffness_Nmm_per_rad(section, section.thickness_mm + 2.0 * fillet)
@@ -727,7 +735,13 @@ class BeamModel:
         energy = 0.5 * np.sum(density * self.element_length_mm, axis=1)
         if self.root_stiffness_Nmm_per_rad is not None:  # the two root springs store M^2 / (2 k)
             energy = energy + 0.5 * (node_moment[:, 0] ** 2 + node_moment[:, -1] ** 2) / self.root_stiffness_Nmm_per_rad
-        stress = self.node_stress_MPa(node_axial, node_moment)
+        # the section's stress from its moment about the centroid, which lies node_offset_mm to the
+        # right of the beam's line (the normal turned with the node)
+        normal, cos, sin = _left_normals(t), np.cos(rotation), np.sin(rotation)
+        centroid_x = positions[..., 0] - self.node_offset_mm * (cos * normal[:, 0] - sin * normal[:, 1])
+        centroid_y = positions[..., 1] - self.node_offset_mm * (sin * normal[:, 0] + cos * normal[:, 1])
+        centroid_moment = -moment + (centroid_x - hub[..., 0]) * fy - (centroid_y - hub[..., 1]) * fx
+        stress = self.node_stress_MPa(node_axial, centroid_moment)
         if self.root_zones is not None:
             motions = self._root_zone_motions(coordinates, hub_node[:, 0])
             for zone, motion, node in zip(self.root_zones, motions, (0, -1)):
@@ -865,6 +879,12 @@ def fillet_profile_mm(distance_mm, fillet_mm: float):
         return np.zeros_like(np.asarray(distance_mm, dtype=float))
     d = np.clip(np.asarray(distance_mm, dtype=float), 0.0, fillet_mm)
     return fillet_mm - np.sqrt(fillet_mm**2 - (fillet_mm - d) ** 2)
+
+
+def _left_normals(tangents: np.ndarray) -> np.ndarray:
+    """Unit normals (n, 2) to the left of tangents (n, 2)."""
+    unit = tangents / np.linalg.norm(tangents, axis=1)[:, None]
+    return np.column_stack((-unit[:, 1], unit[:, 0]))
 
 
 def filleted_stiffness_scale(node_arc_mm: np.ndarray, thickness_mm: float, fillet_mm: float,

@@ -27,12 +27,25 @@ Both restraints together: psi = psi_root * psi_bend. A thick bend also bends dif
 itself: plane elasticity (Golovin's curved bar) puts its pure-bending stiffness per length of centre
 line at EI (1 - 2 t^2 / 15 - ...), t = H / (2 R): 0.93 EI at R = 1.5 H/2 (:func:`curved_bar_bending_factor`).
 Winkler's A e R puts it 16 % above EI there; the plane-stress arcs between rigid ends side with the
-elasticity solution (tests/test_wide_section.py). The model
-is the beam's centre line with EI and EA of each element scaled by these factors (series means over
-the element), on Exudyn's geometrically exact beam.
+elasticity solution (tests/test_wide_section.py).
 
-``section_model``: ``"wide_strip"`` (this module) or ``"plane_stress"`` (EI and EA of the plane
-section, the paper's beam model).
+A curved bar's extension is coupled with its bending: its fibres' lengths grow with their radius,
+so a moment stretches the centroid's line, and the fibre that bending leaves unstretched (the neutral
+axis of Winkler-Bach's curved bar) lies nearer the centre of curvature, at r_n = H / ln(r_o / r_i),
+e = R - r_n = H^2 / (12 R) (1 + 4 t^2 / 15 + ...) inside the centroid (:func:`neutral_axis_offset_mm`).
+A straight-beam element laid on the centroid's line misses that coupling; laid on the neutral axis
+it carries it: the axial force then acts there. On the printable TPU spring (B/H 2.9, bends to R =
+4 H/2, the beam meeting its continuum root zones), the plane-stress beam against the plane-stress
+part at small strain: -5.3 % on the centroid's line, -1.7 % on the neutral axis; a radial centre line
+(no bend) -0.9 % (tests/test_curved_beam_gap.py). The section's stress is taken about the centroid.
+
+The model is the beam on that line with EI and EA of each element scaled by these factors (series
+means over the element), on Exudyn's geometrically exact beam.
+
+``section_model``: ``"wide_strip"`` (this module: the width, the curved bar's bending and neutral
+axis), ``"curved_bar"`` (the curved bar's bending and neutral axis, plane stress through the width:
+the plane-stress part's beam) or ``"plane_stress"`` (EI and EA of the plane section on the centre
+line, the paper's beam model).
 """
 
 import numpy as np
@@ -40,7 +53,7 @@ import numpy as np
 from .validity import MIN_BEND_RADIUS_PER_HALF_THICKNESS
 
 #: how a beam's section stiffness is read (module docstring)
-SECTION_MODELS = ("wide_strip", "plane_stress")
+SECTION_MODELS = ("wide_strip", "curved_bar", "plane_stress")
 #: the root's boundary layer of held curl: psi_root = 1 - (1 - H/B) exp(-(d / (this * B))^2) (fitted
 #: to the 3D strip oracle, tests/test_wide_section.py)
 ROOT_LAYER_PER_WIDTH = 0.45
@@ -99,6 +112,32 @@ def curved_bar_bending_factor(curvature_1_per_mm, thickness_mm: float) -> np.nda
     log = np.log1p(tc) - np.log1p(-tc)
     out[curved] = 3.0 * (4.0 * tc**2 - (1.0 - tc**2) ** 2 * log**2) / (16.0 * tc**4)
     return out.reshape(kappa.shape)
+
+
+def neutral_axis_offset_mm(curvature_1_per_mm, thickness_mm: float) -> np.ndarray:
+    """Signed distance (mm) from the centroid's line to a rectangular curved bar's neutral axis of
+    bending, towards the centre of curvature (the sign of ``curvature_1_per_mm``, positive to the
+    left of the tangent): e = R - H / ln((1 + t) / (1 - t)) with t = H / (2 R), R t^2 / 3 (1 + 4 t^2 / 15)
+    below t = 0.02 (module docstring); bends tighter than the validity domain's R = 1.5 H/2 are taken
+    at that radius."""
+    kappa = np.asarray(curvature_1_per_mm, dtype=float)
+    t = np.atleast_1d(np.minimum(0.5 * thickness_mm * np.abs(kappa), 1.0 / MIN_BEND_RADIUS_PER_HALF_THICKNESS))
+    # e / (H / 2) = (1 - 2 t / L) / t
+    out = t / 3.0 * (1.0 + 4.0 * t**2 / 15.0)
+    curved = t >= 0.02
+    tc = t[curved]
+    out[curved] = (1.0 - 2.0 * tc / (np.log1p(tc) - np.log1p(-tc))) / tc
+    return (0.5 * thickness_mm * out * np.sign(np.atleast_1d(kappa))).reshape(kappa.shape)
+
+
+def curved_bar_scale(node_curvature_1_per_mm: np.ndarray, thickness_mm: float,
+                     samples: int = PROFILE_SAMPLES) -> np.ndarray:
+    """Per element of the nodes with centre-line curvature ``node_curvature_1_per_mm``: its bending
+    stiffness over EI by Golovin's curved bar alone (series mean, curvature interpolated linearly)."""
+    fraction = (np.arange(samples) + 0.5) / samples
+    kappa = node_curvature_1_per_mm[:-1, None] + (node_curvature_1_per_mm[1:, None]
+                                                  - node_curvature_1_per_mm[:-1, None]) * fraction
+    return 1.0 / np.mean(1.0 / curved_bar_bending_factor(kappa, thickness_mm), axis=1)
 
 
 def wide_strip_scale(node_arc_mm: np.ndarray, node_curvature_1_per_mm: np.ndarray, length_mm: float,
