@@ -148,8 +148,9 @@ def test_3d_zones_converge_through_the_width(printable, monkeypatch):
     fine = printable.replace_analysis(root_model="continuum_3d", step_rad=math.radians(5.0)).torque_curve()
     zones_module._cached_root_zones.cache_clear()
     assert np.allclose(coarse.torque_Nmm, fine.torque_Nmm, rtol=2e-3, atol=1e-3)
-    assert np.all(fine.max_stress_MPa <= coarse.max_stress_MPa * (1 + 1e-3))
-    assert np.allclose(coarse.max_stress_MPa, fine.max_stress_MPa, rtol=0.06)
+    loaded = coarse.angle_rad != 0  # at 0 deg the stress is the solver's round-off
+    assert np.all(fine.max_stress_MPa[loaded] <= coarse.max_stress_MPa[loaded] * (1 + 1e-3))
+    assert np.allclose(coarse.max_stress_MPa[loaded], fine.max_stress_MPa[loaded], rtol=0.06)
 
 
 def test_the_cut_lies_past_the_oblique_filleted_root(printable, zones):
