@@ -307,8 +307,10 @@ def test_zone_root_stress_agrees_with_the_whole_part_over_thin_springs(root_stre
 def test_verify_3d_referees_the_printed_spring_on_a_converged_mesh_at_four_angles():
     """`verify --3d` as the referee: its 3D mesh study converges (measured: 6644.2, 6564.4, 6535.3
     N*mm/rad on the 7, 3.5, 1.75 mm plane meshes), the shipped spring's torques at -15, -7.5, +7.5
-    and +15 deg lie 0-7 % above the beam model (CalculiX's 3D: +2.1 to +6.5 %), and the tangent
-    stiffness is reported at 0 deg (3D +7.8 % on the beam model) and at both range ends."""
+    and +15 deg lie 0-7 % above the beam model (CalculiX's converged 3D: +0.1 / +0.7 / +2.9 / +1.2 %
+    above the beam on the curved bar's neutral axis; +3.5 to +5.3 % with the beam on the centre
+    line), and the tangent stiffness is reported at 0 deg (3D 6535 against the beam's 6376 N*mm/rad)
+    and at both range ends. Passed on this model in 1460 s."""
     study = load_study(STUDIES / "elbow_tpu_printable.toml")
     result = verify_study(study, np.radians([-15.0, -7.5, 7.5, 15.0]), solid=True)
     assert result.model == "3D" and result.converged_mesh and len(result.solid_refinement) >= 2
