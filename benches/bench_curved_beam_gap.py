@@ -10,7 +10,7 @@ width nor the 3D zones enter:
 2. the shipped spring with its root zones cut further along the beam (the cut's margin beyond the
    clean section, in H): the continuum takes over more of the beam;
 3. circular arcs (centre-line radius R, thickness H, sweep) clamped at one end, the other end moved
-   rigidly: the plane-stress continuum's end stiffness (ctedesign.continuum.specimens.solve_arc)
+   rigidly: the plane-stress continuum's end stiffness (tests/specimens.py, solve_arc)
    against the curved Timoshenko beam's (Castigliano: bending, axial and shear energy, shear factor
    5/6), the product's beam element reproduces the latter.
 
@@ -19,18 +19,22 @@ Run: python benches/bench_curved_beam_gap.py
 
 import dataclasses
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
 from scipy.integrate import quad
 
-import ctedesign.continuum.root_zones as root_zones_module
-from ctedesign.continuum.specimens import ArcSpecimen, solve_arc
-from ctedesign.spring.verify import build_model
-from ctedesign.mechanics.cte_statics import RECTANGLE_SHEAR_FACTOR
-from ctedesign.study.cte import load_study
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
 
-STUDIES = Path(__file__).resolve().parent.parent / "studies"
+import ctedesign.continuum.root_zones as root_zones_module  # noqa: E402
+from ctedesign.mechanics.beam_section import RECTANGLE_SHEAR_FACTOR  # noqa: E402
+from ctedesign.spring.verify import build_model  # noqa: E402
+from ctedesign.study.cte import load_study  # noqa: E402
+from tests.specimens import ArcSpecimen, solve_arc  # noqa: E402
+
+STUDIES = ROOT / "studies"
 PROBE_RAD = math.radians(1.0)
 #: the plane-stress continuum's fine size over H (the spring's k0 changes by 0.03 % from H/4)
 FINE_PER_THICKNESS = 1.0 / 8.0
