@@ -6,9 +6,9 @@ CalculiX: C3D10, NLGEOM, neo-Hookean (TPU) or St Venant-Kirchhoff (ABS), half th
 symmetry plane, the exported outline with its fillets, run by `benches/bench_calculix.py --3d
 --fillets --beam` on the verify mesh: elbow_tpu_printable on the 1.2 mm plane mesh with 3 layers
 over B/2 (126k dofs; the 1.75 mm / 2-layer mesh is within 0.35 % at every angle), elbow_abs_wide on
-the 0.7 mm plane mesh with 3 layers (138k dofs; the 1 mm / 2-layer mesh is 0.56-0.62 % stiffer). elbow_tpu_printable_5beams: issue 27's
-measured ratios of the beam model (plane-stress section, the root zones of commit 861a171) to
-CalculiX times that model's curve (`curve --step 0.5deg` at that commit).
+the 0.7 mm plane mesh with 3 layers (138k dofs; the 1 mm / 2-layer mesh is 0.56-0.62 % stiffer),
+elbow_tpu_printable_5beams on the 1.75 mm plane mesh with 2 layers (78k dofs, one mesh: on the
+four-beam spring that mesh was 0.2-0.35 % stiffer than the 1.2 mm / 3-layer one).
 
 Run: python benches/bench_wide_section.py [--verify-3d]
 """
@@ -25,7 +25,7 @@ STUDIES = Path(__file__).resolve().parent.parent / "studies"
 #: CalculiX's 3D torque (N*mm) by study and hub angle (deg), see the module docstring
 CALCULIX_3D_NMM = {
     "elbow_tpu_printable": {-15.0: -3338.11, -7.5: -1242.32, 7.5: 565.94, 15.0: 836.70},
-    "elbow_tpu_printable_5beams": {-15.0: -4081.43, -7.5: -1524.02, 7.5: 701.82, 15.0: 1036.42},
+    "elbow_tpu_printable_5beams": {-15.0: -4126.66, -7.5: -1543.22, 7.5: 708.53, 15.0: 1048.55},
     "elbow_abs_wide": {-10.0: -645.66, -5.0: -261.34, 5.0: 180.64, 10.0: 313.73},
 }
 ANGLES_DEG = (-15.0, -7.5, 7.5, 15.0)
