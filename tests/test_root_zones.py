@@ -228,8 +228,8 @@ def test_continuum_roots_agree_with_the_continuum_of_the_printed_spring(printabl
 def test_3d_roots_agree_with_the_3d_continuum_of_the_printed_spring():
     """The shipped spring (3D roots) against the neo-Hookean 3D continuum of the whole part, 2
     layers over B/2 on a 3.5 mm plane mesh (54k dofs, 4 min): within 5 % in torque at +-15 deg
-    (about +3.5 / +4.2 %; the 1.75 mm plane mesh gives +3.2 / +3.3 %, see the README). With
-    plane-stress roots the same mesh misses by 6.3 / 7.4 %."""
+    (the beam on the centre line: about +3.5 / +4.2 %). With plane-stress roots the same mesh misses
+    by more: 3.5 / 5.7 % (the beam on the curved bar's neutral axis; 6.3 / 7.4 % on the centre line)."""
     study = load_study(STUDIES / "elbow_tpu_printable.toml")
     assert study.analysis.root_model == "continuum_3d"
     result = verify_study(study, [-math.radians(15), math.radians(15)], fine_mm=study.cte.thickness_mm / 4,
@@ -239,7 +239,8 @@ def test_3d_roots_agree_with_the_3d_continuum_of_the_printed_spring():
         assert 0.0 < row.torque_difference <= 0.05, (row.angle_rad, row.torque_difference)
     plane = study.replace_analysis(root_model="continuum").torque_curve()
     misses = [row.continuum_torque_Nmm / plane.torque_Nmm[plane.at(row.angle_rad)] - 1 for row in result.angles]
-    assert min(misses) > 0.055, misses
+    assert min(misses) > 0.03, misses
+    assert all(miss > row.torque_difference for miss, row in zip(misses, result.angles))
 
 
 def test_sharp_continuum_roots_warn_that_their_corner_stress_depends_on_the_mesh(printable):
