@@ -1,7 +1,8 @@
 """Where the printable TPU spring's beam model is soft against its continuum, all in plane stress.
 
-Every row sets the beam model (plane-stress section, plane-stress continuum root zones,
-``root_model = "continuum"``) beside the plane-stress continuum of the whole printed part
+Every row sets the beam model (plane-stress continuum root zones, ``root_model = "continuum"``; the
+section plane stress through the width: on the centre line, ``"plane_stress"``, or on the curved
+bar's neutral axis, ``"curved_bar"``) beside the plane-stress continuum of the whole printed part
 (`ctedesign verify`'s model, P2 triangles, fine size H/8) at small strain, so that neither the part's
 width nor the 3D zones enter:
 
@@ -40,10 +41,10 @@ PROBE_RAD = math.radians(1.0)
 FINE_PER_THICKNESS = 1.0 / 8.0
 
 
-def beam_stiffness(study) -> float:
-    """Small-strain stiffness (N*mm/rad) of the beam model with plane-stress section and zones."""
+def beam_stiffness(study, section_model: str = "plane_stress") -> float:
+    """Small-strain stiffness (N*mm/rad) of the beam model with plane-stress zones."""
     analysis = dataclasses.replace(study.analysis, step_rad=math.radians(0.5), root_model="continuum",
-                                   section_model="plane_stress", min_angle_rad=-PROBE_RAD, max_angle_rad=PROBE_RAD)
+                                   section_model=section_model, min_angle_rad=-PROBE_RAD, max_angle_rad=PROBE_RAD)
     curve = study.torque_curve(analysis)
     return curve.stiffness_Nmm_per_rad[curve.at(0.0)]
 
@@ -91,14 +92,15 @@ def arc_stiffness_beam(specimen: ArcSpecimen) -> np.ndarray:
 def main():
     study = load_study(STUDIES / "elbow_tpu_printable.toml")
     radial = [(r, 1.5) for r, _ in study.cte.control_points]
-    print("1. small-strain stiffness, N*mm/rad: beam model (plane-stress section and zones) against the plane-stress part")
-    print(f"{'centre line':>12} {'H mm':>6} {'continuum':>10} {'beam':>9} {'beam %':>7}")
+    print("1. small-strain stiffness, N*mm/rad: beam model (plane-stress zones) against the plane-stress part")
+    print(f"{'centre line':>12} {'H mm':>6} {'continuum':>10} {'beam':>9} {'beam %':>7} {'curved bar':>11} {'%':>7}")
     for name, points in (("shipped", None), ("radial", radial)):
         for H in (1.2, 2.0, study.cte.thickness_mm):
             changes = {"thickness_mm": H} if points is None else {"thickness_mm": H, "control_points": points}
             variant = study.replace_cte(**changes)
-            fe, beam = continuum_stiffness(variant), beam_stiffness(variant)
-            print(f"{name:>12} {H:6.3g} {fe:10.1f} {beam:9.1f} {100 * (beam / fe - 1):7.2f}", flush=True)
+            fe, beam, curved = continuum_stiffness(variant), beam_stiffness(variant), beam_stiffness(variant, "curved_bar")
+            print(f"{name:>12} {H:6.3g} {fe:10.1f} {beam:9.1f} {100 * (beam / fe - 1):7.2f} {curved:11.1f} "
+                  f"{100 * (curved / fe - 1):7.2f}", flush=True)
     print("\n2. the shipped spring's zones cut further along the beam")
     print(f"{'margin H':>9} {'hub cut mm':>11} {'outer cut mm':>13} {'beam':>9}")
     original = root_zones_module.CUT_MARGIN_PER_THICKNESS
