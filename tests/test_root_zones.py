@@ -149,8 +149,9 @@ def test_3d_zones_converge_through_the_width(printable, monkeypatch):
     fine = printable.replace_analysis(root_model="continuum_3d", step_rad=math.radians(5.0)).torque_curve()
     zones_module._cached_root_zones.cache_clear()
     assert np.allclose(coarse.torque_Nmm, fine.torque_Nmm, rtol=2e-3, atol=1e-3)
-    assert np.all(fine.max_stress_MPa <= coarse.max_stress_MPa * (1 + 1e-3))
-    assert np.allclose(coarse.max_stress_MPa, fine.max_stress_MPa, rtol=0.06)
+    loaded = coarse.angle_rad != 0  # at 0 deg the stress is the solver's round-off
+    assert np.all(fine.max_stress_MPa[loaded] <= coarse.max_stress_MPa[loaded] * (1 + 1e-3))
+    assert np.allclose(coarse.max_stress_MPa[loaded], fine.max_stress_MPa[loaded], rtol=0.06)
 
 
 def test_the_cut_lies_past_the_oblique_filleted_root(printable, zones):
@@ -207,13 +208,16 @@ def test_continuum_roots_keep_torque_the_derivative_of_strain_energy(printable):
 
 
 def test_continuum_roots_agree_with_the_continuum_of_the_printed_spring(printable):
-    """The beam model with continuum roots against the neo-Hookean plane-stress continuum of the
-    whole printed part (fine size H/4): within 5 % in torque (the issue's bound; measured at most
-    4.6 %) and 12 % in peak stress (the issue's: 15 %; measured at most 9.6 %) at +-7.5 and +-15 deg."""
-    result = verify_study(printable, ANGLES, fine_mm=printable.cte.thickness_mm / 4, refine=False)
+    """The beam model in plane stress (plane-stress continuum roots, the curved bar's section plane
+    stress through the width) against the neo-Hookean plane-stress continuum of the whole printed
+    part (fine size H/4) at +-7.5 and +-15 deg: within 3 % in torque (measured +0.69 / +0.72 / +2.44 /
+    +1.36 %; 4.6 % at most with the beam on the centre line) and 8 % in peak stress (measured at most
+    5.7 %; the issue's bounds: 5 and 15 %)."""
+    plane = printable.replace_analysis(root_model="continuum", section_model="curved_bar")
+    result = verify_study(plane, ANGLES, fine_mm=printable.cte.thickness_mm / 4, refine=False)
     for row in result.angles:
-        assert abs(row.torque_difference) <= 0.05, (row.angle_rad, row.torque_difference)
-        assert abs(row.continuum_von_mises_MPa / row.beam_stress_MPa - 1) <= 0.12, row.to_dict()
+        assert abs(row.torque_difference) <= 0.03, (row.angle_rad, row.torque_difference)
+        assert abs(row.continuum_von_mises_MPa / row.beam_stress_MPa - 1) <= 0.08, row.to_dict()
     assert result.agrees
     elastic = printable.replace_analysis(root_model="elastic").torque_curve()
     misses = [row.continuum_torque_Nmm / elastic.torque_Nmm[elastic.at(row.angle_rad)] - 1 for row in result.angles]
@@ -224,8 +228,8 @@ def test_continuum_roots_agree_with_the_continuum_of_the_printed_spring(printabl
 def test_3d_roots_agree_with_the_3d_continuum_of_the_printed_spring():
     """The shipped spring (3D roots) against the neo-Hookean 3D continuum of the whole part, 2
     layers over B/2 on a 3.5 mm plane mesh (54k dofs, 4 min): within 5 % in torque at +-15 deg
-    (about +3.5 / +4.2 %; the 1.75 mm plane mesh gives +3.2 / +3.3 %, see the README). With
-    plane-stress roots the same mesh misses by 6.3 / 7.4 %."""
+    (the beam on the centre line: about +3.5 / +4.2 %). With plane-stress roots the same mesh misses
+    by more: 3.5 / 5.7 % (the beam on the curved bar's neutral axis; 6.3 / 7.4 % on the centre line)."""
     study = load_study(STUDIES / "elbow_tpu_printable.toml")
     assert study.analysis.root_model == "continuum_3d"
     result = verify_study(study, [-math.radians(15), math.radians(15)], fine_mm=study.cte.thickness_mm / 4,
@@ -235,7 +239,8 @@ def test_3d_roots_agree_with_the_3d_continuum_of_the_printed_spring():
         assert 0.0 < row.torque_difference <= 0.05, (row.angle_rad, row.torque_difference)
     plane = study.replace_analysis(root_model="continuum").torque_curve()
     misses = [row.continuum_torque_Nmm / plane.torque_Nmm[plane.at(row.angle_rad)] - 1 for row in result.angles]
-    assert min(misses) > 0.055, misses
+    assert min(misses) > 0.03, misses
+    assert all(miss > row.torque_difference for miss, row in zip(misses, result.angles))
 
 
 def test_sharp_continuum_roots_warn_that_their_corner_stress_depends_on_the_mesh(printable):
@@ -304,8 +309,10 @@ def test_zone_root_stress_agrees_with_the_whole_part_over_thin_springs(root_stre
 def test_verify_3d_referees_the_printed_spring_on_a_converged_mesh_at_four_angles():
     """`verify --3d` as the referee: its 3D mesh study converges (measured: 6644.2, 6564.4, 6535.3
     N*mm/rad on the 7, 3.5, 1.75 mm plane meshes), the shipped spring's torques at -15, -7.5, +7.5
-    and +15 deg lie 0-7 % above the beam model (CalculiX's 3D: +2.1 to +6.5 %), and the tangent
-    stiffness is reported at 0 deg (3D +7.8 % on the beam model) and at both range ends."""
+    and +15 deg lie 0-7 % above the beam model (CalculiX's converged 3D: +0.1 / +0.7 / +2.9 / +1.2 %
+    above the beam on the curved bar's neutral axis; +3.5 to +5.3 % with the beam on the centre
+    line), and the tangent stiffness is reported at 0 deg (3D 6535 against the beam's 6376 N*mm/rad)
+    and at both range ends. Passed on this model in 1460 s."""
     study = load_study(STUDIES / "elbow_tpu_printable.toml")
     result = verify_study(study, np.radians([-15.0, -7.5, 7.5, 15.0]), solid=True)
     assert result.model == "3D" and result.converged_mesh and len(result.solid_refinement) >= 2

@@ -129,7 +129,8 @@ class AnalysisSettings:
             so tight bends get more elements (mm per rad; 0 for uniform arc length).
         stress_model: ``"curved_beam"`` or ``"straight_beam"`` (module docstring).
         root_model: ``"rigid"`` clamps or ``"elastic"`` roots (ROOT_MODELS).
-        section_model: ``"wide_strip"`` (the part's width and thick bends, :mod:`.wide_section`) or
+        section_model: ``"wide_strip"`` (the part's width and thick bends, :mod:`.wide_section`),
+            ``"curved_bar"`` (the thick bends alone, plane stress through the width) or
             ``"plane_stress"``; None (default): plane stress with rigid clamps (the paper's beam
             between ideal clamps), the wide strip with every printed root model
             (:attr:`effective_section_model`).
