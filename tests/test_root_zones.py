@@ -139,10 +139,10 @@ def test_zone_stiffness_matrix_is_scikit_fems_linear_elasticity(printable, monke
 
 @pytest.mark.slow
 def test_3d_zones_converge_through_the_width(printable, monkeypatch):
-    """2 layers of P2 tetrahedra over B/2 (the default for this spring) against 4: 0.1 % in torque;
-    the root stress, sampled on the surface (the element nodes), 4.8 % higher with 2 layers at
-    -15 deg and 3.6 % at +15 deg (the free face's edge of the fillet; quadrature points, inside
-    the elements, changed by under 0.5 %)."""
+    """2 layers of P2 tetrahedra over B/2 (the default for this spring) against 4: 0.1 % in torque
+    and, with the stress averaged at the nodes, 0.2 % in root stress at -15 deg and under 0.1 %
+    elsewhere (each element's own nodal value read 5.6 % higher with 2 layers than with 4 at
+    -15 deg: the long tetrahedra through the width overshoot at their nodes)."""
     coarse = printable.replace_analysis(root_model="continuum_3d", step_rad=math.radians(5.0)).torque_curve()
     monkeypatch.setattr(zones_module, "MIN_SOLID_LAYERS", 4)
     zones_module._cached_root_zones.cache_clear()
@@ -150,8 +150,7 @@ def test_3d_zones_converge_through_the_width(printable, monkeypatch):
     zones_module._cached_root_zones.cache_clear()
     assert np.allclose(coarse.torque_Nmm, fine.torque_Nmm, rtol=2e-3, atol=1e-3)
     loaded = coarse.angle_rad != 0  # at 0 deg the stress is the solver's round-off
-    assert np.all(fine.max_stress_MPa[loaded] <= coarse.max_stress_MPa[loaded] * (1 + 1e-3))
-    assert np.allclose(coarse.max_stress_MPa[loaded], fine.max_stress_MPa[loaded], rtol=0.06)
+    assert np.allclose(coarse.max_stress_MPa[loaded], fine.max_stress_MPa[loaded], rtol=5e-3)
 
 
 def test_the_cut_lies_past_the_oblique_filleted_root(printable, zones):

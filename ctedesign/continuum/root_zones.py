@@ -232,12 +232,34 @@ class _CutLoads:
         self._outward = outward
         self._width = width_mm
 
+    #: whether the zone's stress is the mean over the elements that share a node (the 3D zones)
+    #: rather than each element's own value at its nodes (plane stress)
+    averages_at_nodes = False
+
     @property
     def stress_points_mm(self) -> np.ndarray:
-        """(2, P) in-plane coordinates (mm) of the element nodes where :meth:`condense` samples the
-        stress (:func:`node_stresses`)."""
+        """(2, P) in-plane coordinates (mm) of the nodes where :meth:`condense` samples the stress
+        (:func:`node_stresses`; one point per mesh node where :attr:`averages_at_nodes`)."""
         nodal = _nodal_basis(self)
-        return nodal.mapping.F(nodal.X).reshape(self.dim, -1)[:2]
+        points = nodal.mapping.F(nodal.X).reshape(self.dim, -1)[:2]
+        if not self.averages_at_nodes:
+            return points
+        first, _, _ = self._shared_nodes()
+        return points[:, first]
+
+    def _shared_nodes(self):
+        """(first sample of each mesh node, mesh node of each element-node sample, samples per
+        mesh node) over the samples of :func:`node_stresses` (element by element)."""
+        nodes = self.basis.element_dofs[0::self.dim].T.ravel()  # each node's x dof names it
+        _, first, inverse, counts = np.unique(nodes, return_index=True, return_inverse=True, return_counts=True)
+        return first, inverse, counts
+
+    def _sampled(self, components: np.ndarray) -> np.ndarray:
+        """(C, P) stress components at :attr:`stress_points_mm` from their element-node values."""
+        if not self.averages_at_nodes:
+            return components
+        _, inverse, counts = self._shared_nodes()
+        return np.stack([np.bincount(inverse, weights=c, minlength=len(counts)) for c in components]) / counts
 
     def _cut_facets(self, c, t) -> np.ndarray:
         return self.mesh.facets_satisfying(
@@ -321,7 +343,7 @@ class _CutLoads:
             u = np.zeros(K.shape[0])
             u[interior] = factor.solve(sum(loads[case])[interior])
             solutions.append(u)
-            fields.append(_stress_components(self, u, nodal))
+            fields.append(self._sampled(_stress_components(self, u, nodal)))
         # each beam's cut motion in its own turned axes; their mean keeps the zone's energy when a
         # feature (a keyway, bolts, tabs) is not N-fold symmetric
         beams = len(self._cuts)
@@ -346,7 +368,14 @@ class _ZoneModel(_CutLoads, PlaneStressModel):
 class _SolidZoneModel(_CutLoads, SolidModel):
     """Linear 3D model of a root zone: its plane mesh extruded over half the width in ``layers``
     layers (symmetry plane z = 0; forces are those of the whole width), held on the cylinder
-    ``held_radius_mm``, loaded on its cut faces (:class:`_CutLoads`)."""
+    ``held_radius_mm``, loaded on its cut faces (:class:`_CutLoads`).
+
+    The stress is averaged at the nodes over the elements that share them. The extruded tetrahedra
+    are long through the width (a layer is up to 1.5 H, the in-plane size H/3), and one element's
+    own value at a node overshoots there: the printable TPU spring's hub-root peak at -15 deg read
+    9.44 MPa with 2 layers, 8.93 with 4 and 8.91 with 8; averaged, 8.83, 8.81 and 8.80."""
+
+    averages_at_nodes = True
 
     def __init__(self, points, triangles, E_MPa, nu, width_mm, held_radius_mm, rim_tolerance_mm, cuts,
                  thickness_mm, outward, layers: int):
