@@ -56,9 +56,9 @@ def test_the_printable_spring_is_inside_the_domain_and_exports(printable, printa
     assert result.printable, result.problems
 
 
-@pytest.mark.xfail(strict=True, reason="with the root zones' converged stress (the fillet meshed as an arc, "
-                   "sampled on its surface) the shipped spring's root stress at -15 deg is 9.09 MPa with the "
-                   "plane-stress section it was optimised with, above its 8 MPa limit (it read 7.92 MPa): the "
+@pytest.mark.xfail(strict=True, reason="with the 3D root zones' stress converged through the width (averaged at "
+                   "the nodes) the shipped spring's root stress at -15 deg is 8.57 MPa with the plane-stress section "
+                   "it was optimised with (8.83 with the wide strip; CalculiX 3D: 8.65), above its 8 MPa limit: the "
                    "spring is to be re-optimised under that stress")
 def test_the_printable_spring_is_within_its_stress_limit(plane_section_curve):
     assert plane_section_curve.peak_stress_MPa() <= 8.0
@@ -67,7 +67,7 @@ def test_the_printable_spring_is_within_its_stress_limit(plane_section_curve):
 def test_the_wide_strip_reads_the_printable_spring_stiffer_and_more_stressed(printable_curve, plane_section_curve):
     # optimised with the plane-stress section and the earlier root zones for a peak of 8 MPa; the
     # zones' converged root stress and the wide-strip section (the width, the curved bar's bending
-    # and neutral axis) now put it at 9.09 and 9.44 MPa
+    # and neutral axis) now put it at 8.57 and 8.83 MPa
     assert plane_section_curve.peak_stress_MPa() < printable_curve.peak_stress_MPa() < 8.0 * 1.2
     i = printable_curve.at(math.radians(7.5))
     assert 1.03 < printable_curve.torque_Nmm[i] / plane_section_curve.torque_Nmm[i] < 1.06  # measured 1.042
