@@ -11,7 +11,10 @@ the geometry the issue-11 CalculiX figures were computed on.
 With --3d the same for the half-width solid (P2 tetrahedra -> C3D10, symmetry plane u_z = 0, bore
 and outer rim with u_z = 0 too), torques doubled.
 
-With --fillets the study's root fillets are kept (the geometry `export` writes).
+With --fillets the study's root fillets are kept (the geometry `export` writes); --smooth-fillets
+outlines them at the root zones' chordal tolerance, the arc the beam model's zones see (the
+export's 0.05 mm cuts a 1.75 mm fillet into 27 deg segments, whose corners CalculiX resolves as
+the mesh is refined: 8.10 MPa at one corner of one root of a 5-beam spring at +15 deg).
 
 With --beam the beam model's curve (the study's own models) stands beside CalculiX instead of the
 product's continuum on the same mesh (which is then not solved), and CalculiX's peak von Mises
@@ -20,7 +23,7 @@ one sign run in one CalculiX job, one step each, smallest first. --keep DIR keep
 CalculiX's output files there.
 
 Run: python benches/bench_calculix.py [--study studies/elbow_tpu.toml] [--mesh-size 1.09] [--angles=-15,15] [--3d]
-     [--layers 2] [--fillets] [--beam] [--keep DIR]
+     [--layers 2] [--fillets [--smooth-fillets]] [--beam] [--keep DIR]
 """
 
 import argparse
@@ -35,6 +38,7 @@ from pathlib import Path
 import numpy as np
 from skfem import Basis, ElementTriP2
 
+from ctedesign.continuum.root_zones import zone_outline_options
 from ctedesign.spring.verify import RIM_TOLERANCE_PER_CHORD, build_model, build_solid_model
 from ctedesign.study.cte import load_study
 
@@ -197,6 +201,10 @@ def main():
     parser.add_argument("--increment", type=float, default=0.05,
                         help="CalculiX's largest load increment (fraction of the step)")
     parser.add_argument("--fillets", action="store_true", help="keep the study's root fillets (default: sharp roots)")
+    parser.add_argument("--smooth-fillets", action="store_true",
+                        help="with --fillets: outline the fillets at the root zones' chordal tolerance (8 deg "
+                             "segments) instead of the export's, whose corners on the arc raise CalculiX's peak "
+                             "stress as the mesh is refined")
     parser.add_argument("--beam", action="store_true",
                         help="compare with the beam model's curve (not the product's continuum) and print the peak stress")
     parser.add_argument("--keep", help="folder to keep the decks and CalculiX's output files in")
@@ -206,6 +214,8 @@ def main():
     study = load_study(args.study)
     if not args.fillets:
         study = dataclasses.replace(study, export=dataclasses.replace(study.export, root_fillet_mm=0.0))
+    elif args.smooth_fillets:
+        study = dataclasses.replace(study, export=zone_outline_options(study.cte, study.export))
     law = args.law or study.material.continuum_law
     if args.solid:
         from skfem import ElementTetP2
