@@ -3,12 +3,12 @@
 own 3D continuum (`ctedesign verify --3d`, as it is: one coarse mesh).
 
 CalculiX: C3D10, NLGEOM, neo-Hookean (TPU) or St Venant-Kirchhoff (ABS), half the width with a
-symmetry plane, the exported outline with its fillets, run by `benches/bench_calculix.py --3d
---fillets --beam` on the verify mesh: elbow_tpu_printable on the 1.2 mm plane mesh with 3 layers
-over B/2 (126k dofs; the 1.75 mm / 2-layer mesh is within 0.35 % at every angle), elbow_abs_wide on
-the 0.7 mm plane mesh with 3 layers (138k dofs; the 1 mm / 2-layer mesh is 0.56-0.62 % stiffer),
-elbow_tpu_printable_5beams on the 1.75 mm plane mesh with 2 layers (78k dofs, one mesh: on the
-four-beam spring that mesh was 0.2-0.35 % stiffer than the 1.2 mm / 3-layer one).
+symmetry plane, the exported outline with its fillets outlined as smooth arcs, run by
+`benches/bench_calculix.py --3d --fillets --smooth-fillets --beam --increment 0.25 --mesh-size M
+--layers L` on the verify mesh: torques and peak stresses (CalculiX's nodal von Mises) of
+elbow_tpu_printable and elbow_tpu_printable_5beams on the 1.2 mm plane mesh with 3 layers over B/2
+(192k and 226k dofs), elbow_abs_wide on the 0.7 mm plane mesh with 3 layers (337k dofs). The finer meshes that
+check them are in the docs' model page.
 
 Run: python benches/bench_wide_section.py [--verify-3d]
 """
@@ -24,9 +24,15 @@ from ctedesign.study.cte import load_study
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
 #: CalculiX's 3D torque (N*mm) by study and hub angle (deg), see the module docstring
 CALCULIX_3D_NMM = {
-    "elbow_tpu_printable": {-15.0: -3338.11, -7.5: -1242.32, 7.5: 565.94, 15.0: 836.70},
-    "elbow_tpu_printable_5beams": {-15.0: -4126.66, -7.5: -1543.22, 7.5: 708.53, 15.0: 1048.55},
-    "elbow_abs_wide": {-10.0: -645.66, -5.0: -261.34, 5.0: 180.64, 10.0: 313.73},
+    "elbow_tpu_printable": {-15.0: -3313.44, -7.5: -1231.89, 7.5: 563.39, 15.0: 832.85},
+    "elbow_tpu_printable_5beams": {-15.0: -4086.54, -7.5: -1526.13, 7.5: 702.68, 15.0: 1038.63},
+    "elbow_abs_wide": {-10.0: -597.00, -5.0: -242.12, 5.0: 167.70, 10.0: 291.17},
+}
+#: CalculiX's peak von Mises stress (MPa) at the same angles
+CALCULIX_3D_PEAK_MPA = {
+    "elbow_tpu_printable": {-15.0: 8.514, -7.5: 4.013, 7.5: 3.649, 15.0: 6.675},
+    "elbow_tpu_printable_5beams": {-15.0: 8.438, -7.5: 3.985, 7.5: 3.674, 15.0: 6.708},
+    "elbow_abs_wide": {-10.0: 35.144, -5.0: 15.232, 5.0: 14.942, 10.0: 30.356},
 }
 ANGLES_DEG = (-15.0, -7.5, 7.5, 15.0)
 
@@ -41,7 +47,7 @@ def main():
     parser.add_argument("--verify-3d", action="store_true", help="also run `verify --3d` (minutes to an hour each)")
     args = parser.parse_args()
     print(f"{'design':>27} {'deg':>6} {'plane N*mm':>11} {'wide N*mm':>10} {'CalculiX':>9} {'plane %':>8} "
-          f"{'wide %':>7} {'verify3d':>9} {'wide %':>7} {'stress plane/wide MPa':>22}")
+          f"{'wide %':>7} {'verify3d':>9} {'wide %':>7} {'stress plane/wide MPa':>22} {'CalculiX':>8} {'wide %':>7}")
     for name, reference in CALCULIX_3D_NMM.items():
         study = load_study(STUDIES / f"{name}.toml")
         before, after = curve(study, "plane_stress"), curve(study, "wide_strip")
@@ -54,10 +60,12 @@ def main():
             i = before.at(math.radians(angle))
             plane, wide = before.torque_Nmm[i], after.torque_Nmm[i]
             ccx = reference.get(angle, math.nan)
+            peak = CALCULIX_3D_PEAK_MPA[name].get(angle, math.nan)
             solid = continuum.get(angle) or math.nan
             print(f"{name:>27} {angle:6.1f} {plane:11.2f} {wide:10.2f} {ccx:9.2f} {100 * (plane / ccx - 1):8.2f} "
                   f"{100 * (wide / ccx - 1):7.2f} {solid:9.2f} {100 * (wide / solid - 1):7.2f} "
-                  f"{before.max_stress_MPa[i]:10.3f} / {after.max_stress_MPa[i]:.3f}")
+                  f"{before.max_stress_MPa[i]:10.3f} / {after.max_stress_MPa[i]:.3f} {peak:8.3f} "
+                  f"{100 * (after.max_stress_MPa[i] / peak - 1):7.2f}")
         k0 = before.at(0.0)
         print(f"{name:>27} small-strain stiffness: plane {before.stiffness_Nmm_per_rad[k0]:.1f}, "
               f"wide {after.stiffness_Nmm_per_rad[k0]:.1f} N*mm/rad")

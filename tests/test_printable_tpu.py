@@ -58,7 +58,7 @@ def test_the_printable_spring_is_inside_the_domain_and_exports(printable, printa
 
 @pytest.mark.xfail(strict=True, reason="with the 3D root zones' stress converged through the width (averaged at "
                    "the nodes) the shipped spring's root stress at -15 deg is 8.57 MPa with the plane-stress section "
-                   "it was optimised with (8.83 with the wide strip; CalculiX 3D: 8.65), above its 8 MPa limit: the "
+                   "it was optimised with (8.83 with the wide strip; CalculiX 3D: 8.51), above its 8 MPa limit: the "
                    "spring is to be re-optimised under that stress")
 def test_the_printable_spring_is_within_its_stress_limit(plane_section_curve):
     assert plane_section_curve.peak_stress_MPa() <= 8.0

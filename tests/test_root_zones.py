@@ -308,8 +308,8 @@ def test_zone_root_stress_agrees_with_the_whole_part_over_thin_springs(root_stre
 def test_verify_3d_referees_the_printed_spring_on_a_converged_mesh_at_four_angles():
     """`verify --3d` as the referee: its 3D mesh study converges (measured: 6644.2, 6564.4, 6535.3
     N*mm/rad on the 7, 3.5, 1.75 mm plane meshes), the shipped spring's torques at -15, -7.5, +7.5
-    and +15 deg lie 0-7 % above the beam model (CalculiX's converged 3D: +0.1 / +0.7 / +2.9 / +1.2 %
-    above the beam on the curved bar's neutral axis; +3.5 to +5.3 % with the beam on the centre
+    and +15 deg lie 0-7 % above the beam model (CalculiX's 3D with smooth fillets: -0.6 / -0.2 / +2.4 /
+    +0.8 % on the beam on the curved bar's neutral axis; +3.5 to +5.3 % above the beam on the centre
     line), and the tangent stiffness is reported at 0 deg (3D 6535 against the beam's 6376 N*mm/rad)
     and at both range ends. Passed on this model in 1460 s."""
     study = load_study(STUDIES / "elbow_tpu_printable.toml")

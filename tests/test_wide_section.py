@@ -182,7 +182,8 @@ def test_wide_strips_of_an_elastomer(thickness_mm, length_mm):
 
 @pytest.mark.slow
 def test_a_wide_bent_strip_is_held_in_its_bend_as_the_shell_strip_says():
-    """The wide ABS design's beam (R/(H/2) = 2.27, B/H 9.9) between rigid rims. Measured: 3D/plane
+    """A wide ABS beam (the Table 2 line with p3 at 1.50 rad, H 1.014 mm: R/(H/2) = 2.27, B/H 9.9)
+    between rigid rims. Measured: 3D/plane
     stress 1.0705, the wide strip 1.0625, without its bend restraint (psi_bend = 1) 1.0230."""
     check_ratio(bent_strip(1.014, 10.0, 1.50), 3, 4, 0.01)
 
