@@ -19,7 +19,7 @@ the closed-form roots (elastic or rigid; continuum roots are the printed part's 
   spring that stiffens by stretching its beams carries that error straight into its torque, where
   bending strains cancel it to first order. For a printable TPU design at 4 % axial strain the
   neo-Hookean continuum was 20 % softer at -15 deg, for the shipped one at the 3 % bound 17 %: the
-  bound keeps the worst out, it does not make the model exact for elastomers (see the README).
+  bound keeps the worst out, it does not make the model exact for elastomers (see docs/model.md).
 - root angle: how far each beam's centre line leaves its ring off the ring's normal (radial), in
   degrees, for elastic and rigid roots. O'Donnell's root spring and the Roark/Peterson root
   stress-concentration factors are for a beam meeting its support at right angles: the stress

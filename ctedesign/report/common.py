@@ -4,7 +4,7 @@ the number cells."""
 import io
 import math
 
-#: x-axis label of every plot against the hub rotation (the README's sign convention)
+#: x-axis label of every plot against the hub rotation (positive counter-clockwise, as every angle of the product)
 HUB_ROTATION_LABEL = "hub rotation [deg] (+: counter-clockwise, -: clockwise)"
 
 
