@@ -23,9 +23,9 @@ part adds over plane stress. The result is cached per design, outline options, m
 
 import contextlib
 import dataclasses
+import functools
 import math
 import threading
-from functools import lru_cache
 
 import manifold3d
 import numpy as np
@@ -114,7 +114,7 @@ def zone_outline_options(design: CTEDesign, options: OutlineOptions) -> OutlineO
     return dataclasses.replace(options, tolerance_mm=tolerance)
 
 
-@lru_cache(maxsize=16)
+@functools.lru_cache(maxsize=16)
 def _cached_root_zones(design, options, E_MPa, nu, solid):
     with _BUILD_LOCK:
         options = zone_outline_options(design, options)
@@ -244,9 +244,10 @@ class _CutLoads:
         points = nodal.mapping.F(nodal.X).reshape(self.dim, -1)[:2]
         if not self.averages_at_nodes:
             return points
-        first, _, _ = self._shared_nodes()
+        first, _, _ = self._shared_nodes
         return points[:, first]
 
+    @functools.cached_property
     def _shared_nodes(self):
         """(first sample of each mesh node, mesh node of each element-node sample, samples per
         mesh node) over the samples of :func:`node_stresses` (element by element)."""
@@ -258,7 +259,7 @@ class _CutLoads:
         """(C, P) stress components at :attr:`stress_points_mm` from their element-node values."""
         if not self.averages_at_nodes:
             return components
-        _, inverse, counts = self._shared_nodes()
+        _, inverse, counts = self._shared_nodes
         return np.stack([np.bincount(inverse, weights=c, minlength=len(counts)) for c in components]) / counts
 
     def _cut_facets(self, c, t) -> np.ndarray:
