@@ -2,13 +2,14 @@
 finite-difference gradient sees.
 
 Run: python benches/bench_zone_noise.py [--study studies/elbow_tpu_printable.toml] [--path cte.thickness_mm]
-     [--step 0.005] [--points 9] [--angle-deg -15]
+     [--step 0.005] [--points 9] [--angle-deg -15] [--fine-per-thickness 0.333]
 
 Steps one design variable in equal steps about the study's value (each design meshes its own root
 zones) and prints, at the angle, the torque and the peak stress with their residuals from a quadratic
 fitted over the scan. The torque's residual is the zones' stiffness noise, the stress's the noise of
 the largest nodal stress (which node of a re-meshed fillet carries the peak); a finite-difference
-step must give changes well above them.
+step must give changes well above them. --fine-per-thickness sets the zones' element size over H
+near the roots (ctedesign.continuum.root_zones.FINE_PER_THICKNESS).
 """
 
 import argparse
@@ -18,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ctedesign.continuum import root_zones
 from ctedesign.study.cte import load_study
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -47,15 +49,18 @@ def main():
     parser.add_argument("--step", type=float, default=0.005, help="its step (its unit)")
     parser.add_argument("--points", type=int, default=9)
     parser.add_argument("--angle-deg", type=float, default=-15.0)
+    parser.add_argument("--fine-per-thickness", type=float, default=root_zones.FINE_PER_THICKNESS,
+                        help="the zones' element size over H near the roots")
     args = parser.parse_args()
+    root_zones.FINE_PER_THICKNESS = args.fine_per_thickness
     study = load_study(args.study)
     centre = float(study.value(args.path))
     values = centre + args.step * (np.arange(args.points) - (args.points - 1) / 2)
     rows = scan(study, args.path, values, math.radians(args.angle_deg))
     torque_residual = residual_percent(values, rows[:, 0])
     stress_residual = residual_percent(values, rows[:, 1])
-    print(f"{study.name}, root model {study.analysis.root_model}: {args.path} in steps of {args.step:g} at "
-          f"{args.angle_deg:g} deg")
+    print(f"{study.name}, root model {study.analysis.root_model} (zones at H x {args.fine_per_thickness:.3g}): "
+          f"{args.path} in steps of {args.step:g} at {args.angle_deg:g} deg")
     print(f"{'value':>10} {'torque N*mm':>12} {'resid %':>8} {'stress MPa':>11} {'resid %':>8} {'CPU s':>6}")
     for value, (torque, stress, cpu), rt, rs in zip(values, rows, torque_residual, stress_residual):
         print(f"{value:10.4f} {torque:12.2f} {rt:+8.3f} {stress:11.3f} {rs:+8.3f} {cpu:6.1f}")
