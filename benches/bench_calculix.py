@@ -211,6 +211,8 @@ def main():
     args = parser.parse_args()
     if shutil.which("ccx") is None:
         raise SystemExit("error: ccx not found (apt-get install calculix-ccx)")
+    if args.smooth_fillets and not args.fillets:
+        parser.error("--smooth-fillets needs --fillets (sharp roots have no fillet arc to outline)")
     study = load_study(args.study)
     if not args.fillets:
         study = dataclasses.replace(study, export=dataclasses.replace(study.export, root_fillet_mm=0.0))

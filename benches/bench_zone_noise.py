@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ctedesign.continuum import root_zones
+from ctedesign.errors import CtedesignError
 from ctedesign.study.cte import load_study
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -52,11 +53,16 @@ def main():
     parser.add_argument("--fine-per-thickness", type=float, default=root_zones.FINE_PER_THICKNESS,
                         help="the zones' element size over H near the roots")
     args = parser.parse_args()
+    if args.points < 3 or not args.step > 0 or not args.fine_per_thickness > 0:
+        parser.error("--points must be at least 3 (a quadratic is fitted), --step and --fine-per-thickness positive")
     root_zones.FINE_PER_THICKNESS = args.fine_per_thickness
-    study = load_study(args.study)
-    centre = float(study.value(args.path))
-    values = centre + args.step * (np.arange(args.points) - (args.points - 1) / 2)
-    rows = scan(study, args.path, values, math.radians(args.angle_deg))
+    try:
+        study = load_study(args.study)
+        centre = float(study.value(args.path))
+        values = centre + args.step * (np.arange(args.points) - (args.points - 1) / 2)
+        rows = scan(study, args.path, values, math.radians(args.angle_deg))
+    except CtedesignError as error:  # a bad study, path or stepped design: one line
+        raise SystemExit(f"error: {error}") from None
     torque_residual = residual_percent(values, rows[:, 0])
     stress_residual = residual_percent(values, rows[:, 1])
     print(f"{study.name}, root model {study.analysis.root_model} (zones at H x {args.fine_per_thickness:.3g}): "
