@@ -18,7 +18,7 @@ from .types import STIFFNESS, WHOLE, WholeType
 @click.option("--out", "out_path", metavar="PATH.toml", help="Optimised study (default NAME_optimized.toml here).")
 @click.option("--report", "report_path", metavar="PATH|-", help="JSON report: history, constraints, status.")
 @click.option("--plot", "plot_path", metavar="PATH.png", help="Before/after torque and stiffness.")
-@click.option("--method", type=click.Choice(["local", "global"]), help="Override optimize.method.")
+@click.option("--method", type=click.Choice(["local", "cobyqa", "global"]), help="Override optimize.method.")
 @click.option("--workers", type=WHOLE, help="Processes for the global method (-1: all cores).")
 @click.option("--seed", type=WHOLE, help="Override optimize.seed.")
 @click.option("--max-iterations", type=WholeType(min=1), help="Override optimize.max_iterations.")

@@ -14,8 +14,10 @@ not converge (for the wrist: whose transmission cannot be built) is infeasible w
 finite-difference gradients (from the start, or from the start re-sized to the stress limit when
 the problem offers one, :meth:`DesignProblem.stress_sized`; on a fitted model, run again with the
 model fitted about its best design while that leaves the model's box, :meth:`DesignProblem.refit_about`);
-``global`` is differential evolution (seeded, optional worker processes) on a penalised objective,
-polished by SLSQP from its best feasible point.
+``cobyqa`` is scipy's COBYQA, a derivative-free trust-region method on quadratic models of the
+objective and the constraints (for designs whose root-zone meshes leave round-off in the peak stress
+that finite differences read as gradient); ``global`` is differential evolution (seeded, optional
+worker processes) on a penalised objective, polished by SLSQP from its best feasible point.
 """
 
 import math
@@ -26,7 +28,7 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
-from scipy.optimize import differential_evolution, minimize
+from scipy.optimize import NonlinearConstraint, differential_evolution, minimize
 
 from ..errors import CtedesignError, StudyError
 from ..processes import bind_to_parent, stop_resource_tracker
@@ -44,6 +46,12 @@ CONSTRAINT_MARGIN = 1e-5
 TARGET_TOLERANCE = 0.01
 #: finite-difference step of SLSQP in the scaled [0, 1] variables
 GRADIENT_STEP = 1e-4
+#: the cobyqa method: the first and the last radius of its trust region in the scaled variables. The
+#: last keeps its steps of the shape variables (2e-3 of their bounds: 0.4-1.4 % in the printable
+#: TPU spring's peak stress) above the root zones' mesh round-off of that stress
+#: (benches/bench_zone_noise.py)
+COBYQA_INITIAL_RADIUS = 0.05
+COBYQA_FINAL_RADIUS = 2e-3
 #: weight of squared constraint violations in the penalised objective of the global method
 PENALTY_WEIGHT = 1e3
 #: objective of an invalid candidate in the global method
@@ -302,21 +310,20 @@ def _search(problem: "DesignProblem", settings, history, evaluate, record, repla
         raise StudyError(f"the study's own design cannot be evaluated: {initial.error}")
     if starts is not None:
         status, message = _multi_start(problem, history, evaluate, record, replay, starts, settings, step)
-    elif settings.method == "local":
+    elif settings.method in ("local", "cobyqa"):
         # a start that breaks the stress limit: SLSQP starts from it re-sized (one more curve), on a
-        # fitted model fitted again about the re-sized start when that leaves the model's box
-        sized = problem.stress_sized(problem.start, initial)
+        # fitted model fitted again about the re-sized start when that leaves the model's box;
+        # COBYQA's trust region starts from the design itself
+        sized = problem.stress_sized(problem.start, initial) if settings.method == "local" else None
         if sized is not None and problem.refit_about(problem.values(sized)):
             first = len(history)
-        status, message = _slsqp(problem, evaluate, problem.start if sized is None else sized,
-                                 settings.max_iterations, step)
+        status, message = _local(problem, evaluate, problem.start if sized is None else sized, settings, step)
         while problem.model_round < MAX_MODEL_ROUNDS - 1:
             best_so_far = _best(history[first:])
             if best_so_far.error is not None or not problem.refit_about(best_so_far.values):
                 break
             first = len(history)
-            status, message = _slsqp(problem, evaluate, problem.scaled(best_so_far.values),
-                                     settings.max_iterations, step)
+            status, message = _local(problem, evaluate, problem.scaled(best_so_far.values), settings, step)
         if problem.model_round:
             message += (f" (the last of {problem.model_round + 1} runs, its fitted model fitted again about "
                         f"the best design {problem.model_round} time(s))")
@@ -344,8 +351,9 @@ def _search(problem: "DesignProblem", settings, history, evaluate, record, repla
 
 def _multi_start(problem, history, evaluate, record, replay, starts, settings, step) -> tuple[str, str]:
     """A design from a requirement: the curves of its screened starting designs (or, with the
-    global method, differential evolution from them as its first population), then SLSQP from the
-    ``polishes`` best valid designs evaluated so far."""
+    global method, differential evolution from them as its first population), then the local solver
+    (:func:`_local`; SLSQP with the global method) from the ``polishes`` best valid designs evaluated
+    so far."""
     if settings.method == "global":
         _, search = _differential_evolution(problem, evaluate, record, replay, settings, np.array(starts))
     else:
@@ -363,10 +371,11 @@ def _multi_start(problem, history, evaluate, record, replay, starts, settings, s
     if not seen:
         return "stopped", f"{search}: no starting design could be evaluated"
     ranked = sorted(seen.values(), key=lambda item: _rank(item[1]))
-    outcomes = [_slsqp(problem, evaluate, z, settings.max_iterations, step) for z, _ in ranked[:settings.polishes]]
+    outcomes = [_local(problem, evaluate, z, settings, step) for z, _ in ranked[:settings.polishes]]
     polished = sum(status == "converged" for status, _ in outcomes)
     # the status is that of the polish from the best start
-    return outcomes[0][0], (f"{search}; SLSQP from the best {len(outcomes)} of them, {polished} converged "
+    solver = "COBYQA" if settings.method == "cobyqa" else "SLSQP"
+    return outcomes[0][0], (f"{search}; {solver} from the best {len(outcomes)} of them, {polished} converged "
                             f"(from the best: {outcomes[0][1]})")
 
 
@@ -385,7 +394,10 @@ def _best(history: list[Evaluation]) -> Evaluation:
     return min(valid, key=lambda e: (e.violation, e.objective))
 
 
-def _slsqp(problem: DesignProblem, evaluate, start, max_iterations: int, step: float = GRADIENT_STEP) -> tuple[str, str]:
+def _scipy_functions(evaluate):
+    """(objective, constraints) of scaled points for scipy's local solvers: an invalid candidate's
+    objective is INVALID_PENALTY and its constraints all -1 (the names are those of the first valid
+    candidate)."""
     names = None
 
     def objective(z):
@@ -401,12 +413,39 @@ def _slsqp(problem: DesignProblem, evaluate, start, max_iterations: int, step: f
             return -np.ones(len(names or [0]))
         return np.array([evaluation.constraints[n] for n in names])
 
+    return objective, constraints
+
+
+def _local(problem: DesignProblem, evaluate, start, settings, step: float = GRADIENT_STEP) -> tuple[str, str]:
+    """The study's local solver from ``start``: COBYQA for ``method = "cobyqa"``, else SLSQP."""
+    if settings.method == "cobyqa":
+        return _cobyqa(problem, evaluate, start, settings.max_iterations)
+    return _slsqp(problem, evaluate, start, settings.max_iterations, step)
+
+
+def _slsqp(problem: DesignProblem, evaluate, start, max_iterations: int, step: float = GRADIENT_STEP) -> tuple[str, str]:
+    objective, constraints = _scipy_functions(evaluate)
     evaluate(start)
     constraints(start)
     result = minimize(objective, start, method="SLSQP", bounds=[(0.0, 1.0)] * len(start),
                       constraints=[{"type": "ineq", "fun": constraints}],
                       options={"maxiter": max_iterations, "ftol": 1e-7, "eps": step})
     return ("converged" if result.success else "stopped"), f"SLSQP: {result.message}"
+
+
+def _cobyqa(problem: DesignProblem, evaluate, start, max_iterations: int) -> tuple[str, str]:
+    """COBYQA (scipy): quadratic models of the objective and constraints interpolated through the
+    evaluated designs, in a trust region that shrinks from COBYQA_INITIAL_RADIUS to
+    COBYQA_FINAL_RADIUS of the scaled box; no finite differences, so no step as small as a root
+    zone mesh's round-off."""
+    objective, constraints = _scipy_functions(evaluate)
+    evaluate(start)
+    constraints(start)
+    result = minimize(objective, start, method="COBYQA", bounds=[(0.0, 1.0)] * len(start),
+                      constraints=[NonlinearConstraint(constraints, 0.0, np.inf)],
+                      options={"maxiter": max_iterations, "initial_tr_radius": COBYQA_INITIAL_RADIUS,
+                               "final_tr_radius": COBYQA_FINAL_RADIUS, "feasibility_tol": FEASIBILITY_TOLERANCE})
+    return ("converged" if result.success else "stopped"), f"COBYQA: {result.message}"
 
 
 class _Penalised:

@@ -24,7 +24,7 @@ WRIST_OBJECTIVES = {
 }
 #: problem -> its objectives
 PROBLEM_OBJECTIVES = {"cte": OBJECTIVES, "wrist": WRIST_OBJECTIVES}
-METHODS = ("local", "global")
+METHODS = ("local", "cobyqa", "global")
 #: CTE design checks an optimisation can enforce as constraints besides stress -> what they ask
 DESIGN_CHECKS = {
     "bend_radius": "tightest centre-line bend radius >= min_bend_radius_per_thickness * H",
@@ -51,7 +51,10 @@ class OptimizeSettings:
             stiffening end of the analysis range.
         target_*: targets of target_coefficients (a1 N*mm/rad, a2 N*mm/rad^2, a2/a1 1/rad).
         target_torque_Nmm: ((angle_rad, torque_Nmm), ...) for target_curve.
-        method: "local" (SLSQP, finite-difference gradients) or "global" (differential evolution).
+        method: "local" (SLSQP, finite-difference gradients), "cobyqa" (COBYQA: a trust region on
+            quadratic models through the evaluated designs, no finite differences; max_iterations
+            counts its iterations, about one design each after the first 2 n + 1) or "global"
+            (differential evolution).
         seed, max_iterations, workers (global: processes, -1 = all cores), population (global).
         problem: "cte" or "wrist", the mechanism the design paths belong to.
         deflection_margin_rad: wrist only: deflection the link keeps beyond the top preload before a
