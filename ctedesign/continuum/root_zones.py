@@ -44,8 +44,10 @@ from .plane_stress import PlaneStressModel
 from .solid import SolidModel
 
 #: element size in the zone over the beam thickness (the zone's stiffness changes by 0.1 % from
-#: H/3 to H/6 on the printable TPU spring)
-FINE_PER_THICKNESS = 1.0 / 3.0
+#: H/3 to H/6 on the printable TPU spring). H/4, not H/3: each design meshes its zones anew, and
+#: the peak stress of the 3D zones departs from a smooth function of H by 0.1 % at H/4, 0.4 % at H/3
+#: (benches/bench_zone_noise.py), which an optimiser's steps must stay above
+FINE_PER_THICKNESS = 0.25
 #: coarse element size far from the roots over the fine size
 COARSE_PER_FINE = 4.0
 #: the cut lies this fraction of H beyond the last section wider than the beam
@@ -372,7 +374,7 @@ class _SolidZoneModel(_CutLoads, SolidModel):
     ``held_radius_mm``, loaded on its cut faces (:class:`_CutLoads`).
 
     The stress is averaged at the nodes over the elements that share them. The extruded tetrahedra
-    are long through the width (a layer is up to 1.5 H, the in-plane size H/3), and one element's
+    are long through the width (a layer is up to 1.5 H, the in-plane size H/4), and one element's
     own value at a node overshoots there: the printable TPU spring's hub-root peak at -15 deg read
     9.44 MPa with 2 layers, 8.93 with 4 and 8.91 with 8; averaged, 8.83, 8.81 and 8.80."""
 
