@@ -35,7 +35,7 @@ def test_cobyqa_finds_the_thickness_optimum_that_slsqp_finds():
     assert cobyqa.best.metrics["peak_stress_MPa"] <= 8.0 * (1 + 1e-6)
 
 
-def _shape_study(tmp_path, method="cobyqa", iterations=40):
+def _shape_study(tmp_path, method="cobyqa", iterations=100):
     text = (STUDIES / "optimize_thickness_tpu.toml").read_text()
     text = text.replace('"cte.thickness_mm" = [0.8, 8.0]\n', SHAPE_VARIABLES)
     text = text.replace('method = "local"', f'method = "{method}"\nmax_iterations = {iterations}')
@@ -49,8 +49,11 @@ def test_a_cobyqa_shape_search_reaches_slsqps_optimum_on_the_stress_limit(tmp_pa
     result, slsqp = optimize_study(study), optimize_study(_with_method(study, "local"))
     assert result.feasible and result.active_constraints == ["stress"]
     assert result.best.objective < result.initial.objective - 0.3  # over 30 % more torque than the start
-    # the same optimum as SLSQP's gradients find on this smooth (rigid-root) model
-    assert result.best.objective == pytest.approx(slsqp.best.objective, rel=1e-4)
+    # the optimum SLSQP's gradients find on this smooth (rigid-root) model, to what the final trust
+    # radius (2e-3 of the bounds) resolves; the first COBYQA run stalls short of it (-1.083 against
+    # -1.413) and the restarts go on to it
+    assert "run(s)" in result.message and not result.message.startswith("COBYQA (1 run")
+    assert result.best.objective == pytest.approx(slsqp.best.objective, rel=3e-3)
     assert result.best.metrics["peak_stress_MPa"] == pytest.approx(8.0, rel=2e-3)
 
 

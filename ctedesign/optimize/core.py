@@ -50,8 +50,12 @@ GRADIENT_STEP = 1e-4
 #: last keeps its steps of the shape variables (2e-3 of their bounds: 0.4-1.4 % in the printable
 #: TPU spring's peak stress) above the root zones' mesh round-off of that stress
 #: (benches/bench_zone_noise.py)
-COBYQA_INITIAL_RADIUS = 0.05
+COBYQA_INITIAL_RADIUS = 0.1
 COBYQA_FINAL_RADIUS = 2e-3
+#: ... started again from its result while that gains more than this in the (relative) objective,
+#: at most COBYQA_RUNS runs
+COBYQA_RESTART_GAIN = 1e-3
+COBYQA_RUNS = 4
 #: weight of squared constraint violations in the penalised objective of the global method
 PENALTY_WEIGHT = 1e3
 #: objective of an invalid candidate in the global method
@@ -437,15 +441,26 @@ def _cobyqa(problem: DesignProblem, evaluate, start, max_iterations: int) -> tup
     """COBYQA (scipy): quadratic models of the objective and constraints interpolated through the
     evaluated designs, in a trust region that shrinks from COBYQA_INITIAL_RADIUS to
     COBYQA_FINAL_RADIUS of the scaled box; no finite differences, so no step as small as a root
-    zone mesh's round-off."""
+    zone mesh's round-off. A run whose models stall on a kink (the peak stress is the largest of
+    several roots and angles) is started again from its result with a fresh trust region, while a
+    new run gains more than COBYQA_RESTART_GAIN in the objective, at most COBYQA_RUNS runs in all,
+    within ``max_iterations`` iterations in all."""
     objective, constraints = _scipy_functions(evaluate)
-    evaluate(start)
-    constraints(start)
-    result = minimize(objective, start, method="COBYQA", bounds=[(0.0, 1.0)] * len(start),
-                      constraints=[NonlinearConstraint(constraints, 0.0, np.inf)],
-                      options={"maxiter": max_iterations, "initial_tr_radius": COBYQA_INITIAL_RADIUS,
-                               "final_tr_radius": COBYQA_FINAL_RADIUS, "feasibility_tol": FEASIBILITY_TOLERANCE})
-    return ("converged" if result.success else "stopped"), f"COBYQA: {result.message}"
+    z, left, runs, last = np.asarray(start, dtype=float), max_iterations, 0, math.inf
+    while True:
+        evaluate(z)
+        constraints(z)
+        result = minimize(objective, z, method="COBYQA", bounds=[(0.0, 1.0)] * len(z),
+                          constraints=[NonlinearConstraint(constraints, 0.0, np.inf)],
+                          options={"maxiter": left, "initial_tr_radius": COBYQA_INITIAL_RADIUS,
+                                   "final_tr_radius": COBYQA_FINAL_RADIUS})
+        runs, left = runs + 1, left - result.nit
+        feasible = evaluate(result.x).feasible
+        if not result.success or left < 1 or runs == COBYQA_RUNS or not (
+                feasible and result.fun < last - COBYQA_RESTART_GAIN):
+            break
+        z, last = result.x, result.fun
+    return ("converged" if result.success else "stopped"), f"COBYQA ({runs} run(s)): {result.message}"
 
 
 class _Penalised:
