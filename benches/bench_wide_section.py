@@ -7,7 +7,7 @@ symmetry plane, the exported outline with its fillets outlined as smooth arcs, r
 `benches/bench_calculix.py --3d --fillets --smooth-fillets --beam --increment 0.25 --mesh-size M
 --layers L` on the verify mesh: torques and peak stresses (CalculiX's nodal von Mises) of
 elbow_tpu_printable and elbow_tpu_printable_5beams on the 1.2 mm plane mesh with 3 layers over B/2
-(192k and 226k dofs), elbow_abs_wide on the 0.7 mm plane mesh with 3 layers (337k dofs). The finer meshes that
+(213k and 226k dofs), elbow_abs_wide on the 0.7 mm plane mesh with 3 layers (337k dofs). The finer meshes that
 check them are in the docs' model page.
 
 Run: python benches/bench_wide_section.py [--verify-3d]
@@ -24,13 +24,13 @@ from ctedesign.study.cte import load_study
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
 #: CalculiX's 3D torque (N*mm) by study and hub angle (deg), see the module docstring
 CALCULIX_3D_NMM = {
-    "elbow_tpu_printable": {-15.0: -3313.44, -7.5: -1231.89, 7.5: 563.39, 15.0: 832.85},
+    "elbow_tpu_printable": {-15.0: -3076.10, -7.5: -1016.80, 7.5: 402.73, 15.0: 679.83},
     "elbow_tpu_printable_5beams": {-15.0: -4086.54, -7.5: -1526.13, 7.5: 702.68, 15.0: 1038.63},
     "elbow_abs_wide": {-10.0: -597.00, -5.0: -242.12, 5.0: 167.70, 10.0: 291.17},
 }
 #: CalculiX's peak von Mises stress (MPa) at the same angles
 CALCULIX_3D_PEAK_MPA = {
-    "elbow_tpu_printable": {-15.0: 8.514, -7.5: 4.013, 7.5: 3.649, 15.0: 6.675},
+    "elbow_tpu_printable": {-15.0: 8.112, -7.5: 3.843, 7.5: 2.962, 15.0: 5.911},
     "elbow_tpu_printable_5beams": {-15.0: 8.438, -7.5: 3.985, 7.5: 3.674, 15.0: 6.708},
     "elbow_abs_wide": {-10.0: 35.144, -5.0: 15.232, 5.0: 14.942, 10.0: 30.356},
 }

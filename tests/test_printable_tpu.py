@@ -29,7 +29,7 @@ def printable_curve(printable):
 
 @pytest.fixture(scope="module")
 def plane_section_curve(printable):
-    """The curve with the plane-stress section, the model the shipped optimisation ran on."""
+    """The curve with the plane-stress beam section instead of the default wide strip."""
     return printable.torque_curve(dataclasses.replace(printable.analysis, section_model="plane_stress"))
 
 
@@ -56,21 +56,15 @@ def test_the_printable_spring_is_inside_the_domain_and_exports(printable, printa
     assert result.printable, result.problems
 
 
-@pytest.mark.xfail(strict=True, reason="with the 3D root zones' stress converged through the width (averaged at "
-                   "the nodes) the shipped spring's root stress at -15 deg is 8.57 MPa with the plane-stress section "
-                   "it was optimised with (8.83 with the wide strip; CalculiX 3D: 8.51), above its 8 MPa limit: the "
-                   "spring is to be re-optimised under that stress")
-def test_the_printable_spring_is_within_its_stress_limit(plane_section_curve):
-    assert plane_section_curve.peak_stress_MPa() <= 8.0
+def test_the_printable_spring_is_within_its_stress_limit(printable_curve):
+    # the model it was optimised on: curved-bar stress, the wide-strip section, 3D root zones
+    assert printable_curve.peak_stress_MPa() <= 8.0
 
 
 def test_the_wide_strip_reads_the_printable_spring_stiffer_and_more_stressed(printable_curve, plane_section_curve):
-    # optimised with the plane-stress section and the earlier root zones for a peak of 8 MPa; the
-    # zones' converged root stress and the wide-strip section (the width, the curved bar's bending
-    # and neutral axis) now put it at 8.57 and 8.83 MPa
-    assert plane_section_curve.peak_stress_MPa() < printable_curve.peak_stress_MPa() < 8.0 * 1.2
+    assert plane_section_curve.peak_stress_MPa() < printable_curve.peak_stress_MPa()
     i = printable_curve.at(math.radians(7.5))
-    assert 1.03 < printable_curve.torque_Nmm[i] / plane_section_curve.torque_Nmm[i] < 1.06  # measured 1.042
+    assert 1.02 < printable_curve.torque_Nmm[i] / plane_section_curve.torque_Nmm[i] < 1.045  # measured 1.031
 
 
 def test_the_printable_spring_passes_validate_with_the_elbow_requirements(printable, printable_curve, tpu_study):
@@ -88,10 +82,11 @@ def test_the_printable_spring_beside_table2(printable_curve, tpu_study):
 
 @pytest.mark.reproduce
 def test_the_shipped_optimisation_produces_the_printable_spring(request, printable):
-    """164 evaluations with 3D root zones, about 8 min on 2 cores: run with -m reproduce."""
+    """From the Sobol start, 204 evaluations with 3D root zones, about 25 min on one core: run with
+    -m reproduce."""
     if "reproduce" not in (request.config.getoption("markexpr") or ""):
         pytest.skip("the printable spring's optimisation runs with -m reproduce")
     result = optimize_study(load_study(STUDIES / "optimize_printable_tpu.toml"))
-    assert result.verdict.startswith("FEASIBLE")  # at its iteration limit: "the solver stopped"
+    assert result.verdict == "FEASIBLE"
     for path, value in result.best.values.items():
         assert value == pytest.approx(printable.value(path), rel=1e-6, abs=1e-9)

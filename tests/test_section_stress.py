@@ -129,14 +129,14 @@ def test_table2_springs_lie_outside_the_validity_domain_at_p3(abs_study, tpu_stu
 
 
 def test_the_root_angle_bound_holds_the_closed_form_roots_only():
-    """The printable spring's roots leave 31 deg (hub) and 29 deg (outer ring) off radial: outside
+    """The printable spring's roots leave 30 deg (hub) and 11 deg (outer ring) off radial: outside
     the bound with elastic or rigid roots, inside with continuum roots, which take any angle."""
     from ctedesign.mechanics.validity import root_angles_deg
     from ctedesign.study.cte import load_study
 
     design = load_study(STUDIES / "elbow_tpu_printable.toml").cte
     hub, outer = root_angles_deg(design)
-    assert hub == pytest.approx(31.1, abs=0.1) and outer == pytest.approx(29.4, abs=0.1)
+    assert hub == pytest.approx(30.0, abs=0.1) and outer == pytest.approx(11.1, abs=0.1)
     for model in ("elastic", "rigid"):
         angle = [c for c in beam_validity(design, model).checks if c.name.startswith("root angle")]
         assert len(angle) == 1 and not angle[0].passed and angle[0].value == pytest.approx(hub)
