@@ -12,10 +12,10 @@ line: a rigid line puts a stress peak in its corners that grows with the mesh.
 
 Linear small strain, quadratic elements: plane stress on triangles (``root_model = "continuum"``,
 about 0.15 s of CPU a design), or the zone's outline extruded through the width (``"continuum_3d"``:
-half the width with a symmetry plane, P2 tetrahedra, tractions uniform through the width; about 3
+half the width with a symmetry plane, P2 tetrahedra, tractions uniform through the width; about 7
 s). Plane stress leaves the width free to contract; where a root's stress varies over lengths
 shorter than the width B, the middle of the width is held close to plane strain, and the printed
-ring is stiffer than its plane-stress model: 4-8 % in the three stiffness entries of the printable
+ring is stiffer than its plane-stress model: 4-8 % in the three stiffness entries of a printable
 TPU spring (B = 10 mm, H = 3.5 mm, nu = 0.45), which is most of what the 3D continuum of the whole
 part adds over plane stress. The result is cached per design, outline options, material and model
 (built under a lock: gmsh is one process-wide state).
@@ -44,7 +44,7 @@ from .plane_stress import PlaneStressModel
 from .solid import SolidModel
 
 #: element size in the zone over the beam thickness (the zone's stiffness changes by 0.1 % from
-#: H/3 to H/6 on the printable TPU spring). H/4, not H/3: each design meshes its zones anew, and
+#: H/3 to H/6 on a 3.5 mm printable TPU spring). H/4, not H/3: each design meshes its zones anew, and
 #: the peak stress of the 3D zones departs from a smooth function of H by 0.1 % at H/4, 0.4 % at H/3
 #: (benches/bench_zone_noise.py), which an optimiser's steps must stay above
 FINE_PER_THICKNESS = 0.25
@@ -65,7 +65,7 @@ CHORD_PER_FILLET_RADIUS = 0.0025
 #: thickness of the probe strip that measures a section's width (mm)
 PROBE_MM = 0.01
 #: 3D zones: the largest layer of tetrahedra through the half width, over H (at least
-#: MIN_SOLID_LAYERS; the printable TPU spring's zone stiffness changes by 0.4 % from 2 to 4 layers)
+#: MIN_SOLID_LAYERS; a 3.5 mm printable TPU spring's zone stiffness changes by 0.4 % from 2 to 4 layers)
 SOLID_LAYER_PER_THICKNESS = 1.5
 MIN_SOLID_LAYERS = 2
 
@@ -375,7 +375,7 @@ class _SolidZoneModel(_CutLoads, SolidModel):
 
     The stress is averaged at the nodes over the elements that share them. The extruded tetrahedra
     are long through the width (a layer is up to 1.5 H, the in-plane size H/4), and one element's
-    own value at a node overshoots there: the printable TPU spring's hub-root peak at -15 deg read
+    own value at a node overshoots there: a 3.5 mm printable TPU spring's hub-root peak at -15 deg read
     9.44 MPa with 2 layers, 8.93 with 4 and 8.91 with 8; averaged, 8.83, 8.81 and 8.80."""
 
     averages_at_nodes = True

@@ -65,8 +65,8 @@ SOLID_SIZE_FACTOR = 4.0
 #: stops at the first small-strain stiffness change under MESH_TOLERANCE
 SOLID_SIZE_FACTORS = (2.0 * SOLID_SIZE_FACTOR, SOLID_SIZE_FACTOR, 0.5 * SOLID_SIZE_FACTOR)
 #: B/H beyond which plane stress is not the referee: at B/H = 2.3 to 10 the 3D part was 4-8 % stiffer
-#: at small strain (CalculiX on both Table 2 springs: 6-8 %; the printable TPU spring at 2.9:
-#: +4.0 %), on the printable spring's outline narrowed to B/H = 1 and 0.5 +0.6 % and +0.4 %
+#: at small strain (CalculiX on both Table 2 springs: 6-8 %; a 3.5 mm printable TPU spring at 2.9:
+#: +4.0 %), on that outline narrowed to B/H = 1 and 0.5 +0.6 % and +0.4 %
 MAX_PLANE_STRESS_WIDTH_PER_THICKNESS = 1.0
 #: angle step (rad) of the one-sided differences that give the continuum's tangent stiffness at
 #: the ends of the compared range
