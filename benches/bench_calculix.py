@@ -222,11 +222,11 @@ def main():
     if args.solid:
         from skfem import ElementTetP2
 
-        model = build_solid_model(study, args.mesh_size, args.layers, law)
+        model = build_solid_model(study, args.mesh_size, args.layers, law, smooth_fillets=args.smooth_fillets)
         nodes, write, factor, kind = Basis(model.mesh, ElementTetP2()).doflocs.T, solid_deck, 2.0, "3D (half width)"
         kind += f", {args.layers} layers"
     else:
-        model = build_model(study, args.mesh_size, law=law)
+        model = build_model(study, args.mesh_size, law=law, smooth_fillets=args.smooth_fillets)
         nodes, write = Basis(model.mesh, ElementTriP2()).doflocs.T, deck
         factor, kind = study.cte.width_mm / SECTION_MM, "plane stress"
     angles = [float(a) for a in args.angles.split(",")]

@@ -42,3 +42,20 @@ def wrist_study():
     from ctedesign.study.wrist import load_wrist_study
 
     return load_wrist_study(STUDIES / "wrist.toml")
+
+
+def interrupt_cte_scoring(monkeypatch, at_call: int):
+    """Make the CTE optimisation's ``at_call``-th candidate raise KeyboardInterrupt (Ctrl-C in the
+    middle of a run); returns the original scoring to restore with monkeypatch.setattr."""
+    from ctedesign.optimize.cte import CTEProblem
+
+    score, calls = CTEProblem.score, []
+
+    def interrupted_score(self, values, candidate):
+        calls.append(1)
+        if len(calls) == at_call:
+            raise KeyboardInterrupt
+        return score(self, values, candidate)
+
+    monkeypatch.setattr(CTEProblem, "score", interrupted_score)
+    return score

@@ -1,14 +1,14 @@
 """The beam model with continuum roots against the plane-stress continuum of the whole printed part,
 at small strain, all in plane stress (plane-stress zones; the section plane stress through the width):
 neither the part's width nor the 3D zones enter (benches/bench_curved_beam_gap.py prints the table).
+The part's fillets are smooth arcs, as verify meshes them.
 
 - A radial centre line (the printable spring's rings, H and roots): the zones and the beam between
-  them reproduce the part (measured -0.90 % at H = 3.5 mm, -0.38 % at 2 mm).
-- The printable spring's curved centre line: the beam on the centre line reads 5.3 % soft (measured
-  -5.27 % at H = 3.5 mm, -3.38 % at 2, -2.03 % at 1.2; moving the zones' cuts by 1 H changes it by
-  0.3 %, the continuum taking over the curved middle of the beam closes it). The curved bar's beam
-  (``section_model = "curved_bar"``: on Winkler-Bach's neutral axis, Golovin's bending) is within 3 %
-  (measured -1.74 / -1.68 / -1.33 %).
+  them reproduce the part (measured -0.05 %).
+- A strongly curved centre line (that of studies/elbow_tpu_printable_5beams.toml with four beams, H
+  3.5 mm): the beam on the centre line reads 4.6 % soft (measured -4.55 %; the continuum taking over
+  the curved middle of the beam closes it). The curved bar's beam (``section_model = "curved_bar"``:
+  on Winkler-Bach's neutral axis, Golovin's bending) is within 3 % (measured -1.00 %).
 """
 
 import dataclasses
@@ -40,12 +40,16 @@ def printable():
     return load_study(STUDIES / "elbow_tpu_printable.toml")
 
 
+@pytest.fixture(scope="module")
+def curved():
+    return load_study(STUDIES / "elbow_tpu_printable_5beams.toml").replace_cte(beams=4)
+
+
 def test_a_radial_beam_between_continuum_roots_matches_the_plane_stress_part(printable):
     radial = printable.replace_cte(control_points=[(r, 1.5) for r, _ in printable.cte.control_points])
     assert beam_over_part(radial) == pytest.approx(0.0, abs=0.015)
 
 
 @pytest.mark.parametrize("section_model, low, high", [("plane_stress", -0.07, -0.04), ("curved_bar", -0.03, 0.0)])
-def test_the_printable_springs_curved_beam_on_its_neutral_axis_matches_the_plane_stress_part(
-        printable, section_model, low, high):
-    assert low < beam_over_part(printable, section_model) < high
+def test_a_curved_beam_on_its_neutral_axis_matches_the_plane_stress_part(curved, section_model, low, high):
+    assert low < beam_over_part(curved, section_model) < high

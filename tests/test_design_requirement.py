@@ -14,6 +14,8 @@ from ctedesign.optimize.cte import CTEProblem
 from ctedesign.study.cte import load_study, study_from_dict, study_to_toml
 from ctedesign.study.reading import parse_toml
 
+from .conftest import interrupt_cte_scoring
+
 #: a small envelope (3 beams between 14 and 36 mm, TPU) on a coarse, cheap model: elastic roots (H up
 #: to 0.1 R1 = 1.4 mm), 12 elements, 5 deg steps; the search is short (16 samples, 3 starts, one
 #: polish of 20 iterations); the target is the torque of a
@@ -129,15 +131,7 @@ def test_resume_after_an_interrupt_equals_an_uninterrupted_run(capsys, tmp_path,
                        "--report", str(tmp_path / "whole.json"))
     assert code in (0, 1), err
     assert not (tmp_path / "whole.history.jsonl").exists()  # a finished run leaves no history
-    score, calls = CTEProblem.score, []
-
-    def interrupted_score(self, values, candidate):
-        calls.append(1)
-        if len(calls) == 20:
-            raise KeyboardInterrupt
-        return score(self, values, candidate)
-
-    monkeypatch.setattr(CTEProblem, "score", interrupted_score)
+    score = interrupt_cte_scoring(monkeypatch, 20)
     code, _, err = run(capsys, "optimize", str(path), "--quiet", "--out", str(broken))
     assert code == 130 and "error: aborted" in err
     assert "the best design so far is written to" in err
@@ -162,15 +156,7 @@ def test_resume_after_an_interrupt_equals_an_uninterrupted_run(capsys, tmp_path,
 
 def test_a_resume_refuses_the_history_of_other_settings(capsys, tmp_path, monkeypatch):
     path = small(tmp_path, [("continuum_mesh_mm = 2.0", "continuum_check = false")])
-    score, calls = CTEProblem.score, []
-
-    def interrupted_score(self, values, candidate):
-        calls.append(1)
-        if len(calls) == 3:
-            raise KeyboardInterrupt
-        return score(self, values, candidate)
-
-    monkeypatch.setattr(CTEProblem, "score", interrupted_score)
+    interrupt_cte_scoring(monkeypatch, 3)
     out = tmp_path / "out.toml"
     assert run(capsys, "optimize", str(path), "--quiet", "--out", str(out))[0] == 130
     code, _, err = run(capsys, "optimize", str(path), "--quiet", "--out", str(out), "--resume", "--seed", "9")

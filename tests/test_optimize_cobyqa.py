@@ -11,7 +11,7 @@ from ctedesign.optimize.core import COBYQA_FINAL_RADIUS, optimize_study
 from ctedesign.optimize.cte import CTEProblem
 from ctedesign.study.cte import load_study
 
-from .conftest import STUDIES
+from .conftest import STUDIES, interrupt_cte_scoring
 
 #: the paper's TPU thickness study with two interior control points free (rigid roots: cheap)
 SHAPE_VARIABLES = '''"cte.thickness_mm" = [0.8, 8.0]
@@ -70,15 +70,7 @@ def test_an_interrupted_cobyqa_run_resumes_to_the_uninterrupted_result(capsys, t
     code, _, err = run(capsys, "optimize", str(path), "--quiet", "--out", str(whole),
                        "--report", str(tmp_path / "whole.json"))
     assert code in (0, 1), err
-    score, calls = CTEProblem.score, []
-
-    def interrupted_score(self, values, candidate):
-        calls.append(1)
-        if len(calls) == 12:
-            raise KeyboardInterrupt
-        return score(self, values, candidate)
-
-    monkeypatch.setattr(CTEProblem, "score", interrupted_score)
+    score = interrupt_cte_scoring(monkeypatch, 12)
     code, _, err = run(capsys, "optimize", str(path), "--quiet", "--out", str(broken))
     assert code == 130 and "the best design so far is written to" in err
     monkeypatch.setattr(CTEProblem, "score", score)

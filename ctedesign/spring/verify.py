@@ -33,6 +33,7 @@ from ..errors import DesignError
 from ..geometry.outline import cte_outline
 from ..study.cte import Study
 from ..continuum.mesher import MeshSize, mesh_polygons
+from ..continuum.root_zones import zone_outline_options
 from ..continuum.laws import make_law
 from ..continuum.plane_stress import PlaneStressModel
 from ..continuum.solid import SolidModel
@@ -153,31 +154,43 @@ class VerificationResult:
         }
 
 
-def build_model(study: Study, fine_mm: float, order: int = 2, law: str | None = None) -> PlaneStressModel:
+def build_model(study: Study, fine_mm: float, order: int = 2, law: str | None = None,
+                smooth_fillets: bool = True) -> PlaneStressModel:
     """Plane-stress model of the study's printed outline with fine elements of ``fine_mm``; the
-    material's continuum law unless ``law`` is given."""
-    points, triangles = _mesh(study, fine_mm)
+    material's continuum law unless ``law`` is given. ``smooth_fillets``: the outline at the root
+    zones' chordal tolerance (:func:`ctedesign.continuum.root_zones.zone_outline_options`), so that
+    a fillet is a smooth arc; otherwise at the export's, whose corners on the arc the FE resolves as
+    re-entrant corners as the mesh is refined."""
+    options = _outline_options(study, smooth_fillets)
+    points, triangles = _mesh(study, options, fine_mm)
     design = study.cte
     return PlaneStressModel(points, triangles, study.material.E_MPa, study.material.nu, design.width_mm,
                             hub_radius_mm=design.bore_radius_mm, clamp_radius_mm=design.outer_ring_radius_mm,
-                            order=order, rim_tolerance_mm=RIM_TOLERANCE_PER_CHORD * study.export.tolerance_mm,
+                            order=order, rim_tolerance_mm=RIM_TOLERANCE_PER_CHORD * options.tolerance_mm,
                             law=law or study.material.continuum_law)
 
 
-def build_solid_model(study: Study, fine_mm: float, layers: int = SOLID_LAYERS, law: str | None = None) -> SolidModel:
+def build_solid_model(study: Study, fine_mm: float, layers: int = SOLID_LAYERS, law: str | None = None,
+                      smooth_fillets: bool = True) -> SolidModel:
     """3D model (P2 tetrahedra) of the outline extruded over half the width B/2 in ``layers``
-    layers, symmetry plane z = 0, with the plane mesh of ``fine_mm``."""
-    points, triangles = _mesh(study, fine_mm)
+    layers, symmetry plane z = 0, with the plane mesh of ``fine_mm`` (``smooth_fillets`` as
+    :func:`build_model`)."""
+    options = _outline_options(study, smooth_fillets)
+    points, triangles = _mesh(study, options, fine_mm)
     design = study.cte
     return SolidModel(points, triangles, design.width_mm / 2, layers, study.material.E_MPa, study.material.nu,
                       hub_radius_mm=design.bore_radius_mm, clamp_radius_mm=design.outer_ring_radius_mm,
-                      rim_tolerance_mm=RIM_TOLERANCE_PER_CHORD * study.export.tolerance_mm,
+                      rim_tolerance_mm=RIM_TOLERANCE_PER_CHORD * options.tolerance_mm,
                       law=law or study.material.continuum_law)
 
 
-def _mesh(study: Study, fine_mm: float):
+def _outline_options(study: Study, smooth_fillets: bool):
+    return zone_outline_options(study.cte, study.export) if smooth_fillets else study.export
+
+
+def _mesh(study: Study, options, fine_mm: float):
     design = study.cte
-    outline = cte_outline(design, study.export)
+    outline = cte_outline(design, options)
     wall = min(design.inner_ring_radius_mm - design.bore_radius_mm,
                design.outer_ring_radius_mm - design.outer_ring_inner_radius_mm)
     size = MeshSize(fine_mm, max(fine_mm, min(COARSE_FACTOR * fine_mm, wall)),
